@@ -1,0 +1,153 @@
+"""The ``binpick`` command line.
+
+Every subcommand prints a human-readable summary, or with ``--json`` one JSON object on stdout
+(progress goes to stderr then), so scripts can rely on it.  Exit codes: 0 success, 2 bad input
+(a clear message on stderr, no traceback), 1 an unexpected failure.
+
+Subcommands: ``info``, ``demo``, ``ortho``.  See ``binpick SUBCOMMAND --help``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+from . import __version__, config
+from .config import ConfigError
+
+__all__ = ["main", "build_parser"]
+
+
+class UsageError(Exception):
+    """Bad input from the user: reported in one line, exit code 2."""
+
+
+def _emit(args: argparse.Namespace, payload: dict, text: str) -> None:
+    if getattr(args, "json", False):
+        json.dump(payload, sys.stdout, indent=2, default=str)
+        sys.stdout.write("\n")
+    else:
+        print(text)
+
+
+def _log(args: argparse.Namespace):
+    stream = sys.stderr if getattr(args, "json", False) else sys.stdout
+    return lambda message: print(message, file=stream, flush=True)
+
+
+def _cmd_info(args: argparse.Namespace) -> int:
+    from .info import collect_info
+
+    info = collect_info(probe_torch=not args.no_torch)
+    lines = [f"binpick {__version__} on Python {info['python']} ({info['platform']})", "packages:"]
+    lines += [f"  {name:24s} {version or '-'}" for name, version in info["packages"].items()]
+    rendering = info["rendering"]
+    lines.append("rendering backends (MuJoCo): " + ", ".join(
+        f"{name}={'yes' if rendering[name]['available'] else 'no'}" for name in ("egl", "osmesa", "raycast")))
+    devices = info["devices"]
+    lines.append(f"devices: {devices['cpu_count']} CPU cores")
+    if devices["torch"]:
+        lines.append(f"  torch: {devices['torch']}")
+    if devices["onnxruntime"]:
+        lines.append(f"  onnxruntime: {devices['onnxruntime']}")
+    _emit(args, info, "\n".join(lines))
+    return 0
+
+
+def _cmd_demo(args: argparse.Namespace) -> int:
+    from .demo import DemoConfig, run_demo
+
+    settings = DemoConfig(seed=args.seed, objects=args.objects)
+    summary = run_demo(Path(args.out), settings, log=_log(args))
+    _emit(args, summary, f"done: open {args.out}/ortho.png, rotations.png and windows.png")
+    return 0
+
+
+def _cmd_ortho(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from .draw import ortho_panel, write_png
+    from .frame import load_frame
+    from .ortho import OrthoSpec, render_depth
+    from .workspace import Bin
+
+    frame = load_frame(args.depth, args.intrinsics, args.depth_unit, args.color, args.pose)
+    bin = config.load(Bin, args.bin) if args.bin else Bin()
+    spec = OrthoSpec.for_bin(bin, args.pixels_per_metre, args.margin)
+    started = time.perf_counter()
+    image = render_depth(frame.depth, frame.camera, spec, frame.color)
+    elapsed_ms = 1e3 * (time.perf_counter() - started)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    picture = write_png(out / "ortho.png", ortho_panel(image), scale=args.scale)
+    np.save(out / "ortho_height.npy", image.height)
+    resolved = {"bin": config.to_dict(bin), "ortho": config.to_dict(spec), "camera": config.to_dict(frame.camera),
+                "depth_unit": args.depth_unit}
+    (out / "config.json").write_text(json.dumps(resolved, indent=2) + "\n")
+    payload = {
+        "picture": str(picture),
+        "height": str(out / "ortho_height.npy"),
+        "config": str(out / "config.json"),
+        "shape": list(spec.shape),
+        "known_fraction": image.known_fraction,
+        "depth_valid_fraction": frame.valid_fraction,
+        "render_ms": elapsed_ms,
+    }
+    _emit(args, payload, f"orthographic image {spec.shape[1]}x{spec.shape[0]} px, "
+          f"{100 * image.known_fraction:.1f} % known (depth {100 * frame.valid_fraction:.1f} % valid): {picture}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="binpick", description="Learned 6-DoF bin picking with model-based adaptive primitives.")
+    parser.add_argument("--version", action="version", version=f"binpick {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+
+    info = sub.add_parser("info", help="versions, rendering backends and devices")
+    info.add_argument("--json", action="store_true", help="print one JSON object")
+    info.add_argument("--no-torch", action="store_true", help="do not import torch to probe CUDA")
+    info.set_defaults(handler=_cmd_info)
+
+    demo = sub.add_parser("demo", help="the main job on a fresh machine, headless, with pictures")
+    demo.add_argument("--out", default="binpick-demo", help="folder for pictures and JSON (default: binpick-demo)")
+    demo.add_argument("--seed", type=int, default=0, help="scene seed (default 0)")
+    demo.add_argument("--objects", type=int, default=20, help="objects in the bin (default 20)")
+    demo.add_argument("--json", action="store_true", help="print one JSON object")
+    demo.set_defaults(handler=_cmd_demo)
+
+    ortho = sub.add_parser("ortho", help="render an RGBD frame on disk into an orthographic image of the bin")
+    ortho.add_argument("--depth", required=True, help="depth image (.png uint16, .npy, .npz)")
+    ortho.add_argument("--depth-unit", required=True,
+                       help="unit of the depth values: m, mm, 0.1mm, um, or metres per count (e.g. 0.00025)")
+    ortho.add_argument("--intrinsics", required=True, help="intrinsics JSON (or a 3x3 matrix text file)")
+    ortho.add_argument("--color", help="colour image (PNG/JPEG) registered to the depth")
+    ortho.add_argument("--pose", help="camera pose T_world_cam (JSON or 4x4 text); default: world = camera")
+    ortho.add_argument("--bin", help="bin JSON (inner_size, wall_height, wall_thickness, T_world_bin)")
+    ortho.add_argument("--pixels-per-metre", type=float, default=320.0, help="resolution [px/m] (default 320)")
+    ortho.add_argument("--margin", type=float, default=0.02, help="border around the bin [m] (default 0.02)")
+    ortho.add_argument("--scale", type=int, default=3, help="enlarge the picture this many times (default 3)")
+    ortho.add_argument("--out", default="binpick-ortho", help="output folder (default: binpick-ortho)")
+    ortho.add_argument("--json", action="store_true", help="print one JSON object")
+    ortho.set_defaults(handler=_cmd_ortho)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "handler", None):
+        parser.print_help()
+        return 0
+    try:
+        return args.handler(args)
+    except (UsageError, ConfigError, ValueError, FileNotFoundError) as error:
+        print(f"binpick {args.command}: error: {error}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

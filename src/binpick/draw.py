@@ -1,0 +1,76 @@
+"""Pictures for people: colour-mapped heights and depths, side-by-side panels, PNG files.
+
+Conventions: near (high) is bright, unknown is black, as in the authors' orthographic images.
+All functions return or take (H, W, 3) uint8 RGB.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from .ortho import OrthoImage
+
+__all__ = ["colorize", "ortho_panel", "write_png", "hstack_panels"]
+
+
+def colorize(values: np.ndarray, value_range: tuple[float, float] | None = None, colormap: int = cv2.COLORMAP_TURBO) -> np.ndarray:
+    """(H, W) float values -> (H, W, 3) uint8 RGB; high values bright, NaN black.
+
+    ``value_range`` (low, high) fixes the mapping; by default the finite values' 1st-99th
+    percentiles, so one outlier does not wash out the picture.
+    """
+    values = np.asarray(values, dtype=np.float64)
+    if values.ndim != 2:
+        raise ValueError(f"expected a 2-D array, got shape {values.shape}")
+    known = np.isfinite(values)
+    if value_range is None:
+        if known.any():
+            low, high = np.percentile(values[known], [1, 99])
+        else:
+            low, high = 0.0, 1.0
+    else:
+        low, high = value_range
+    scale = max(high - low, 1e-12)
+    level = np.zeros(values.shape, dtype=np.uint8)
+    level[known] = np.clip((values[known] - low) / scale * 255.0, 0, 255).astype(np.uint8)
+    rgb = cv2.cvtColor(cv2.applyColorMap(level, colormap), cv2.COLOR_BGR2RGB)
+    rgb[~known] = 0
+    return rgb
+
+
+def ortho_panel(image: OrthoImage) -> np.ndarray:
+    """The orthographic image as one picture: colour (if any) beside the colour-mapped height."""
+    height_rgb = colorize(image.height, image.spec.height_range if not image.known.any() else None)
+    panels = [image.color, height_rgb] if image.color is not None else [height_rgb]
+    return hstack_panels(panels)
+
+
+def hstack_panels(panels: list[np.ndarray], gap: int = 4) -> np.ndarray:
+    """Place (H_i, W_i, 3) uint8 panels side by side on a white background, tops aligned."""
+    height = max(p.shape[0] for p in panels)
+    width = sum(p.shape[1] for p in panels) + gap * (len(panels) - 1)
+    canvas = np.full((height, width, 3), 255, dtype=np.uint8)
+    col = 0
+    for panel in panels:
+        canvas[: panel.shape[0], col : col + panel.shape[1]] = panel
+        col += panel.shape[1] + gap
+    return canvas
+
+
+def write_png(path: str | os.PathLike, rgb: np.ndarray, scale: int = 1) -> Path:
+    """Write (H, W, 3) uint8 RGB (or (H, W) uint8) as PNG, optionally enlarged ``scale`` times."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    rgb = np.asarray(rgb)
+    if rgb.dtype != np.uint8:
+        raise ValueError(f"PNG pictures must be uint8, got {rgb.dtype}")
+    if scale > 1:
+        rgb = cv2.resize(rgb, (rgb.shape[1] * scale, rgb.shape[0] * scale), interpolation=cv2.INTER_NEAREST)
+    bgr = cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR) if rgb.ndim == 3 else rgb
+    if not cv2.imwrite(str(path), bgr):
+        raise OSError(f"could not write {path}")
+    return path

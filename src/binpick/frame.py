@@ -1,0 +1,190 @@
+"""An RGBD frame (depth, optional colour, calibrated camera) and reading one from files.
+
+Supported files
+---------------
+depth
+    16-bit PNG (``.png``), ``.npy``, or ``.npz`` (array ``depth``, or the only array).  The unit
+    is always given by the caller (see :func:`binpick.camera.depth_scale`).
+colour
+    PNG or JPEG, 8-bit RGB (read with OpenCV and converted from BGR), registered to the depth.
+intrinsics
+    JSON ``{"width": 640, "height": 480, "fx": .., "fy": .., "cx": .., "cy": ..}`` or
+    ``{"width": .., "height": .., "K": [[fx,0,cx],[0,fy,cy],[0,0,1]]}``; or a text file holding a
+    3x3 matrix (width and height then come from the depth image).
+camera pose
+    JSON ``{"T_world_cam": [[...4 rows...]]}`` or a text file holding a 4x4 camera-to-world matrix.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from .camera import Camera, Intrinsics, depth_to_metres
+from .geometry import as_transform
+
+__all__ = ["RGBDFrame", "load_frame", "read_depth", "read_color", "read_intrinsics", "read_pose"]
+
+
+@dataclass(frozen=True, eq=False)
+class RGBDFrame:
+    """One camera frame.
+
+    Attributes
+    ----------
+    depth
+        (H, W) float32 depth [m] along the optical axis; NaN where the sensor gave nothing.
+    camera
+        The calibrated camera (intrinsics of size W x H and ``T_world_cam``).
+    color
+        (H, W, 3) uint8 RGB registered to ``depth``, or None.
+    """
+
+    depth: np.ndarray
+    camera: Camera
+    color: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        if self.depth.ndim != 2 or self.depth.dtype != np.float32:
+            raise ValueError(f"depth must be (H, W) float32 metres, got {self.depth.dtype} {self.depth.shape}")
+        self.camera.check_image(self.depth, "depth")
+        if self.color is not None:
+            if self.color.ndim != 3 or self.color.shape[2] != 3 or self.color.dtype != np.uint8:
+                raise ValueError(f"color must be (H, W, 3) uint8 RGB, got {self.color.dtype} {self.color.shape}")
+            self.camera.check_image(self.color, "color")
+
+    @property
+    def valid_fraction(self) -> float:
+        """Share of pixels with a depth measurement."""
+        return float(np.isfinite(self.depth).mean())
+
+
+def _read_text_matrix(path: Path, shape: tuple[int, int]) -> np.ndarray:
+    try:
+        values = np.array(path.read_text().split(), dtype=float)
+    except ValueError:
+        raise ValueError(f"{path}: expected {shape[0]}x{shape[1]} numbers separated by white space") from None
+    if values.size != shape[0] * shape[1]:
+        raise ValueError(f"{path}: expected {shape[0] * shape[1]} numbers, found {values.size}")
+    return values.reshape(shape)
+
+
+def _read_json(path: Path) -> dict:
+    try:
+        data = json.loads(path.read_text())
+    except json.JSONDecodeError as error:
+        raise ValueError(f"{path}: not valid JSON ({error})") from None
+    if not isinstance(data, dict):
+        raise ValueError(f"{path}: expected a JSON object")
+    return data
+
+
+def _existing(path: str | os.PathLike, what: str) -> Path:
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"{what} file not found: {path}")
+    return path
+
+
+def read_depth(path: str | os.PathLike) -> np.ndarray:
+    """Raw depth array (H, W) in the file's own unit and dtype (no conversion)."""
+    path = _existing(path, "depth")
+    suffix = path.suffix.lower()
+    if suffix == ".npy":
+        depth = np.load(path, allow_pickle=False)
+    elif suffix == ".npz":
+        with np.load(path, allow_pickle=False) as archive:
+            names = list(archive.keys())
+            if "depth" in names:
+                depth = archive["depth"]
+            elif len(names) == 1:
+                depth = archive[names[0]]
+            else:
+                raise ValueError(f"{path}: holds arrays {names}; name the depth array 'depth'")
+    elif suffix in (".png", ".tif", ".tiff"):
+        depth = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+        if depth is None:
+            raise ValueError(f"{path}: could not be read as an image")
+        if depth.ndim == 3:
+            raise ValueError(f"{path}: depth image has {depth.shape[2]} channels; expected one (16-bit PNG)")
+        if depth.dtype == np.uint8:
+            raise ValueError(f"{path}: 8-bit image; depth needs 16-bit PNG (or .npy/.npz float metres)")
+    else:
+        raise ValueError(f"{path}: unsupported depth file type {suffix!r} (use .png, .npy or .npz)")
+    if depth.ndim != 2:
+        raise ValueError(f"{path}: depth must be 2-D, got shape {depth.shape}")
+    return depth
+
+
+def read_color(path: str | os.PathLike) -> np.ndarray:
+    """(H, W, 3) uint8 RGB from a PNG or JPEG file."""
+    path = _existing(path, "colour")
+    image = cv2.imread(str(path), cv2.IMREAD_COLOR)
+    if image is None:
+        raise ValueError(f"{path}: could not be read as a colour image")
+    return cv2.cvtColor(image, cv2.COLOR_BGR2RGB)
+
+
+def read_intrinsics(path: str | os.PathLike, image_shape: tuple[int, int] | None = None) -> Intrinsics:
+    """Intrinsics from JSON or a 3x3 text matrix (then ``image_shape`` = (H, W) supplies the size)."""
+    path = _existing(path, "intrinsics")
+    if path.suffix.lower() == ".json":
+        data = _read_json(path)
+        try:
+            if "K" in data:
+                return Intrinsics.from_matrix(data["K"], data["width"], data["height"])
+            return Intrinsics(int(data["width"]), int(data["height"]), float(data["fx"]), float(data["fy"]),
+                              float(data["cx"]), float(data["cy"]))
+        except KeyError as error:
+            raise ValueError(f"{path}: missing key {error}; need width, height and fx, fy, cx, cy (or K)") from None
+    if image_shape is None:
+        raise ValueError(f"{path}: a 3x3 text matrix has no image size; pass the image shape")
+    return Intrinsics.from_matrix(_read_text_matrix(path, (3, 3)), image_shape[1], image_shape[0])
+
+
+def read_pose(path: str | os.PathLike) -> np.ndarray:
+    """T_world_cam (4, 4) from JSON (key ``T_world_cam``) or a 4x4 text matrix (camera to world)."""
+    path = _existing(path, "camera pose")
+    if path.suffix.lower() == ".json":
+        data = _read_json(path)
+        if "T_world_cam" not in data:
+            raise ValueError(f"{path}: missing key 'T_world_cam' (a 4x4 camera-to-world matrix)")
+        matrix = data["T_world_cam"]
+    else:
+        matrix = _read_text_matrix(path, (4, 4))
+    try:
+        return as_transform(matrix, f"{path}: T_world_cam")
+    except ValueError as error:
+        raise ValueError(str(error)) from None
+
+
+def load_frame(
+    depth_path: str | os.PathLike,
+    intrinsics_path: str | os.PathLike,
+    depth_unit: str | float,
+    color_path: str | os.PathLike | None = None,
+    pose_path: str | os.PathLike | None = None,
+) -> RGBDFrame:
+    """Read an RGBD frame from files (see the module docstring for the formats).
+
+    Without ``pose_path`` the world frame is the camera frame.  Errors name the offending file.
+    """
+    raw = read_depth(depth_path)
+    intrinsics = read_intrinsics(intrinsics_path, raw.shape)
+    try:
+        depth = depth_to_metres(raw, depth_unit)
+    except ValueError as error:
+        raise type(error)(f"{depth_path}: {error}") from None
+    T_world_cam = read_pose(pose_path) if pose_path is not None else np.eye(4)
+    camera = Camera(intrinsics, T_world_cam)
+    camera.check_image(depth, f"depth {depth_path}")
+    color = None
+    if color_path is not None:
+        color = read_color(color_path)
+        camera.check_image(color, f"colour {color_path}")
+    return RGBDFrame(depth, camera, color)

@@ -1,0 +1,89 @@
+"""What this installation can do: package versions, rendering backends, compute devices.
+
+Used by ``binpick info``.  Nothing here imports the simulator or torch unless asked to probe
+devices, and every probe that fails is reported, never raised.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import ctypes.util
+import importlib.metadata
+import importlib.util
+import os
+import platform
+import sys
+
+__all__ = ["collect_info"]
+
+_PACKAGES = ("binpick", "numpy", "numba", "opencv-python-headless", "mujoco", "torch", "safetensors", "onnxruntime")
+
+
+def _version(distribution: str) -> str | None:
+    try:
+        return importlib.metadata.version(distribution)
+    except importlib.metadata.PackageNotFoundError:
+        return None
+
+
+def _shared_library(*names: str) -> str | None:
+    for name in names:
+        try:
+            ctypes.CDLL(name)
+            return name
+        except OSError:
+            found = ctypes.util.find_library(name.removeprefix("lib").split(".so")[0])
+            if found:
+                try:
+                    ctypes.CDLL(found)
+                    return found
+                except OSError:
+                    pass
+    return None
+
+
+def _rendering_backends() -> dict[str, dict]:
+    has_mujoco = importlib.util.find_spec("mujoco") is not None
+    egl = _shared_library("libEGL.so.1", "libEGL.so")
+    osmesa = _shared_library("libOSMesa.so.8", "libOSMesa.so.6", "libOSMesa.so")
+    return {
+        "egl": {"available": bool(has_mujoco and egl), "library": egl},
+        "osmesa": {"available": bool(has_mujoco and osmesa), "library": osmesa},
+        # mj_multiRay needs no OpenGL at all: the fallback that always works with MuJoCo.
+        "raycast": {"available": has_mujoco, "library": None},
+        "selected": os.environ.get("MUJOCO_GL"),
+    }
+
+
+def _devices(probe_torch: bool) -> dict:
+    devices: dict = {"cpu_count": os.cpu_count(), "torch": None, "onnxruntime": None}
+    if probe_torch and importlib.util.find_spec("torch") is not None:
+        try:
+            import torch
+
+            devices["torch"] = {
+                "cuda_available": bool(torch.cuda.is_available()),
+                "cuda_devices": [torch.cuda.get_device_name(i) for i in range(torch.cuda.device_count())],
+                "threads": torch.get_num_threads(),
+            }
+        except Exception as error:  # a broken install must not break `binpick info`
+            devices["torch"] = {"error": f"{type(error).__name__}: {error}"}
+    if importlib.util.find_spec("onnxruntime") is not None:
+        try:
+            import onnxruntime
+
+            devices["onnxruntime"] = {"providers": onnxruntime.get_available_providers()}
+        except Exception as error:
+            devices["onnxruntime"] = {"error": f"{type(error).__name__}: {error}"}
+    return devices
+
+
+def collect_info(probe_torch: bool = True) -> dict:
+    """A JSON-able report: ``python``, ``platform``, ``packages``, ``rendering``, ``devices``."""
+    return {
+        "python": sys.version.split()[0],
+        "platform": platform.platform(),
+        "packages": {name: _version(name) for name in _PACKAGES},
+        "rendering": _rendering_backends(),
+        "devices": _devices(probe_torch),
+    }

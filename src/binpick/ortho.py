@@ -1,0 +1,420 @@
+"""Orthographic RGBD images (paper Sec. III-A).
+
+An orthographic image looks straight down the normal of a reference plane (normally the bin
+floor), so that every planar grasp (x, y, a) is an affine transform of the image.  Each cell holds
+the **height above the plane** [m] of the topmost surface seen in that cell (a z-buffer over the
+point cloud that keeps the point nearest the orthographic viewer, i.e. the highest one), and
+optionally that point's colour.  Cells that no point falls into are **unknown** (NaN): nothing is
+interpolated or invented.
+
+Pixel <-> plane coordinates (the ``plane`` frame of :mod:`binpick.geometry`), for an image of
+``H`` rows and ``W`` columns at ``p`` pixels per metre::
+
+    x = (col - (W - 1) / 2) / p          col = x * p + (W - 1) / 2
+    y = ((H - 1) / 2 - row) / p          row = (H - 1) / 2 - y * p
+
+Pixel centres sit at integer (row, col); cell (row, col) covers x in [x - 0.5/p, x + 0.5/p).  The
+image is ``W = round(size_x * p)`` by ``H = round(size_y * p)`` cells.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .camera import Camera
+from .geometry import as_transform, invert_transform, make_transform, transform_points
+from .workspace import Bin
+
+try:  # numba is a core dependency; the NumPy path keeps the library usable if its JIT is broken.
+    import numba
+except ImportError:  # pragma: no cover - exercised only where numba is missing
+    numba = None
+
+__all__ = [
+    "OrthoSpec",
+    "OrthoImage",
+    "render_points",
+    "render_depth",
+    "zbuffer_reference",
+    "plane_pose_from_points",
+]
+
+
+@dataclass(frozen=True)
+class OrthoSpec:
+    """What an orthographic image shows and at what resolution.
+
+    Attributes
+    ----------
+    size
+        (size_x, size_y) [m] of the imaged rectangle, centred on the plane origin.
+    pixels_per_metre
+        Resolution [px/m].  The paper's network sees about 320 px/m (3.1 mm per pixel).
+    height_range
+        (min, max) height above the plane [m]; points outside are dropped (below: the floor's
+        underside and sensor noise; above: the robot, the camera mount).
+    T_world_plane
+        (4, 4) float64 pose of the ``plane`` frame in the world: origin at the rectangle's centre
+        on the plane, z along the plane normal towards the camera.
+    """
+
+    size: tuple[float, float] = (0.32, 0.22)
+    pixels_per_metre: float = 320.0
+    height_range: tuple[float, float] = (-0.01, 0.25)
+    T_world_plane: np.ndarray = field(default_factory=lambda: np.eye(4), compare=False)
+
+    def __post_init__(self) -> None:
+        if len(self.size) != 2 or min(self.size) <= 0:
+            raise ValueError(f"size must be two positive lengths [m], got {self.size}")
+        if not self.pixels_per_metre > 0:
+            raise ValueError(f"pixels_per_metre must be positive, got {self.pixels_per_metre}")
+        low, high = self.height_range
+        if not low < high:
+            raise ValueError(f"height_range must be (min, max) with min < max, got {self.height_range}")
+        rows, cols = self.shape
+        if rows < 1 or cols < 1:
+            raise ValueError(f"size {self.size} m at {self.pixels_per_metre} px/m gives no pixel")
+        if rows * cols > 50_000_000:
+            raise ValueError(f"{rows}x{cols} px is implausibly large (size in mm, or px/m too high?)")
+        object.__setattr__(self, "size", tuple(float(v) for v in self.size))
+        object.__setattr__(self, "height_range", (float(low), float(high)))
+        transform = as_transform(self.T_world_plane, "T_world_plane").copy()
+        transform.setflags(write=False)
+        object.__setattr__(self, "T_world_plane", transform)
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        """(rows, cols) of the image."""
+        return (int(round(self.size[1] * self.pixels_per_metre)), int(round(self.size[0] * self.pixels_per_metre)))
+
+    @property
+    def metres_per_pixel(self) -> float:
+        return 1.0 / self.pixels_per_metre
+
+    @classmethod
+    def for_bin(
+        cls,
+        bin: Bin,
+        pixels_per_metre: float = 320.0,
+        margin: float = 0.02,
+        height_range: tuple[float, float] | None = None,
+    ) -> "OrthoSpec":
+        """An image on the bin's floor covering its inner footprint plus ``margin`` [m] all round.
+
+        The default height range runs from 1 cm below the floor to 15 cm above the rim.
+        """
+        size = (bin.inner_size[0] + 2 * margin, bin.inner_size[1] + 2 * margin)
+        if height_range is None:
+            height_range = (-0.01, bin.wall_height + 0.15)
+        return cls(size, pixels_per_metre, height_range, bin.T_world_bin)
+
+    def pixel_to_plane(self, row, col) -> tuple[np.ndarray, np.ndarray]:
+        """Plane coordinates (x, y) [m] of pixel positions (float, any shape)."""
+        rows, cols = self.shape
+        p = self.pixels_per_metre
+        return (np.asarray(col, dtype=float) - (cols - 1) / 2.0) / p, ((rows - 1) / 2.0 - np.asarray(row, dtype=float)) / p
+
+    def plane_to_pixel(self, x, y) -> tuple[np.ndarray, np.ndarray]:
+        """Continuous pixel position (row, col) of plane coordinates (x, y) [m]."""
+        rows, cols = self.shape
+        p = self.pixels_per_metre
+        return (rows - 1) / 2.0 - np.asarray(y, dtype=float) * p, np.asarray(x, dtype=float) * p + (cols - 1) / 2.0
+
+    def plane_to_world(self, points_plane: np.ndarray) -> np.ndarray:
+        """(..., 3) plane-frame points [m] to world points [m] (float64)."""
+        return transform_points(self.T_world_plane, points_plane)
+
+    def world_to_plane(self, points_world: np.ndarray) -> np.ndarray:
+        """(..., 3) world points [m] to plane-frame points [m] (float64)."""
+        return transform_points(invert_transform(self.T_world_plane), points_world)
+
+    def cell_centres_world(self) -> np.ndarray:
+        """(rows, cols, 3) float64 world coordinates [m] of the cell centres on the plane."""
+        rows, cols = self.shape
+        x, y = self.pixel_to_plane(*np.meshgrid(np.arange(rows), np.arange(cols), indexing="ij"))
+        return self.plane_to_world(np.stack([x, y, np.zeros_like(x)], axis=-1))
+
+    def bin_interior(self, bin: Bin, margin: float = 0.0) -> np.ndarray:
+        """(rows, cols) bool: cells whose centre lies over the bin's inner floor (shrunk by margin)."""
+        rows, cols = self.shape
+        return bin.contains(self.cell_centres_world().reshape(-1, 3), margin).reshape(rows, cols)
+
+
+@dataclass(frozen=True, eq=False)
+class OrthoImage:
+    """An orthographic RGBD image.
+
+    Attributes
+    ----------
+    height
+        (rows, cols) float32 height above the plane [m]; NaN = unknown (no point seen).
+    color
+        (rows, cols, 3) uint8 RGB of the winning point, or None; black where unknown.
+    spec
+        The :class:`OrthoSpec` it was rendered with (frame, resolution, height range).
+    """
+
+    height: np.ndarray
+    spec: OrthoSpec
+    color: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        if self.height.shape != self.spec.shape or self.height.dtype != np.float32:
+            raise ValueError(
+                f"height must be float32 of shape {self.spec.shape}, got {self.height.dtype} {self.height.shape}"
+            )
+        if self.color is not None and (self.color.shape != self.spec.shape + (3,) or self.color.dtype != np.uint8):
+            raise ValueError(f"color must be uint8 of shape {self.spec.shape + (3,)}, got {self.color.shape}")
+
+    @property
+    def known(self) -> np.ndarray:
+        """(rows, cols) bool: cells with a measured height."""
+        return np.isfinite(self.height)
+
+    @property
+    def known_fraction(self) -> float:
+        return float(self.known.mean())
+
+    def masked(self, keep: np.ndarray, fill_height: float = np.nan, fill_color=(0, 0, 0)) -> "OrthoImage":
+        """A copy in which cells where ``keep`` is False are painted with ``fill_height`` [m].
+
+        Typical use: ``image.masked(spec.bin_interior(bin), fill_height=bin.wall_height)`` paints
+        everything outside the bin as solid rim, so that neither the network nor the controller
+        plans into the walls; ``fill_height=nan`` marks it unknown instead.
+        """
+        keep = np.asarray(keep, dtype=bool)
+        if keep.shape != self.spec.shape:
+            raise ValueError(f"mask must have shape {self.spec.shape}, got {keep.shape}")
+        height = self.height.copy()
+        height[~keep] = np.float32(fill_height)
+        color = None
+        if self.color is not None:
+            color = self.color.copy()
+            color[~keep] = np.asarray(fill_color, dtype=np.uint8)
+        return OrthoImage(height, self.spec, color)
+
+
+# --------------------------------------------------------------------------------------------
+# The z-buffer.  Both kernels transform each point into the plane frame, drop it if it lies
+# outside the height range or the rectangle, and keep per cell the highest point (first one on a
+# tie) and its index.  A single fused loop avoids materialising the transformed cloud, and the
+# plane -> pixel scaling is folded into the rotation rows (``projection``: row 0 gives the column,
+# row 1 the row, row 2 the height), which is what keeps a 640x480 frame well under 2 ms.
+
+def _projection(T_plane_src: np.ndarray, spec: "OrthoSpec") -> np.ndarray:
+    """(3, 4) float64 map from source-frame points to (continuous col, continuous row, height)."""
+    rows, cols = spec.shape
+    p = spec.pixels_per_metre
+    projection = np.empty((3, 4))
+    projection[0] = p * T_plane_src[0]
+    projection[0, 3] += cols / 2.0
+    projection[1] = -p * T_plane_src[1]
+    projection[1, 3] += rows / 2.0
+    projection[2] = T_plane_src[2]
+    return projection
+
+
+def _zbuffer_points_py(points, projection, rows, cols, low, high, best, winner):
+    m = projection
+    for i in range(points.shape[0]):
+        x = points[i, 0]
+        y = points[i, 1]
+        z = points[i, 2]
+        height = m[2, 0] * x + m[2, 1] * y + m[2, 2] * z + m[2, 3]
+        col = m[0, 0] * x + m[0, 1] * y + m[0, 2] * z + m[0, 3]
+        row = m[1, 0] * x + m[1, 1] * y + m[1, 2] * z + m[1, 3]
+        # Written as positive tests so that NaN fails them; int() truncation equals floor for >= 0.
+        if height >= low and height <= high and col >= 0.0 and col < cols and row >= 0.0 and row < rows:
+            cell = int(row) * cols + int(col)
+            if height > best[cell]:
+                best[cell] = height
+                winner[cell] = i
+
+
+def _zbuffer_depth_py(depth, fx, fy, cx, cy, projection, rows, cols, low, high, best, winner):
+    m = projection
+    image_rows, image_cols = depth.shape
+    flat = depth.ravel()
+    inverse_fx = 1.0 / fx
+    inverse_fy = 1.0 / fy
+    for v in range(image_rows):
+        ray_y = (v - cy) * inverse_fy
+        # The terms of m @ (ray_x, ray_y, 1) * d that do not change along an image row.
+        row_col = m[0, 1] * ray_y + m[0, 2]
+        row_row = m[1, 1] * ray_y + m[1, 2]
+        row_height = m[2, 1] * ray_y + m[2, 2]
+        base = v * image_cols
+        for u in range(image_cols):
+            d = flat[base + u]
+            if not (d > 0.0):  # also rejects NaN
+                continue
+            ray_x = (u - cx) * inverse_fx
+            height = (m[2, 0] * ray_x + row_height) * d + m[2, 3]
+            col = (m[0, 0] * ray_x + row_col) * d + m[0, 3]
+            row = (m[1, 0] * ray_x + row_row) * d + m[1, 3]
+            if height >= low and height <= high and col >= 0.0 and col < cols and row >= 0.0 and row < rows:
+                cell = int(row) * cols + int(col)
+                if height > best[cell]:
+                    best[cell] = height
+                    winner[cell] = base + u
+
+
+if numba is not None:
+    # fastmath must stay off: it may assume no NaN and drop the tests that reject invalid depth.
+    _JIT = dict(cache=True, nogil=True, fastmath=False, boundscheck=False)
+    _zbuffer_points = numba.njit(**_JIT)(_zbuffer_points_py)
+    _zbuffer_depth = numba.njit(**_JIT)(_zbuffer_depth_py)
+else:  # pragma: no cover
+    _zbuffer_points = _zbuffer_points_py
+    _zbuffer_depth = _zbuffer_depth_py
+
+
+def _buffers(spec: OrthoSpec) -> tuple[np.ndarray, np.ndarray]:
+    rows, cols = spec.shape
+    # float64 heights so that ties are decided exactly as in the float64 reference.
+    return np.full(rows * cols, -np.inf, dtype=np.float64), np.full(rows * cols, -1, dtype=np.int64)
+
+
+def _finish(spec: OrthoSpec, best: np.ndarray, winner: np.ndarray, colors: np.ndarray | None) -> OrthoImage:
+    hit = winner >= 0
+    height = np.where(hit, best, np.float32(np.nan)).astype(np.float32).reshape(spec.shape)
+    color = None
+    if colors is not None:
+        color = np.zeros((winner.size, 3), dtype=np.uint8)
+        color[hit] = np.take(colors, winner[hit], axis=0)  # 4x faster than colors[index] here
+        color = color.reshape(spec.shape + (3,))
+    return OrthoImage(height, spec, color)
+
+
+def _check_colors(colors: np.ndarray | None, count: int) -> np.ndarray | None:
+    if colors is None:
+        return None
+    colors = np.asarray(colors)
+    if colors.shape != (count, 3):
+        raise ValueError(f"colors must have shape ({count}, 3) to match the points, got {colors.shape}")
+    if colors.dtype != np.uint8:
+        raise ValueError(f"colors must be uint8 RGB, got {colors.dtype}")
+    return colors
+
+
+def render_points(points_world: np.ndarray, spec: OrthoSpec, colors: np.ndarray | None = None) -> OrthoImage:
+    """Render a point cloud into an orthographic image.
+
+    Parameters
+    ----------
+    points_world
+        (N, 3) float [m] in the world frame; rows with NaN are ignored.
+    spec
+        Rectangle, resolution, height range and plane pose.
+    colors
+        Optional (N, 3) uint8 RGB per point.
+
+    Raises
+    ------
+    ValueError
+        Wrong shapes, or an empty cloud.  A cloud whose points all fall outside the rectangle is
+        not an error: it gives an image that is entirely unknown.
+    """
+    points = np.asarray(points_world)
+    if points.ndim != 2 or points.shape[1] != 3:
+        raise ValueError(f"points must have shape (N, 3), got {points.shape}")
+    if points.shape[0] == 0:
+        raise ValueError("the point cloud is empty: nothing to render")
+    colors = _check_colors(colors, points.shape[0])
+    projection = _projection(invert_transform(spec.T_world_plane), spec)
+    best, winner = _buffers(spec)
+    rows, cols = spec.shape
+    low, high = spec.height_range
+    if points.dtype not in (np.float32, np.float64):  # the kernel is compiled for both: no copy
+        points = points.astype(np.float64)
+    _zbuffer_points(np.ascontiguousarray(points), projection, rows, cols, low, high, best, winner)
+    return _finish(spec, best, winner, colors)
+
+
+def render_depth(depth_m: np.ndarray, camera: Camera, spec: OrthoSpec, color: np.ndarray | None = None) -> OrthoImage:
+    """Render a depth image straight into an orthographic image (no intermediate point cloud).
+
+    Parameters
+    ----------
+    depth_m
+        (H, W) float depth [m] in the camera frame (z, not ray length); NaN or <= 0 = invalid.
+    camera
+        Intrinsics (must match the image size) and ``T_world_cam``.
+    spec
+        Rectangle, resolution, height range and plane pose.
+    color
+        Optional (H, W, 3) uint8 RGB registered to the depth image.
+
+    Raises
+    ------
+    ValueError
+        Shape mismatch with the camera, or no valid depth pixel at all (checked after the fused
+        pass, so that valid frames pay nothing for it).
+    """
+    depth_m = np.asarray(depth_m)
+    camera.check_image(depth_m, "depth")
+    if depth_m.ndim != 2:
+        raise ValueError(f"depth must be 2-D, got shape {depth_m.shape}")
+    colors = None
+    if color is not None:
+        color = np.asarray(color)
+        camera.check_image(color, "color")
+        colors = _check_colors(color.reshape(-1, color.shape[-1]) if color.ndim == 3 else color, depth_m.size)
+    projection = _projection(invert_transform(spec.T_world_plane) @ camera.T_world_cam, spec)
+    intr = camera.intrinsics
+    best, winner = _buffers(spec)
+    rows, cols = spec.shape
+    low, high = spec.height_range
+    _zbuffer_depth(np.ascontiguousarray(depth_m, dtype=np.float32), intr.fx, intr.fy, intr.cx, intr.cy,
+                   projection, rows, cols, low, high, best, winner)
+    if winner.max() < 0 and not np.any(depth_m > 0):
+        raise ValueError("depth image has no valid pixel: nothing to render")
+    return _finish(spec, best, winner, colors)
+
+
+def zbuffer_reference(points_world: np.ndarray, spec: OrthoSpec) -> tuple[np.ndarray, np.ndarray]:
+    """Slow, loop-free NumPy z-buffer: the test oracle for the compiled kernels.
+
+    Returns the (rows, cols) float32 height (NaN unknown) and (rows, cols) int64 index of the
+    winning point (-1 unknown), with the same tie rule (first index among equal heights).
+    """
+    rows, cols = spec.shape
+    plane = spec.world_to_plane(np.asarray(points_world, dtype=np.float64))
+    x, y, z = plane[:, 0], plane[:, 1], plane[:, 2]
+    col = np.floor(x * spec.pixels_per_metre + cols / 2.0)
+    row = np.floor(rows / 2.0 - y * spec.pixels_per_metre)
+    with np.errstate(invalid="ignore"):
+        keep = (
+            (z >= spec.height_range[0]) & (z <= spec.height_range[1])
+            & (col >= 0) & (col < cols) & (row >= 0) & (row < rows)
+        )
+    index = np.flatnonzero(keep)
+    cell = (row[keep] * cols + col[keep]).astype(np.int64)
+    # Sort by cell, then by descending height, then by ascending index: the first of each cell wins.
+    order = np.lexsort((index, -z[keep], cell))
+    first = np.unique(cell[order], return_index=True)[1]
+    height = np.full(rows * cols, np.nan, dtype=np.float32)
+    winner = np.full(rows * cols, -1, dtype=np.int64)
+    height[cell[order][first]] = z[keep][order][first]
+    winner[cell[order][first]] = index[order][first]
+    return height.reshape(rows, cols), winner.reshape(rows, cols)
+
+
+def plane_pose_from_points(origin_world, normal_world, x_hint_world=(1.0, 0.0, 0.0)) -> np.ndarray:
+    """T_world_plane (4, 4) for a plane through ``origin_world`` with normal ``normal_world``.
+
+    The plane's x axis is ``x_hint_world`` projected onto the plane (so that the orthographic
+    image keeps a chosen world direction along its columns).
+    """
+    normal = np.asarray(normal_world, dtype=float)
+    normal = normal / np.linalg.norm(normal)
+    x_axis = np.asarray(x_hint_world, dtype=float)
+    x_axis = x_axis - normal * (x_axis @ normal)
+    if np.linalg.norm(x_axis) < 1e-6:
+        raise ValueError("x_hint_world is parallel to the plane normal")
+    x_axis /= np.linalg.norm(x_axis)
+    rotation = np.stack([x_axis, np.cross(normal, x_axis), normal], axis=1)
+    return make_transform(rotation, origin_world)
