@@ -26,6 +26,14 @@ def _version(distribution: str) -> str | None:
         return None
 
 
+def _importable(module: str) -> bool:
+    """True if ``module`` can be found (a finder that raises counts as not installed)."""
+    try:
+        return importlib.util.find_spec(module) is not None
+    except (ImportError, ValueError):
+        return False
+
+
 def _shared_library(*names: str) -> str | None:
     for name in names:
         try:
@@ -43,7 +51,7 @@ def _shared_library(*names: str) -> str | None:
 
 
 def _rendering_backends() -> dict[str, dict]:
-    has_mujoco = importlib.util.find_spec("mujoco") is not None
+    has_mujoco = _importable("mujoco")
     egl = _shared_library("libEGL.so.1", "libEGL.so")
     osmesa = _shared_library("libOSMesa.so.8", "libOSMesa.so.6", "libOSMesa.so")
     return {
@@ -57,7 +65,7 @@ def _rendering_backends() -> dict[str, dict]:
 
 def _devices(probe_torch: bool) -> dict:
     devices: dict = {"cpu_count": os.cpu_count(), "torch": None, "onnxruntime": None}
-    if probe_torch and importlib.util.find_spec("torch") is not None:
+    if probe_torch and _importable("torch"):
         try:
             import torch
 
@@ -68,7 +76,7 @@ def _devices(probe_torch: bool) -> dict:
             }
         except Exception as error:  # a broken install must not break `binpick info`
             devices["torch"] = {"error": f"{type(error).__name__}: {error}"}
-    if importlib.util.find_spec("onnxruntime") is not None:
+    if _importable("onnxruntime"):
         try:
             import onnxruntime
 

@@ -1,0 +1,108 @@
+"""The real command line, end to end, in a subprocess (as a user or a script would call it)."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+
+from binpick import config
+from binpick.camera import D435_640x480, Camera, look_at
+from binpick.synthetic import SyntheticScene
+
+REALDATA = Path(__file__).resolve().parents[1] / ".." / "shared" / "realdata" / "arc"
+FIXTURES = Path(__file__).resolve().parent / "data"
+
+
+def binpick(*args, check=True):
+    result = subprocess.run([sys.executable, "-m", "binpick", *map(str, args)], capture_output=True, text=True, timeout=300)
+    if check and result.returncode != 0:
+        raise AssertionError(f"binpick {' '.join(map(str, args))} failed ({result.returncode}):\n{result.stderr}")
+    return result
+
+
+def test_help_lists_the_subcommands():
+    out = binpick("--help").stdout
+    for command in ("info", "demo", "ortho"):
+        assert command in out
+
+
+def test_info_json_reports_packages_backends_devices():
+    info = json.loads(binpick("info", "--json", "--no-torch").stdout)
+    assert info["packages"]["numpy"]
+    assert set(info["rendering"]) >= {"egl", "osmesa", "raycast"}
+    assert info["devices"]["cpu_count"] >= 1
+
+
+def test_demo_writes_pictures_and_resolved_config(tmp_path):
+    result = binpick("demo", "--out", tmp_path / "demo", "--objects", "5", "--json")
+    summary = json.loads(result.stdout)
+    for name in ("rgb", "depth", "ortho", "rotations", "windows"):
+        picture = cv2.imread(summary["files"][name])
+        assert picture is not None and picture.size > 0
+    resolved = json.loads((tmp_path / "demo" / "config.json").read_text())
+    assert resolved["demo"]["objects"] == 5 and resolved["grid"]["window_size"] == 32
+    assert 0.5 < summary["known_fraction"] <= 1.0
+    assert "[4/4]" in result.stderr  # progress goes to stderr with --json
+
+
+@pytest.fixture
+def synthetic_frame(tmp_path):
+    scene = SyntheticScene.random(np.random.default_rng(5), 6)
+    camera = Camera(D435_640x480, look_at((0.0, -0.1, 0.5), (0.0, 0.0, 0.0)))
+    frame = scene.render(camera)
+    depth_mm = np.nan_to_num(frame.depth * 1000.0, nan=0.0).round().astype(np.uint16)
+    cv2.imwrite(str(tmp_path / "depth.png"), depth_mm)
+    cv2.imwrite(str(tmp_path / "color.png"), cv2.cvtColor(frame.color, cv2.COLOR_RGB2BGR))
+    config.save(camera.intrinsics, tmp_path / "intrinsics.json")
+    (tmp_path / "pose.json").write_text(json.dumps({"T_world_cam": camera.T_world_cam.tolist()}))
+    config.save(scene.bin, tmp_path / "bin.json")
+    return tmp_path
+
+
+def test_ortho_on_a_frame_on_disk(synthetic_frame):
+    d = synthetic_frame
+    result = binpick("ortho", "--depth", d / "depth.png", "--depth-unit", "mm", "--intrinsics", d / "intrinsics.json",
+                     "--color", d / "color.png", "--pose", d / "pose.json", "--bin", d / "bin.json", "--out", d / "out", "--json")
+    payload = json.loads(result.stdout)
+    height = np.load(payload["height"])
+    assert list(height.shape) == payload["shape"]
+    assert payload["known_fraction"] > 0.8
+    # Mostly bare floor, which millimetre rounding leaves at 0 +- 1 mm; nothing above the walls.
+    assert abs(np.nanmedian(height)) < 0.002
+    assert np.nanmax(height) <= 0.08 + 0.002
+    resolved = json.loads(Path(payload["config"]).read_text())
+    assert resolved["depth_unit"] == "mm" and resolved["bin"]["wall_height"] == 0.08
+
+
+def test_bad_input_is_one_clear_line_and_exit_code_2(synthetic_frame):
+    d = synthetic_frame
+    result = binpick("ortho", "--depth", d / "depth.png", "--depth-unit", "m", "--intrinsics", d / "intrinsics.json", check=False)
+    assert result.returncode == 2
+    assert "depth.png" in result.stderr and "integer depth" in result.stderr
+    assert "Traceback" not in result.stderr
+    missing = binpick("ortho", "--depth", d / "nope.png", "--depth-unit", "mm", "--intrinsics", d / "intrinsics.json", check=False)
+    assert missing.returncode == 2 and "nope.png" in missing.stderr
+
+
+@pytest.mark.realdata
+@pytest.mark.skipif(not REALDATA.is_dir(), reason="../shared/realdata is not here")
+@pytest.mark.parametrize("camera", [0, 1])
+def test_ortho_on_real_arc_frames(tmp_path, camera):
+    stem = REALDATA / "parallel-jaw-grasping_"
+    result = binpick(
+        "ortho", "--depth", f"{stem}input-{camera}.depth.png", "--depth-unit", "0.1mm",
+        "--intrinsics", f"{stem}camera-{camera}.intrinsics.txt", "--color", f"{stem}input-{camera}.color.png",
+        "--pose", f"{stem}camera-{camera}.pose.txt", "--bin", FIXTURES / f"arc_camera{camera}_bin.json",
+        "--out", tmp_path, "--json",
+    )
+    payload = json.loads(result.stdout)
+    height = np.load(payload["height"])
+    # Oblique, 25-40 % holes in the depth, yet most of the tote is seen, the floor is at ~0 and the
+    # objects (whisk, flashlight, scissors) stand a few centimetres above it.
+    assert payload["known_fraction"] > 0.8
+    assert abs(np.nanmedian(height)) < 0.01
+    assert 0.02 < np.nanpercentile(height, 99) < 0.2

@@ -1,0 +1,40 @@
+"""The layering contract: the core never needs the simulator or torch (DESIGN.md, "Layers")."""
+
+import subprocess
+import sys
+import textwrap
+
+CORE_MODULES = ["binpick", "binpick.geometry", "binpick.camera", "binpick.frame", "binpick.workspace",
+                "binpick.ortho", "binpick.window", "binpick.draw", "binpick.synthetic", "binpick.config",
+                "binpick.cli", "binpick.demo", "binpick.info"]
+
+
+def _run_with_blocked(blocked: list[str], code: str) -> subprocess.CompletedProcess:
+    script = textwrap.dedent(f"""
+        import sys
+        class Block:
+            def find_spec(self, name, path=None, target=None):
+                if name.split(".")[0] in {blocked!r}:
+                    raise ImportError(f"blocked for this test: {{name}}")
+        sys.meta_path.insert(0, Block())
+    """) + textwrap.dedent(code)
+    return subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120)
+
+
+def test_core_imports_and_runs_without_mujoco_or_torch():
+    code = "import importlib\n" + "".join(f"importlib.import_module({m!r})\n" for m in CORE_MODULES) + textwrap.dedent("""
+        import numpy as np
+        from binpick import Bin, OrthoSpec, render_points
+        image = render_points(np.array([[0.0, 0.0, 0.01]]), OrthoSpec.for_bin(Bin()))
+        assert image.known.sum() == 1
+        assert not any(name.split(".")[0] in ("mujoco", "torch", "onnxruntime") for name in sys.modules)
+        print("ok")
+    """)
+    result = _run_with_blocked(["mujoco", "torch", "onnxruntime"], code)
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.strip() == "ok"
+
+
+def test_info_works_without_optional_packages():
+    result = _run_with_blocked(["mujoco", "torch", "onnxruntime"], "from binpick.cli import main; sys.exit(main(['info', '--json']))")
+    assert result.returncode == 0, result.stderr
