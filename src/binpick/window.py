@@ -30,24 +30,27 @@ __all__ = ["crop_window", "window_affine", "PlanarGrid", "rotate_stack", "defaul
 _CV_CHANNEL_LIMIT = 4  # cv2.warpAffine resamples at most 4 channels in one call
 
 
-def window_affine(row0: float, col0: float, a: float, size: int) -> np.ndarray:
+def window_affine(row0: float, col0: float, a: float, size: int | tuple[int, int]) -> np.ndarray:
     """(2, 3) float64 affine map from window pixel (col', row') to image pixel (col, row).
 
     ``(row0, col0)`` is the continuous image position of the window centre, ``a`` [rad] the grasp
-    angle.  Derivation: image x grows with col and y with -row, so a rotation Rz(a) of plane
-    vectors is, in (col, row) pixel offsets, [[cos a, sin a], [-sin a, cos a]].
+    angle, ``size`` the window side [px] or (rows, cols).  Derivation: image x grows with col and
+    y with -row, so a rotation Rz(a) of plane vectors is, in (col, row) pixel offsets,
+    [[cos a, sin a], [-sin a, cos a]].
     """
+    rows, cols = (size, size) if isinstance(size, (int, np.integer)) else size
     ca, sa = math.cos(a), math.sin(a)
-    half = (size - 1) / 2.0
+    half_rows, half_cols = (rows - 1) / 2.0, (cols - 1) / 2.0
     return np.array(
         [
-            [ca, sa, col0 - ca * half - sa * half],
-            [-sa, ca, row0 + sa * half - ca * half],
+            [ca, sa, col0 - ca * half_cols - sa * half_rows],
+            [-sa, ca, row0 + sa * half_cols - ca * half_rows],
         ]
     )
 
 
-def _warp(image: np.ndarray, affine: np.ndarray, size: int, interpolation: int, fill: float) -> np.ndarray:
+def _warp(image: np.ndarray, affine: np.ndarray, size, interpolation: int, fill: float) -> np.ndarray:
+    rows, cols = (size, size) if isinstance(size, (int, np.integer)) else size
     flags = interpolation | cv2.WARP_INVERSE_MAP
     if image.ndim == 3 and image.shape[2] > _CV_CHANNEL_LIMIT:
         parts = [
@@ -56,7 +59,7 @@ def _warp(image: np.ndarray, affine: np.ndarray, size: int, interpolation: int, 
         ]
         return np.concatenate([p if p.ndim == 3 else p[:, :, None] for p in parts], axis=2)
     out = cv2.warpAffine(
-        image, affine, (size, size), flags=flags, borderMode=cv2.BORDER_CONSTANT, borderValue=(fill,) * 4
+        image, affine, (int(cols), int(rows)), flags=flags, borderMode=cv2.BORDER_CONSTANT, borderValue=(fill,) * 4
     )
     if image.ndim == 3 and out.ndim == 2:  # cv2 drops a trailing channel axis of length 1
         out = out[:, :, None]
@@ -78,7 +81,7 @@ def crop_window(
     x: float,
     y: float,
     a: float,
-    size: int,
+    size: int | tuple[int, int],
     interpolation: str = "linear",
     fill: float = np.nan,
 ) -> np.ndarray:
@@ -96,7 +99,8 @@ def crop_window(
     a
         Grasp angle [rad] about the plane normal.
     size
-        Side of the square window [px] (paper: 32).
+        Side of the square window [px] (paper: 32), or (rows, cols) for a rectangle (rows along
+        -y_grasp, columns along the jaw axis x_grasp).
     interpolation
         ``"linear"`` (bilinear; a NaN neighbour makes the sample NaN, so unknown stays unknown)
         or ``"nearest"``.
@@ -105,7 +109,7 @@ def crop_window(
 
     Returns
     -------
-    (size, size) or (size, size, C) array of the image's dtype, in the grasp frame (see the module
+    (rows, cols) or (rows, cols, C) array of the image's dtype, in the grasp frame (see the module
     docstring).
     """
     image = _check_image(image, spec)
