@@ -119,6 +119,11 @@ import numpy as np
 from .gripper import Gripper, SectionModel
 from .ortho import OrthoImage
 from .window import crop_window
+
+try:  # numba is a core dependency (see binpick.ortho)
+    import numba
+except ImportError:  # pragma: no cover
+    numba = None
 from .workspace import Bin
 
 __all__ = ["LateralConfig", "LateralController", "Adaptation", "Rejection", "ControllerMode", "first_contact_angle"]
@@ -154,10 +159,12 @@ class LateralConfig:
     """rho: how far c leans towards the jaw-side surfaces versus the mean gradient (paper: 0.5)."""
     max_lateral_angle: float = 0.5
     """|b|, |c| are clipped to this (paper: about 0.5 rad)."""
-    visible_slope: float = 1.2
-    """Jaw-side slopes up to atan(...) = this angle count as fully visible faces."""
-    step_slope: float = 1.45
-    """Slopes steeper than this angle are depth steps: an undercut or a face the camera cannot see."""
+    visible_slope: float = 1.05
+    """Jaw-side slopes up to this angle (60 deg) count as fully visible faces."""
+    step_slope: float = 1.35
+    """Slopes steeper than this angle (77 deg) are depth steps: an undercut, or a face the camera
+    cannot see.  With central differences over two cells, a step of h appears as atan(h / 2 cell):
+    at 3.1 mm cells a 3 cm step measures 78 deg."""
     gradient_window: float = 0.10
     """Side of the square window s' for the gradients [m] (paper: 32 px, about 10-11 cm)."""
     c_strip_half_width: float = 0.02
@@ -221,14 +228,81 @@ class Adaptation:
         return self.rejection is None
 
 
-def _point_contact(r_x: np.ndarray, r_z: np.ndarray, near: float, far: float, half: float) -> np.ndarray:
+def _point_contact_py(r_x: float, r_z: float, near: float, far: float, half: float) -> float:
     """alpha at which the point (r_x, r_z) enters the tilting rectangle; -inf if it never does."""
-    length = np.hypot(r_x, r_z)
-    phi = np.arctan2(r_z, r_x)
-    safe = np.maximum(length, 1e-12)
-    psi = np.where(length <= math.hypot(near, half), np.arccos(np.clip(near / safe, -1.0, 1.0)),
-                   np.arcsin(np.clip(half / safe, -1.0, 1.0)))
-    return np.where((length >= near) & (length <= math.hypot(far, half)), phi + psi, -np.inf)
+    length = math.hypot(r_x, r_z)
+    if length < near or length > math.hypot(far, half):
+        return -math.inf
+    phi = math.atan2(r_z, r_x)
+    if length <= math.hypot(near, half):  # through the bottom edge
+        return phi + math.acos(min(near / max(length, 1e-12), 1.0))
+    return phi + math.asin(min(half / length, 1.0))  # through the side edge
+
+
+def _contact_py(x_near: float, x_far: float, r_z: float, near: float, far: float, half: float) -> float:
+    alpha = max(_point_contact(x_near, r_z, near, far, half), _point_contact(x_far, r_z, near, far, half))
+    for along in (near, far):
+        rho = math.hypot(along, half)
+        delta = math.atan2(half, along)  # the corner's angle from the gripper axis
+        if abs(r_z) <= rho:  # the corner meets the cell's top ...
+            corner_x = math.sqrt(max(rho * rho - r_z * r_z, 0.0))
+            if x_near <= corner_x <= x_far:
+                alpha = max(alpha, delta + math.asin(max(min(r_z / rho, 1.0), -1.0)))
+        if x_near < rho and math.sqrt(max(rho * rho - x_near * x_near, 0.0)) <= r_z:  # ... or its face
+            alpha = max(alpha, delta + math.acos(min(x_near / rho, 1.0)))
+    return alpha
+
+
+def _contacts_py(x_near, x_far, r_z, near, far, half, out):
+    for i in range(x_near.shape[0]):
+        out[i] = _contact(x_near[i], x_far[i], r_z[i], near, far, half)
+
+
+def _section_limits_py(patch, spacing, z, lean, pads, palm_axis_half, pad_centre, pad_half, finger_axis_half,
+                       enclosed, finger_length, considered_height, finger_half, palm_half):
+    """(alpha_min on the + side, on the - side) of one section; see LateralController._interval."""
+    cells, columns = patch.shape
+    axis_half = (cells - 1) // 2
+    column_half = (columns - 1) // 2
+    plus = -math.inf
+    minus = -math.inf
+    for j in range(columns):
+        palm_top = -math.inf
+        finger_top = -math.inf
+        for i in range(cells):
+            h = patch[i, j]
+            if not (h == h):  # NaN: unknown, no constraint
+                continue
+            offset = abs((i - axis_half) * spacing - max(h - z, 0.0) * lean)
+            if offset <= palm_axis_half and h > palm_top:
+                palm_top = h
+            in_finger = abs(offset - pad_centre) <= pad_half if pads else offset <= finger_axis_half
+            if in_finger and h > finger_top:
+                finger_top = h
+        centre = (j - column_half) * spacing
+        far_edge = abs(centre) + 0.5 * spacing
+        alpha = -math.inf
+        if finger_top > -math.inf and far_edge > enclosed:
+            near_edge = max(abs(centre) - 0.5 * spacing, enclosed)
+            alpha = _contact(near_edge, far_edge, finger_top - z, 0.0, finger_length, finger_half)
+        if palm_top > -math.inf:
+            near_edge = max(abs(centre) - 0.5 * spacing, 0.0)
+            alpha = max(alpha, _contact(near_edge, far_edge, palm_top - z, finger_length, considered_height, palm_half))
+        if centre >= 0.0 and alpha > plus:  # the centre column belongs to both sides
+            plus = alpha
+        if centre <= 0.0 and alpha > minus:
+            minus = alpha
+    return plus, minus
+
+
+if numba is not None:
+    _JIT = dict(cache=True, nogil=True, fastmath=False)
+    _point_contact = numba.njit(**_JIT)(_point_contact_py)
+    _contact = numba.njit(**_JIT)(_contact_py)
+    _contacts = numba.njit(**_JIT)(_contacts_py)
+    _section_limits = numba.njit(**_JIT)(_section_limits_py)
+else:  # pragma: no cover
+    _point_contact, _contact, _contacts, _section_limits = _point_contact_py, _contact_py, _contacts_py, _section_limits_py
 
 
 def first_contact_angle(x_near, x_far, r_z, near: float, far: float, half: float) -> np.ndarray:
@@ -250,42 +324,82 @@ def first_contact_angle(x_near, x_far, r_z, near: float, far: float, half: float
     the rectangle, tilted towards the cell about the TCP, touches it: the gripper is clear of the
     cell for every larger angle.  -inf where it never touches.  Contacts are vertex-edge events:
     the cell's top corners against the rectangle's edges (bottom edge: phi + acos(near / L); side
-    edge: phi + asin(half / L)), the rectangle's outer corners against the cell's top (delta +
-    asin(r_z / rho)) and its far corner against the cell's face (delta + acos(x_near / rho)).
+    edge: phi + asin(half / L)), and the rectangle's outer corners (at distance rho and angle
+    delta from the axis) against the cell's top (delta + asin(r_z / rho)) and its near face
+    (delta + acos(x_near / rho)).
     """
-    x_near = np.asarray(x_near, dtype=float)
-    x_far = np.asarray(x_far, dtype=float)
-    r_z = np.asarray(r_z, dtype=float)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        alpha = np.maximum(_point_contact(x_near, r_z, near, far, half), _point_contact(x_far, r_z, near, far, half))
-        for along in (near, far):
-            rho = math.hypot(along, half)
-            delta = math.atan2(half, along)  # the corner's angle from the gripper axis
-            reaches = np.abs(r_z) <= rho
-            corner_x = np.sqrt(np.maximum(rho * rho - r_z * r_z, 0.0))
-            on_top = reaches & (corner_x >= x_near) & (corner_x <= x_far)
-            alpha = np.where(on_top, np.maximum(alpha, delta + np.arcsin(np.clip(r_z / rho, -1.0, 1.0))), alpha)
-        rho = math.hypot(far, half)
-        face_height = np.sqrt(np.maximum(rho * rho - x_near * x_near, 0.0))
-        on_face = (x_near < rho) & (face_height <= r_z)
-        face = math.atan2(half, far) + np.arccos(np.clip(x_near / rho, -1.0, 1.0))
-        alpha = np.where(on_face, np.maximum(alpha, face), alpha)
-    return alpha
+    x_near, x_far, r_z = (np.ascontiguousarray(np.atleast_1d(v), dtype=np.float64) for v in (x_near, x_far, r_z))
+    out = np.empty(x_near.shape[0])
+    _contacts(x_near, x_far, r_z, float(near), float(far), float(half), out)
+    return out
 
 
-def _central_gradients(window: np.ndarray, spacing: float) -> tuple[np.ndarray, np.ndarray]:
-    """(d s / d x, d s / d y) of a grasp-frame window (rows along -y), NaN where a neighbour is unknown."""
-    gx = np.full(window.shape, np.nan, dtype=np.float64)
-    gy = np.full(window.shape, np.nan, dtype=np.float64)
-    gx[:, 1:-1] = (window[:, 2:] - window[:, :-2]) / (2.0 * spacing)
-    gy[1:-1, :] = (window[:-2, :] - window[2:, :]) / (2.0 * spacing)  # row 0 is the +y edge
-    return gx, gy
+def _window_statistics_py(window, spacing, centre_radius, pad_inner, pad_outer, pad_half_y, sigma, strip_half,
+                          span):
+    """One pass over the gradient window s' (rows along -y, columns along x; NaN unknown).
+
+    Returns (known fraction, median height in the centre disc (NaN if none), highest height under
+    the finger pads (-inf if none), Gaussian-weighted mean d s/d y (NaN if none), max over x < 0
+    and min over x > 0 of the strip's row-averaged d s/d x (NaN if none), mean d s/d x over the
+    strip (NaN if none)).  Gradients are central differences, NaN where a neighbour is unknown.
+    """
+    rows, cols = window.shape
+    half_r = (rows - 1) // 2
+    half_c = (cols - 1) // 2
+    known = 0
+    centre_values = np.empty(rows * cols)
+    centre_count = 0
+    pad_top = -np.inf
+    weighted = 0.0
+    weights = 0.0
+    strip_sum = 0.0
+    strip_count = 0
+    left_max = -np.inf
+    right_min = np.inf
+    for j in range(cols):
+        xj = (j - half_c) * spacing
+        column_sum = 0.0
+        column_count = 0
+        for i in range(rows):
+            yi = -(i - half_r) * spacing
+            h = window[i, j]
+            if h == h:
+                known += 1
+                if math.hypot(xj, yi) <= centre_radius:
+                    centre_values[centre_count] = h
+                    centre_count += 1
+                if pad_inner <= abs(xj) <= pad_outer and abs(yi) <= pad_half_y and h > pad_top:
+                    pad_top = h
+            if 0 < i < rows - 1:
+                gy = (window[i - 1, j] - window[i + 1, j]) / (2.0 * spacing)
+                if gy == gy:
+                    w = math.exp(-0.5 * (yi / sigma) ** 2)
+                    weighted += w * gy
+                    weights += w
+            if 0 < j < cols - 1 and abs(yi) <= strip_half and abs(xj) <= span + 1e-12:
+                gx = (window[i, j + 1] - window[i, j - 1]) / (2.0 * spacing)
+                if gx == gx:
+                    column_sum += gx
+                    column_count += 1
+        if column_count > 0:
+            strip_sum += column_sum
+            strip_count += column_count
+            mean = column_sum / column_count
+            if xj < 0 and mean > left_max:
+                left_max = mean
+            if xj > 0 and mean < right_min:
+                right_min = mean
+    surface = np.median(centre_values[:centre_count]) if centre_count > 0 else np.nan
+    slope_y = weighted / weights if weights > 0 else np.nan
+    return (known / (rows * cols), surface, pad_top, slope_y,
+            left_max if left_max > -np.inf else np.nan, right_min if right_min < np.inf else np.nan,
+            strip_sum / strip_count if strip_count > 0 else np.nan)
 
 
-def _side_limit(alpha: np.ndarray) -> float:
-    """The binding alpha_min of one side (-inf when nothing constrains it)."""
-    finite = alpha[np.isfinite(alpha)]
-    return float(finite.max()) if finite.size else -math.inf
+if numba is not None:
+    _window_statistics = numba.njit(**_JIT)(_window_statistics_py)
+else:  # pragma: no cover
+    _window_statistics = _window_statistics_py
 
 
 @dataclass
@@ -303,11 +417,13 @@ class LateralController:
         g = self.gripper
         reach = math.hypot(g.considered_height, max(g.palm_half_length, g.palm_half_depth) + self.config.collision_margin)
         span = 2.0 * (0.5 * g.primitive_widths[-1] + g.finger_thickness)
+        # The other angle's tilt shifts the footprint along the rotation axis by up to this much.
+        lean = g.considered_height * math.tan(self.config.max_lateral_angle)
         return {
             "gradient": odd(max(self.config.gradient_window, span + 2.0 / pixels_per_metre)),
             "reach": odd(2.0 * reach),
-            "along": odd(2.0 * (g.palm_half_length + self.config.collision_margin)),
-            "across": odd(2.0 * (g.palm_half_depth + self.config.collision_margin)),
+            "along": odd(2.0 * (g.palm_half_length + self.config.collision_margin + lean)),
+            "across": odd(2.0 * (g.palm_half_depth + self.config.collision_margin + lean)),
         }
 
     def adapt(
@@ -334,70 +450,51 @@ class LateralController:
         sizes = self._sizes(p)
 
         window = crop_window(image.height, image.spec, x, y, a, sizes["gradient"]).astype(np.float64)
-        known_fraction = float(np.isfinite(window).mean())
-        half = (sizes["gradient"] - 1) // 2
-        offsets = (np.arange(sizes["gradient"]) - half) * spacing  # grasp-frame x of columns, -y of rows
-        xs = offsets[None, :]
-        ys = -offsets[:, None]
-
-        centre = window[np.hypot(xs, ys) <= max(cfg.centre_radius, spacing)]
-        centre = centre[np.isfinite(centre)]
+        window[~np.isfinite(window)] = np.nan  # +-inf from a bad sensor is as unknown as NaN
+        pad_inner = 0.5 * width
+        known_fraction, surface, pad_top, slope_y, left_max, right_min, slope_x = _window_statistics(
+            window, spacing, max(cfg.centre_radius, spacing), pad_inner, pad_inner + gripper.finger_thickness,
+            0.5 * gripper.finger_width, cfg.gaussian_width_factor * gripper.finger_width, cfg.c_strip_half_width,
+            pad_inner + gripper.finger_thickness)
         nan = float("nan")
-        empty = dict(b_interval=(nan, nan), c_interval=(nan, nan), gamma_l=nan, gamma_r=nan, gamma_m=nan)
-        if known_fraction < cfg.min_known_fraction or centre.size == 0:
-            return Adaptation(nan, 0.0, 0.0, nan, nan, surface_height=nan, known_fraction=known_fraction,
-                              rejection=Rejection.TOO_LITTLE_DEPTH, **empty)
-        surface = float(np.median(centre))
+        if known_fraction < cfg.min_known_fraction or not math.isfinite(surface):
+            return Adaptation(nan, 0.0, 0.0, nan, nan, (nan, nan), (nan, nan), nan, nan, nan, surface_height=nan,
+                              known_fraction=known_fraction, rejection=Rejection.TOO_LITTLE_DEPTH)
         z = max(surface - cfg.grasp_depth, cfg.floor_clearance)
         # Where the approach stops if a finger lands on something first (step 5 of the primitive):
         # just above the highest known cell under the two finger pads.  Collisions are tested from there.
-        pads = (np.abs(np.abs(xs) - 0.5 * width - 0.5 * gripper.finger_thickness) <= 0.5 * gripper.finger_thickness) \
-            & (np.abs(ys) <= 0.5 * gripper.finger_width)
-        pad_heights = window[pads & np.isfinite(window)]
-        test_height = z
-        if pad_heights.size and pad_heights.max() + cfg.floor_clearance > z:
-            test_height = float(pad_heights.max()) + cfg.floor_clearance
+        test_height = max(z, pad_top + cfg.floor_clearance)
 
         # --- beta: Gaussian-weighted mean slope across the jaws.
-        gx, gy = _central_gradients(window, spacing)
-        sigma = cfg.gaussian_width_factor * gripper.finger_width
-        weight = np.broadcast_to(np.exp(-0.5 * (ys / sigma) ** 2), gy.shape)
-        valid = np.isfinite(gy)
-        beta = math.atan(float((weight * np.where(valid, gy, 0.0)).sum() / max(weight[valid].sum(), 1e-12))) if valid.any() else 0.0
+        beta = math.atan(slope_y) if math.isfinite(slope_y) else 0.0
 
         # --- gamma: jaw-side surfaces and the mean slope along the jaws.
-        span = 0.5 * width + gripper.finger_thickness
-        strip_rows = np.abs(ys[:, 0]) <= cfg.c_strip_half_width
-        in_span = np.abs(xs[0]) <= span + 1e-12
-        strip = gx[strip_rows][:, in_span]
-        with np.errstate(invalid="ignore"):
-            profile = np.nanmean(np.where(np.isfinite(strip), strip, np.nan), axis=0) if strip.size else np.array([])
-        x_span = xs[0][in_span]
-        left, right = profile[(x_span < 0) & np.isfinite(profile)], profile[(x_span > 0) & np.isfinite(profile)]
-        finite_strip = strip[np.isfinite(strip)]
-        gamma_m = -math.atan(float(finite_strip.mean())) if finite_strip.size else 0.0
-        omega_l = math.atan(float(left.max())) if left.size else math.pi / 2
-        omega_r = math.atan(float(right.min())) if right.size else -math.pi / 2
+        gamma_m = -math.atan(slope_x) if math.isfinite(slope_x) else 0.0
+        omega_l = math.atan(left_max) if math.isfinite(left_max) else math.pi / 2
+        omega_r = math.atan(right_min) if math.isfinite(right_min) else -math.pi / 2
         gamma_l, gamma_r = -omega_l, -omega_r
         v_l, v_r = (min(max((cfg.step_slope - abs(w)) / (cfg.step_slope - cfg.visible_slope), 0.0), 1.0) for w in (omega_l, omega_r))
         visible = max(v_l, v_r)
         gamma_side = (v_l * gamma_l + v_r * gamma_r) / (v_l + v_r) if visible > 0 else 0.0
         gamma = (gamma_m + cfg.certainty * visible * gamma_side) / (1.0 + cfg.certainty * visible)
 
-        # --- collision-free intervals from the maximum profiles.
-        section_b = gripper.section_b()
-        section_c = gripper.section_c(primitive)
-        along = (np.arange(sizes["along"]) - (sizes["along"] - 1) // 2) * spacing  # patch cells on the rotation axis
-        across = (np.arange(sizes["across"]) - (sizes["across"] - 1) // 2) * spacing
-        pad_cells = np.abs(np.abs(along) - 0.5 * width - 0.5 * gripper.finger_thickness) <= 0.5 * gripper.finger_thickness + 0.5 * spacing
-        b_lo, b_hi = self._interval(image, x, y, a, test_height, section_b, pad_cells,
-                                    sizes["reach"], sizes["along"], across_jaws=True)
-        c_lo, c_hi = self._interval(image, x, y, a, test_height, section_c,
-                                    np.abs(across) <= 0.5 * gripper.finger_width + 0.5 * spacing,
-                                    sizes["across"], sizes["reach"], across_jaws=False)
+        # --- collision-free intervals from the maximum profiles.  The paper treats b and c
+        # separately; a wall along one axis then blocks the other angle's section too.  So c is
+        # bounded first (gripper upright across the jaws), then b with the gripper tilted by that
+        # c, then c again with the gripper tilted by that b.
         limit = cfg.max_lateral_angle
-        b_interval = (max(b_lo, -limit), min(b_hi, limit))
-        c_interval = (max(c_lo, -limit), min(c_hi, limit))
+        patch_b = self._section_patch(image, x, y, a, sizes["along"], sizes["reach"], across_jaws=True)
+        patch_c = self._section_patch(image, x, y, a, sizes["across"], sizes["reach"], across_jaws=False)
+        c_interval = self._clipped(self._interval(patch_c, spacing, test_height, primitive, 0.0, across_jaws=False), limit)
+        c_first = float(np.clip(gamma, *c_interval)) if c_interval[0] <= c_interval[1] else 0.0
+        b_lo, b_hi = self._interval(patch_b, spacing, test_height, primitive, c_first, across_jaws=True)
+        b_interval = self._clipped((b_lo, b_hi), limit)
+        b_chosen = float(np.clip(beta, *b_interval)) if b_interval[0] <= b_interval[1] else 0.0
+        c_lo, c_hi = self._interval(patch_c, spacing, test_height, primitive, b_chosen, across_jaws=False)
+        c_interval = self._clipped((c_lo, c_hi), limit)
+        if mode is ControllerMode.PLANAR:  # the planar gripper's own intervals, upright
+            b_lo, b_hi = self._interval(patch_b, spacing, test_height, primitive, 0.0, across_jaws=True)
+            c_lo, c_hi = self._interval(patch_c, spacing, test_height, primitive, 0.0, across_jaws=False)
 
         fields = dict(beta=beta, gamma=gamma, b_interval=b_interval, c_interval=c_interval, gamma_l=gamma_l,
                       gamma_r=gamma_r, gamma_m=gamma_m, surface_height=surface, known_fraction=known_fraction,
@@ -422,44 +519,51 @@ class LateralController:
             rejection = Rejection.OUTSIDE_BIN
         return Adaptation(z, b, c, rejection=rejection, collision_free=collision_free, **fields)
 
-    def _side_limits(self, profile: np.ndarray, spacing: float, z: float, inner: float,
-                     near: float, far: float, half: float) -> tuple[float, float]:
-        """alpha_min on the + and - side of one rectangle against one profile (index 0 = most negative)."""
-        centre = (np.arange(profile.size) - (profile.size - 1) // 2) * spacing
-        # Each sample is a cell `spacing` wide.  Cells reaching past the enclosed region count, from
-        # its edge on; the centre cell is split between the two sides.
-        near_edge = np.maximum(np.abs(centre) - 0.5 * spacing, inner)
-        far_edge = np.abs(centre) + 0.5 * spacing
-        considered = (far_edge > inner) & np.isfinite(profile)
-        limits = []
-        for side in (centre >= 0, centre <= 0):
-            chosen = considered & side
-            limits.append(_side_limit(first_contact_angle(near_edge[chosen], far_edge[chosen], profile[chosen] - z,
-                                                          near, far, half)))
-        return limits[0], limits[1]
+    @staticmethod
+    def _clipped(interval: tuple[float, float], limit: float) -> tuple[float, float]:
+        return (max(interval[0], -limit), min(interval[1], limit))
 
-    def _interval(self, image: OrthoImage, x: float, y: float, a: float, z: float, section: SectionModel,
-                  finger_rows: np.ndarray, rows: int, cols: int, across_jaws: bool) -> tuple[float, float]:
-        """[lo, hi] of b (``across_jaws``) or c allowed by the collision model of ``section``.
+    def _section_patch(self, image: OrthoImage, x: float, y: float, a: float, axis_cells: int, section_cells: int,
+                       across_jaws: bool) -> np.ndarray:
+        """Heights (axis_cells, section_cells) [m] around the grasp in section coordinates.
 
-        ``z`` is the TCP height from which the gripper is tested.  The patch spans the palm along
-        the rotation axis and the reach across it; ``finger_rows`` (bool over the patch's
-        rotation-axis cells) selects where the fingers are.
+        Axis 0 runs along the rotation axis (x_grasp for b, y_grasp for c), axis 1 across it in the
+        section plane, growing towards the side that a positive coordinate names (+y for b, +x for c).
         """
-        patch = crop_window(image.height, image.spec, x, y, a, (rows, cols))
-        if across_jaws:  # rotation axis = window columns (x); profile along y, reversed to grow with +y
-            patch = patch[::-1].T
-        spacing = 1.0 / image.spec.pixels_per_metre
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", RuntimeWarning)  # all-unknown columns: NaN, no constraint
-            palm_profile = np.nanmax(patch, axis=0)
-            finger_profile = np.nanmax(patch[finger_rows], axis=0)
+        if across_jaws:
+            patch = crop_window(image.height, image.spec, x, y, a, (section_cells, axis_cells))[::-1].T
+        else:  # rows run along -y in a window: flip them so that axis 0 grows with +y
+            patch = crop_window(image.height, image.spec, x, y, a, (axis_cells, section_cells))[::-1]
+        return np.where(np.isfinite(patch), patch, np.nan)
+
+    def _interval(self, patch: np.ndarray, spacing: float, z: float, primitive: int, other_tilt: float,
+                  across_jaws: bool) -> tuple[float, float]:
+        """[lo, hi] of b (``across_jaws``) or c allowed by the collision model.
+
+        ``patch`` comes from :meth:`_section_patch` with cells ``spacing`` [m] apart; ``z`` is the
+        TCP height from which the gripper is tested; ``other_tilt`` is the other lateral angle
+        [rad] already chosen: the gripper's footprint on the rotation axis is shifted by (height
+        above the TCP) * tan(tilt) at each cell's height (c > 0 leans the palm towards +x, b > 0
+        towards -y).
+        """
+        g = self.gripper
         margin = self.config.collision_margin
-        fingers = self._side_limits(finger_profile, spacing, z, section.enclosed_half_width,
-                                    0.0, section.finger_length, section.finger_half_width + margin)
-        palm = self._side_limits(palm_profile, spacing, z, 0.0,
-                                 section.finger_length, section.considered_height, section.palm_half_width + margin)
-        alpha_plus, alpha_minus = max(fingers[0], palm[0]), max(fingers[1], palm[1])
+        section = g.section_b() if across_jaws else g.section_c(primitive)
+        # The footprint on the rotation axis: for b (axis x) the palm's length and the two finger
+        # pads at d_m / 2 .. + thickness; for c (axis y) the palm's depth and the jaw faces' width.
+        if across_jaws:
+            palm_axis_half = g.palm_half_length + margin
+            pad_centre = 0.5 * g.width(primitive) + 0.5 * g.finger_thickness
+        else:
+            palm_axis_half = g.palm_half_depth + margin
+            pad_centre = 0.0
+        lean = math.tan(other_tilt) * (1.0 if across_jaws else -1.0)
+        alpha_plus, alpha_minus = _section_limits(
+            np.ascontiguousarray(patch, dtype=np.float64), spacing, z, lean, across_jaws, palm_axis_half, pad_centre,
+            0.5 * g.finger_thickness + 0.5 * spacing, 0.5 * g.finger_width + 0.5 * spacing,
+            section.enclosed_half_width, section.finger_length, section.considered_height,
+            section.finger_half_width + margin, section.palm_half_width + margin,
+        )
         if across_jaws:  # b leans the palm towards -y: +y obstacles bound b from below
             return alpha_plus - math.pi / 2, math.pi / 2 - alpha_minus
         return alpha_minus - math.pi / 2, math.pi / 2 - alpha_plus  # c leans towards +x

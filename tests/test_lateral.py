@@ -1,0 +1,336 @@
+"""The model-based controller C_bc on analytic depth windows, against values computed by hand."""
+
+import math
+
+import numpy as np
+import pytest
+
+from binpick.gripper import Gripper
+from binpick.lateral import ControllerMode, LateralConfig, LateralController, Rejection, first_contact_angle
+from binpick.ortho import OrthoImage, OrthoSpec
+from binpick.workspace import Bin
+
+P = 320.0  # px/m
+SPEC = OrthoSpec((0.5, 0.5), P, (-0.05, 0.5))  # 160 x 160 cells; (0, 0) is a cell corner
+ROWS, COLS = SPEC.shape
+X, Y = SPEC.pixel_to_plane(*np.meshgrid(np.arange(ROWS), np.arange(COLS), indexing="ij"))
+CELL = 1.0 / P
+CFG = LateralConfig()
+GRIPPER = Gripper()
+SHORT = GRIPPER.with_short_fingers()
+
+
+def image(height) -> OrthoImage:
+    return OrthoImage(np.asarray(height, dtype=np.float32), SPEC)
+
+
+def at_cell_centre(v: float) -> float:
+    """The nearest plane coordinate that is a cell centre (so windows sample cells exactly)."""
+    return (math.floor(v * P) + 0.5) / P
+
+
+# ---------------------------------------------------------------- collision model oracle
+
+def _rectangle_polygon(alpha: float, near: float, far: float, half: float) -> np.ndarray:
+    u = np.array([math.cos(alpha), math.sin(alpha)])
+    n = np.array([math.sin(alpha), -math.cos(alpha)])
+    return np.array([near * u - half * n, near * u + half * n, far * u + half * n, far * u - half * n])
+
+
+def _overlap(poly_a: np.ndarray, poly_b: np.ndarray) -> bool:
+    """Separating-axis test for two convex polygons (vertices in order)."""
+    for poly in (poly_a, poly_b):
+        for i in range(len(poly)):
+            edge = poly[(i + 1) % len(poly)] - poly[i]
+            axis = np.array([-edge[1], edge[0]])
+            pa, pb = poly_a @ axis, poly_b @ axis
+            if pa.max() < pb.min() - 1e-12 or pb.max() < pa.min() - 1e-12:
+                return False
+    return True
+
+
+def brute_force_alpha(x0, x1, r_z, near, far, half, coarse=2e-3, fine=2e-5):
+    """Largest alpha (to within ``fine``) at which the rectangle overlaps the cell (-inf if none).
+
+    Scans down from planar + 1.2 rad in coarse steps, then refines the first overlap found.
+    """
+    cell = np.array([[x0, -10.0], [x1, -10.0], [x1, r_z], [x0, r_z]])
+    hits = lambda alpha: _overlap(_rectangle_polygon(alpha, near, far, half), cell)  # noqa: E731
+    for alpha in np.arange(math.pi / 2 + 1.2, math.pi / 2 - 1.2, -coarse):
+        if hits(alpha):
+            for finer in np.arange(alpha + coarse, alpha - fine, -fine):
+                if hits(finer):
+                    return finer
+    return -math.inf
+
+
+@pytest.mark.parametrize("seed", range(40))
+def test_closed_form_contact_matches_brute_force_rotation(seed):
+    rng = np.random.default_rng(seed)
+    near, length, half = rng.choice([0.0, 0.04, 0.1]), rng.uniform(0.03, 0.08), rng.uniform(0.01, 0.04)
+    far = near + length
+    x0 = rng.uniform(half * 0.5, 0.15)
+    x1 = x0 + rng.uniform(0.001, 0.03)
+    r_z = rng.uniform(-0.02, 0.15)
+    expected = brute_force_alpha(x0, x1, r_z, near, far, half)
+    got = float(first_contact_angle([x0], [x1], [r_z], near, far, half)[0])
+    if expected == -math.inf or expected < math.pi / 2 - 1.2 + 1e-3:
+        # No contact within +-1.2 rad of planar: the closed form may still report one further out.
+        assert got < math.pi / 2 - 1.2 + 1e-3
+    else:
+        assert abs(got - expected) < 5e-4, (x0, x1, r_z, near, far, half)
+
+
+def test_contact_cases_by_hand():
+    # Side edge: a point at (0.05, 0.077) against the palm [0.04, 0.10] x 0.028.
+    alpha = first_contact_angle([0.05], [0.05], [0.077], 0.04, 0.10, 0.028)[0]
+    assert math.isclose(alpha, math.atan2(0.077, 0.05) + math.asin(0.028 / math.hypot(0.05, 0.077)), rel_tol=1e-12)
+    # Corner against the face: a wall top out of reach of the finger corner (0.04, 0.013).
+    alpha = first_contact_angle([0.02], [0.023], [0.077], 0.0, 0.04, 0.013)[0]
+    expected = math.atan2(0.013, 0.04) + math.acos(0.02 / math.hypot(0.04, 0.013))
+    assert math.isclose(alpha, expected, rel_tol=1e-12)
+    # Fingertip corner on the floor below the TCP: asin(clearance / half) of tilt.
+    alpha = first_contact_angle([0.01], [0.02], [-0.003], 0.0, 0.1, 0.013)[0]
+    assert math.isclose(math.pi / 2 - alpha, math.asin(0.003 / 0.013), rel_tol=1e-12)
+    # Out of reach.
+    assert first_contact_angle([0.5], [0.51], [0.05], 0.04, 0.10, 0.028)[0] == -math.inf
+
+
+# ---------------------------------------------------------------- the controller
+
+def test_flat_floor():
+    result = LateralController(GRIPPER, CFG).adapt(image(np.zeros_like(X)), 0.0, 0.0, 0.3, 1)
+    assert result.accepted
+    assert result.z == CFG.floor_clearance  # surface 0 - grasp depth, raised to the clearance
+    assert result.b == 0.0 and result.c == 0.0 and result.beta == 0.0 and result.gamma == 0.0
+    # The only thing to hit is the floor, under the fingertips' outer corners.
+    b_limit = math.asin(CFG.floor_clearance / (GRIPPER.finger_width / 2 + CFG.collision_margin))
+    c_limit = math.asin(CFG.floor_clearance / (GRIPPER.width(1) / 2 + GRIPPER.finger_thickness + CFG.collision_margin))
+    np.testing.assert_allclose(result.b_interval, (-b_limit, b_limit), atol=1e-9)
+    np.testing.assert_allclose(result.c_interval, (-c_limit, c_limit), atol=1e-9)
+
+
+@pytest.mark.parametrize("theta", [-0.45, -0.2, 0.1, 0.3])
+@pytest.mark.parametrize("a", [0.0, 0.7, -2.0])
+def test_plane_tilted_about_the_jaw_axis_gives_beta_theta(theta, a):
+    # A plane whose normal is Rz(a) Rx(theta) e_z: height grows along y_grasp with tan(theta).
+    y_grasp = -math.sin(a) * X + math.cos(a) * Y
+    result = LateralController(GRIPPER, CFG).adapt(image(0.1 + math.tan(theta) * y_grasp), 0.0, 0.0, a, 1)
+    assert math.isclose(result.beta, theta, abs_tol=1e-5)
+    assert abs(result.gamma) < 1e-5
+
+
+@pytest.mark.parametrize("theta", [-0.45, -0.2, 0.1, 0.3])
+@pytest.mark.parametrize("a", [0.0, 0.7, -2.0])
+def test_plane_tilted_about_the_other_axis_gives_gamma_theta(theta, a):
+    # Normal Rz(a) Ry(theta) e_z = (sin theta, 0, cos theta): height falls along x_grasp.
+    x_grasp = math.cos(a) * X + math.sin(a) * Y
+    result = LateralController(GRIPPER, CFG).adapt(image(0.1 - math.tan(theta) * x_grasp), 0.0, 0.0, a, 1)
+    assert math.isclose(result.gamma, theta, abs_tol=1e-5)
+    assert math.isclose(result.gamma_m, theta, abs_tol=1e-5)
+    assert math.isclose(result.gamma_l, theta, abs_tol=1e-5) and math.isclose(result.gamma_r, theta, abs_tol=1e-5)
+    assert abs(result.beta) < 1e-5
+
+
+def test_tilted_plane_angles_are_applied_when_collision_free():
+    theta = 0.2
+    result = LateralController(GRIPPER, CFG).adapt(image(0.1 - math.tan(theta) * X), 0.0, 0.0, 0.0, 1)
+    assert result.accepted
+    assert result.c_interval[0] <= theta <= result.c_interval[1]
+    assert math.isclose(result.c, theta, abs_tol=1e-5)
+
+
+def test_box_between_the_jaws_keeps_c_near_zero():
+    height = np.zeros_like(X)
+    box = (np.abs(X) <= 0.015) & (np.abs(Y) <= 0.03)
+    height[box] = 0.04
+    result = LateralController(GRIPPER, CFG).adapt(image(height), 0.0, 0.0, 0.0, 2)  # 5.5 cm opening
+    assert result.accepted
+    assert abs(result.c) < 1e-6 and abs(result.b) < 1e-6
+    assert math.isclose(result.surface_height, 0.04, abs_tol=1e-6)
+    assert math.isclose(result.z, 0.04 - CFG.grasp_depth, abs_tol=1e-6)
+    # Both jaw sides are depth steps: nothing visible, so gamma is the mean gradient (0 here).
+    assert result.gamma_l < -CFG.step_slope and result.gamma_r > CFG.step_slope
+
+
+def _wall(distance: float, height: float = 0.08, side: float = 1.0, axis: str = "y") -> np.ndarray:
+    """Floor with a plateau of ``height`` beyond ``distance`` from the grasp point on one side."""
+    coordinate = Y if axis == "y" else X
+    return np.where(side * coordinate >= distance, height, 0.0)
+
+
+def test_wall_beside_short_fingers_matches_the_closed_form_and_b_turns_away():
+    # Grasp point at a cell centre, wall edge on a cell boundary 2 cm (6.4 cells... use 6.5) away.
+    x0, y0 = at_cell_centre(0.0), at_cell_centre(0.0)
+    edge = y0 + 6.5 * CELL
+    result = LateralController(SHORT, CFG).adapt(image(_wall(edge)), x0, y0, 0.0, 1)
+    z = CFG.floor_clearance
+    r_z = 0.08 - z
+    r_x = edge - y0
+    palm = SHORT.palm_half_depth + CFG.collision_margin
+    # The palm (2.8 cm half depth) reaches over the wall at 2 cm: its lower corner A = (d_l, r),
+    # at rho = |A| and delta = atan(r / d_l) from the axis, must swing clear of the wall's face,
+    # which it meets below the wall's top: alpha = delta + acos(r_x / rho).
+    rho = math.hypot(SHORT.finger_length, palm)
+    assert math.sqrt(rho**2 - r_x**2) < r_z
+    alpha = math.atan2(palm, SHORT.finger_length) + math.acos(r_x / rho)
+    expected_lo = alpha - math.pi / 2
+    assert expected_lo > 0  # a planar grasp would hit the wall ...
+    assert math.isclose(result.b_interval[0], expected_lo, abs_tol=1e-7)  # heights are float32
+    assert result.accepted and result.b >= expected_lo - 1e-12  # ... so b leans the palm away (-y)
+    assert result.b_interval[0] > 0 and result.b > 0
+
+
+def test_same_wall_with_normal_fingers_allows_planar():
+    x0, y0 = at_cell_centre(0.0), at_cell_centre(0.0)
+    result = LateralController(GRIPPER, CFG).adapt(image(_wall(y0 + 6.5 * CELL)), x0, y0, 0.0, 1)
+    assert result.accepted and result.b_interval[0] < 0 < result.b_interval[1]
+    # Here the finger's side edge meets the wall top: alpha = phi + asin(w / L).
+    r_x, r_z = 6.5 * CELL, 0.08 - CFG.floor_clearance
+    finger = GRIPPER.finger_width / 2 + CFG.collision_margin
+    expected = math.atan2(r_z, r_x) + math.asin(finger / math.hypot(r_x, r_z)) - math.pi / 2
+    assert math.isclose(result.b_interval[0], expected, abs_tol=1e-7)  # heights are float32
+
+
+def test_wall_along_the_jaw_axis_bounds_c_and_c_turns_away():
+    x0, y0 = at_cell_centre(0.0), at_cell_centre(0.0)
+    edge = x0 + 13.5 * CELL  # 4.2 cm: beyond the fingers of primitive 1 (2 + 1 + 0.3 cm)
+    # A 3 cm cube between the jaws lifts the TCP to 1.5 cm, so that the finger on the far side does
+    # not dig into the floor when the gripper leans away from the wall (at the floor it would: a
+    # correct rejection, checked below).
+    cube = (np.abs(X - x0) <= 0.012) & (np.abs(Y - y0) <= 0.012)
+    height = np.maximum(_wall(edge, axis="x"), np.where(cube, 0.03, 0.0))
+    result = LateralController(SHORT, CFG).adapt(image(height), x0, y0, 0.0, 1)
+    assert math.isclose(result.z, 0.03 - CFG.grasp_depth, abs_tol=1e-6)
+    r_x, r_z = 13.5 * CELL, 0.08 - result.z
+    palm = SHORT.palm_half_length + CFG.collision_margin
+    # As across the jaws: the palm's lower corner must clear the wall's face.
+    rho = math.hypot(SHORT.finger_length, palm)
+    alpha = math.atan2(palm, SHORT.finger_length) + math.acos(r_x / rho)
+    assert math.isclose(result.c_interval[1], math.pi / 2 - alpha, abs_tol=1e-7)  # heights are float32
+    assert result.c_interval[1] < 0  # planar collides: c must lean the palm towards -x, away
+    assert result.accepted and result.c <= result.c_interval[1] + 1e-12 and result.c < 0
+    assert result.b_interval[0] < 0 < result.b_interval[1]  # with c leaning away, b is free
+    # Without the cube the TCP is at the floor: leaning 0.4 rad away would push the far fingertip
+    # 0.033 * sin(0.4) = 1.3 cm into the floor, so no orientation is collision free.
+    at_floor = LateralController(SHORT, CFG).adapt(image(_wall(edge, axis="x")), x0, y0, 0.0, 1)
+    assert at_floor.rejection is not None and not at_floor.collision_free
+
+
+def test_slot_too_narrow_for_any_tilt_is_rejected_with_a_reason():
+    x0, y0 = at_cell_centre(0.0), at_cell_centre(0.0)
+    height = np.maximum(_wall(y0 + 3.5 * CELL), _wall(-(y0 - 3.5 * CELL), side=-1.0))
+    result = LateralController(SHORT, CFG).adapt(image(height), x0, y0, 0.0, 1)
+    assert result.rejection is Rejection.NO_COLLISION_FREE_B
+    planar = LateralController(SHORT, CFG).adapt(image(height), x0, y0, 0.0, 1, mode="planar")
+    assert planar.accepted and not planar.collision_free and planar.b == 0 and planar.c == 0
+    strict = LateralController(SHORT, LateralConfig(reject_planar_collisions=True)).adapt(
+        image(height), x0, y0, 0.0, 1, mode=ControllerMode.PLANAR)
+    assert strict.rejection is Rejection.NO_COLLISION_FREE_B
+
+
+def test_undercut_on_one_side_leans_towards_the_visible_side():
+    # Left of the grasp a ramp rising with slope 0.3 rad up to the centre; at x > 0 a sheer drop
+    # (an undercut or vertical face: the camera cannot see its normal).
+    slope = math.tan(0.3)
+    height = np.where(X <= 0, 0.06 + slope * X, 0.0)
+    height = np.maximum(height, 0.0)
+    x0 = y0 = 0.0
+    result = LateralController(GRIPPER, CFG).adapt(image(height), x0, y0, 0.0, 3)
+    assert math.isclose(result.gamma_l, -0.3, abs_tol=2e-3)  # faces the visible ramp
+    assert result.gamma_r > CFG.step_slope  # the step: not visible
+    rho = CFG.certainty
+    expected = (result.gamma_m + rho * result.gamma_l) / (1 + rho)  # the paper's second case
+    assert math.isclose(result.gamma, expected, abs_tol=1e-12)
+    assert result.gamma < result.gamma_m  # leaning towards the ramp's normal
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_mirroring_negates_the_matching_angle(seed):
+    rng = np.random.default_rng(seed)
+    bumps = sum(rng.uniform(0.01, 0.04) * np.exp(-((X - cx) ** 2 + (Y - cy) ** 2) / (2 * s**2))
+                for cx, cy, s in rng.uniform([-0.06, -0.06, 0.008], [0.06, 0.06, 0.03], (6, 3)))
+    controller = LateralController(GRIPPER, CFG)
+    base = controller.adapt(image(bumps), 0.0, 0.0, 0.0, 1)
+    flip_y = controller.adapt(image(bumps[::-1, :]), 0.0, 0.0, 0.0, 1)  # rows: y -> -y
+    flip_x = controller.adapt(image(bumps[:, ::-1]), 0.0, 0.0, 0.0, 1)  # cols: x -> -x
+    assert math.isclose(flip_y.beta, -base.beta, abs_tol=1e-9) and math.isclose(flip_y.gamma, base.gamma, abs_tol=1e-7)  # heights are float32
+    assert math.isclose(flip_x.gamma, -base.gamma, abs_tol=1e-9) and math.isclose(flip_x.beta, base.beta, abs_tol=1e-7)  # heights are float32
+    np.testing.assert_allclose(flip_y.b_interval, (-base.b_interval[1], -base.b_interval[0]), atol=1e-9)
+    np.testing.assert_allclose(flip_x.c_interval, (-base.c_interval[1], -base.c_interval[0]), atol=1e-9)
+
+
+def test_small_input_changes_give_small_angle_changes():
+    rng = np.random.default_rng(7)
+    base = 0.02 * np.sin(25 * X) * np.cos(18 * Y) + 0.03
+    controller = LateralController(GRIPPER, CFG)
+    reference = controller.adapt(image(base), 0.003, -0.002, 0.4, 1)
+    for _ in range(5):
+        noisy = base + rng.normal(0, 1e-5, base.shape)
+        result = controller.adapt(image(noisy), 0.003, -0.002, 0.4, 1)
+        assert abs(result.beta - reference.beta) < 2e-3 and abs(result.gamma - reference.gamma) < 2e-3
+
+
+def test_gamma_is_continuous_as_a_face_turns_into_a_step():
+    # A box edge whose face slope grows from gentle to vertical: gamma must not jump.
+    controller = LateralController(GRIPPER, CFG)
+    gammas = []
+    for run in np.linspace(0.03, 0.0005, 120):  # horizontal run of the right face [m]
+        height = np.clip(0.04 * (0.02 + run - X) / run, 0.0, 0.04) * (X >= 0) + 0.04 * (X < 0)
+        gammas.append(controller.adapt(image(height), 0.0, 0.0, 0.0, 3).gamma)
+    assert np.max(np.abs(np.diff(gammas))) < 0.05
+
+
+def test_holes_do_not_change_a_plane_and_no_nan_escapes():
+    rng = np.random.default_rng(3)
+    height = 0.1 + math.tan(0.25) * Y
+    height[rng.random(height.shape) < 0.2] = np.nan
+    result = LateralController(GRIPPER, CFG).adapt(image(height), 0.0, 0.0, 0.0, 1)
+    assert math.isclose(result.beta, 0.25, abs_tol=1e-4)
+    assert np.isfinite([result.z, result.b, result.c, *result.b_interval, *result.c_interval]).all()
+
+
+@pytest.mark.parametrize("fill", [np.nan, np.inf, -np.inf])
+def test_all_missing_window_is_rejected_cleanly(fill):
+    result = LateralController(GRIPPER, CFG).adapt(image(np.full(X.shape, fill)), 0.0, 0.0, 0.0, 1)
+    assert result.rejection is Rejection.TOO_LITTLE_DEPTH
+    assert np.isfinite([result.b, result.c]).all()
+
+
+def test_extreme_values_give_rejection_or_finite_output():
+    controller = LateralController(GRIPPER, CFG)
+    high = controller.adapt(image(np.full(X.shape, 1e4)), 0.0, 0.0, 0.0, 1)
+    assert high.rejection is Rejection.OUT_OF_REACH
+    spiky = np.zeros_like(X)
+    spiky[::7, ::5] = 1e3
+    spiky[3::11, ::3] = -1e3
+    result = controller.adapt(image(spiky), 0.0, 0.0, 0.0, 1)
+    assert result.rejection is not None or np.isfinite([result.z, result.b, result.c]).all()
+    assert np.isfinite([result.b, result.c]).all()
+
+
+def test_grasp_near_the_bin_edge_is_rejected_as_outside_bin():
+    bin = Bin((0.28, 0.18), 0.08)
+    controller = LateralController(GRIPPER, CFG)
+    assert controller.adapt(image(np.zeros_like(X)), 0.0, 0.0, 0.0, 1, bin=bin).accepted
+    # The jaw axis along x: at x = 0.13 the outer fingertip (0.02 + 0.01 m out) leaves the bin.
+    assert controller.adapt(image(np.zeros_like(X)), 0.13, 0.0, 0.0, 1, bin=bin).rejection is Rejection.OUTSIDE_BIN
+    # Turned by 90 degrees the fingers fit.
+    assert controller.adapt(image(np.zeros_like(X)), 0.13, 0.0, math.pi / 2, 1, bin=bin).accepted
+
+
+def test_angles_are_clipped_to_the_maximum_lateral_angle():
+    result = LateralController(GRIPPER, LateralConfig(max_lateral_angle=0.1)).adapt(
+        image(0.1 - math.tan(0.3) * X), 0.0, 0.0, 0.0, 1)
+    assert math.isclose(result.gamma, 0.3, abs_tol=1e-5)
+    assert result.c <= 0.1 + 1e-12
+
+
+def test_gripper_validation_and_variants():
+    assert SHORT.finger_length == 0.04 < Bin().wall_height < GRIPPER.finger_length
+    with pytest.raises(ValueError, match="primitive widths"):
+        Gripper(primitive_widths=(0.02, 0.1))
+    with pytest.raises(ValueError, match="implausible"):
+        Gripper(finger_length=100.0)
+    with pytest.raises(ValueError, match="does not exist"):
+        GRIPPER.width(7)
