@@ -66,38 +66,45 @@ Collision-free interval [alpha_min, alpha_max] (paper Fig. 3a)
 In each section (across the jaws for b, along them for c) the gripper is the union of two
 rectangles in (along, across) coordinates from the TCP (:class:`binpick.gripper.SectionModel`):
 the fingers [0, d_l] x [e, w] and the palm [d_l, d_u] x [-r, r] (paper: a rectangle of sides
-d_u - d_l and 2r; e is the half width of what the jaws enclose).  Each part meets its own maximum
-profile along the rotation axis, over its own extent along that axis (paper: s_b = max_x s,
-s_c = max_y s): for b, the finger pads' x range and the palm's; for c, the finger width and the
-palm depth.  Each profile cell i is a column of material whose near edge lies at r_x from the
-grasp axis and whose top is r_z = h_i - z_t above the TCP.  Tilting the gripper towards a column
-(alpha = angle between the gripper axis and the horizontal on the column's side; pi/2 = planar)
-first touches it, for a rectangle [n, f] x [., h] with corners at |A| = sqrt(n^2 + h^2) and
-|B| = sqrt(f^2 + h^2), and (L, phi) the polar coordinates of the column top, at
+d_u - d_l and 2r; e is the half width of what the jaws enclose, which is ignored: it is what they
+grasp).  Each part meets its own maximum profile along the rotation axis, over its own footprint
+on that axis (paper: s_b = max_x s, s_c = max_y s): for b, the finger pads' x range and the palm's
+length; for c, the jaw faces' width and the palm's depth.  Profile cell i is a column of material
+[x_near, x_far] x (-inf, r_z] in the section, with r_z = h_i - z_t its top above the TCP.  Tilting
+the gripper towards it (alpha = the angle between the gripper axis and the horizontal on the
+column's side; pi/2 = planar), a rectangle [n, f] x [-h, h] first touches it at a vertex-edge
+event (:func:`first_contact_angle`), with (L, phi) the polar coordinates of a top corner of the
+cell, and rho, delta those of a rectangle corner from the TCP and the gripper axis:
 
-    alpha_min = phi + acos(n / L)              n <= L <= |A|   (the bottom edge meets the top)
-              = phi + asin(h / L)              |A| < L <= |B|  (the side edge meets the top)
-              = atan(h / f) + acos(r_x / |B|)  L > |B|, r_z > 0, r_x < |B|  (corner B meets the face)
-              = no constraint                  otherwise (L < n passes under, or out of reach).
+    phi + acos(n / L)        the cell's top corner meets the bottom edge      n <= L <= |(n, h)|
+    phi + asin(h / L)        the cell's top corner meets the side edge        |(n, h)| < L <= |(f, h)|
+    delta + asin(r_z / rho)  a rectangle corner lands on the cell's top       (at x in [x_near, x_far])
+    delta + acos(x_near/rho) a rectangle corner meets the cell's face         (below its top)
 
-These are the paper's cases: its third is our side edge (asin(r / L)), its second our corner
-(atan(r / d_u) + atan(sqrt(d_u^2 + r^2 - r_x^2) / r_x)), its first (d_u < r_x) our "out of
-reach" with the exact reach |B|.  Its fourth, phi + atan(r / d_l), treats the triangle between the
-TCP and the palm corner as solid; we model the fingers as what they are instead (else an object
-longer than the jaw face would block every grasp, and a tilted finger's outer corner could dig into
-the floor unnoticed).  The closed form is checked against a brute-force rotation in the tests.
-alpha_min of a side is the largest value over its columns and both parts; the other side,
-mirrored, gives alpha_max = pi - (its alpha_min).  In terms of the lateral angles:
+and alpha_min of the cell is the largest of those that occur (none: out of reach).  The paper's
+closed form is the special case of one rectangle and a point: its third case is our side edge
+(atan applied as asin(r / L)), its second our far corner against the face (atan(r / d_u) +
+atan(sqrt(d_u^2 + r^2 - r_x^2) / r_x)), its first (d_u < r_x) "out of reach".  Its fourth,
+phi + atan(r / d_l), treats the triangle between the TCP and the palm's corner as solid; we model
+the fingers as what they are (else an object longer than the jaw face would block every grasp,
+and a tilted finger's outer corner could dig into the floor unnoticed).  The tests check the
+closed form against a brute-force rotation with a separating-axis overlap test, and walls beside
+the grasp against hand-computed values.  alpha_min of a side is the largest over its cells and both
+parts; the mirrored other side gives alpha_max = pi - (its alpha_min).  In lateral angles:
 
     b in [alpha_min(+y) - pi/2,  pi/2 - alpha_min(-y)]
     c in [alpha_min(-x) - pi/2,  pi/2 - alpha_min(+x)]
 
-Finally b = clip(beta), c = clip(gamma) into those intervals and into +-``max_lateral_angle``
-(paper: about 0.5 rad).  The TCP height z_t for this test is where the approach stops: the
-commanded z, or ``floor_clearance`` above the highest cell under the finger pads when a finger lands
-on something first (step 5 of the primitive).  Unknown cells (NaN) impose no constraint; the
-planner paints the bin's outside as wall so the walls always do.  The two angles are treated
-separately, as in the paper.
+b = clip(beta) and c = clip(gamma) into these intervals and into +-``max_lateral_angle`` (paper:
+about 0.5 rad).  The paper treats the two angles separately; then a wall along one axis also lies
+in the other angle's footprint and blocks it, although leaning away by the first angle clears it.
+So c is bounded first with the gripper upright, b next with the footprint shifted by that c (at a
+cell of height r_z above the TCP the palm's centre line is displaced by r_z tan(c) along x), and c
+last with the footprint shifted by the chosen b (by -r_z tan(b) along y).  The TCP height z_t for
+the test is where the approach stops: the commanded z, or ``floor_clearance`` above the highest
+cell under the finger pads when a finger lands on something first (step 5 of the primitive).
+Unknown cells (NaN) impose no constraint; the planner paints the bin's outside as wall so the
+walls always do.
 
 Checks (rejection reasons, :class:`Rejection`)
 ---------------------------------------------
