@@ -178,8 +178,10 @@ class LateralConfig:
     """Half width (along y) of the jaw strip whose rows are averaged for angle c [m]."""
     centre_radius: float = 0.004
     """Radius of the disc whose median height is the grasp point's surface [m]."""
-    grasp_depth: float = 0.015
-    """How far below that surface the fingertips go: z = surface - grasp_depth [m]."""
+    grasp_depth: float = 0.02
+    """How far below that surface the fingertips go: z = surface - grasp_depth [m].  Deep enough
+    that the jaws span the equator of small rounded objects (in simulation, TCPs at the centre
+    height of single objects gave 42 of 80 oracle grasps, 6-12 mm lower 54 of 80)."""
     floor_clearance: float = 0.003
     """Lowest TCP height above the image plane (the bin floor) [m]."""
     max_tcp_height: float = 0.30

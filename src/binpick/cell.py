@@ -1,0 +1,120 @@
+"""The cell interface: what a bin-picking cell offers, simulated or real.
+
+The learning loop and the benchmarks talk to a :class:`Cell` only, so they run unchanged against
+the MuJoCo world (:class:`binpick.sim.world.SimCell`) or against a real robot and camera that
+implement these three methods.  Everything here is NumPy-level: no simulator, no torch.
+
+A real cell implements:
+
+- ``observe()``: take an RGBD frame of the pick bin.  Return an :class:`~binpick.frame.RGBDFrame`
+  with the camera's intrinsics and ``T_world_cam`` (hand-eye calibration x robot pose for an
+  eye-in-hand camera).
+- ``execute(command)``: run the grasp primitive of the paper (steps 4-6): move to the pre-grasp
+  pose on the approach axis, pre-shape the gripper to ``command.width``, approach along the
+  grasp's -z until the target pose or a contact force, retract ``retract`` metres, close, lift,
+  move above the filing bin, judge success from the gripper (still holding) and release.  Return a
+  :class:`GraspOutcome`.
+- ``reset(seed)``: refill or swap the bins and start a new episode; return the number of objects
+  in the pick bin (None if unknown).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+
+from .frame import RGBDFrame
+from .geometry import Pose, as_transform
+
+__all__ = ["GraspCommand", "GraspOutcome", "Cell", "COLLISION_KINDS"]
+
+COLLISION_KINDS = ("wall", "floor", "object", "table")
+"""What the gripper can touch on its way in, as reported in ``GraspOutcome.collisions``."""
+
+
+@dataclass(frozen=True, eq=False)
+class GraspCommand:
+    """One grasp to execute.
+
+    Attributes
+    ----------
+    T_world_grasp
+        (4, 4) float64 pose of the grasp frame (TCP between the fingertips, jaws along x, palm
+        towards +z; see :mod:`binpick.geometry`) in the world.
+    width
+        Pre-shaped opening d_m between the jaws [m].
+    primitive
+        Index of the primitive (for the record).
+    """
+
+    T_world_grasp: np.ndarray
+    width: float
+    primitive: int = 0
+
+    def __post_init__(self) -> None:
+        transform = as_transform(self.T_world_grasp, "T_world_grasp").copy()
+        transform.setflags(write=False)
+        object.__setattr__(self, "T_world_grasp", transform)
+        if not self.width > 0:
+            raise ValueError(f"grasp width must be positive, got {self.width}")
+
+    @classmethod
+    def from_pose(cls, pose: Pose, width: float, primitive: int = 0) -> "GraspCommand":
+        """From a grasp pose (x, y, z, a, b, c) expressed in the world frame."""
+        return cls(pose.to_matrix(), width, primitive)
+
+    @property
+    def approach(self) -> np.ndarray:
+        """(3,) unit approach direction in the world: -z of the grasp frame."""
+        return -self.T_world_grasp[:3, 2]
+
+
+@dataclass(frozen=True)
+class GraspOutcome:
+    """What happened when a grasp was executed.
+
+    Attributes
+    ----------
+    reward
+        1 if an object was held stably above the filing bin, else 0 (paper eq. 1).
+    final_width
+        Opening between the jaws after closing and lifting [m] (the auxiliary task's target).
+    object_id
+        Identifier of the object taken, or None.
+    collisions
+        Kinds of things (:data:`COLLISION_KINDS`) that the palm or the fingers' outer faces touched
+        on the way in, before closing.
+    stop_height
+        How far short of the commanded TCP the approach stopped on a contact force [m] (0 if it
+        reached the target).
+    unstable
+        The physics went unstable (NaN state, objects flung out, unresolved interpenetration);
+        the attempt does not count as a grasp result and the scene was reset.
+    duration
+        Wall time of the attempt [s].
+    """
+
+    reward: int
+    final_width: float
+    object_id: str | None = None
+    collisions: tuple[str, ...] = ()
+    stop_height: float = 0.0
+    unstable: bool = False
+    duration: float = 0.0
+    details: dict = field(default_factory=dict)
+
+
+@runtime_checkable
+class Cell(Protocol):
+    """A bin-picking cell (see the module docstring)."""
+
+    def observe(self) -> RGBDFrame:
+        ...
+
+    def execute(self, command: GraspCommand) -> GraspOutcome:
+        ...
+
+    def reset(self, seed: int | None = None) -> int | None:
+        ...
