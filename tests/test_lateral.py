@@ -195,18 +195,20 @@ def test_same_wall_with_normal_fingers_allows_planar():
 def test_wall_along_the_jaw_axis_bounds_c_and_c_turns_away():
     x0, y0 = at_cell_centre(0.0), at_cell_centre(0.0)
     edge = x0 + 13.5 * CELL  # 4.2 cm: beyond the fingers of primitive 1 (2 + 1 + 0.3 cm)
-    # A 3 cm cube between the jaws lifts the TCP to 1.5 cm, so that the finger on the far side does
-    # not dig into the floor when the gripper leans away from the wall (at the floor it would: a
-    # correct rejection, checked below).
+    # A 4.5 cm tall block between the jaws lifts the TCP to 2.5 cm, so that the finger on the far
+    # side does not dig into the floor when the gripper leans away from the wall (at the floor it
+    # would: a correct rejection, checked below).
     cube = (np.abs(X - x0) <= 0.012) & (np.abs(Y - y0) <= 0.012)
-    height = np.maximum(_wall(edge, axis="x"), np.where(cube, 0.03, 0.0))
+    height = np.maximum(_wall(edge, axis="x"), np.where(cube, 0.045, 0.0))
     result = LateralController(SHORT, CFG).adapt(image(height), x0, y0, 0.0, 1)
-    assert math.isclose(result.z, 0.03 - CFG.grasp_depth, abs_tol=1e-6)
+    assert math.isclose(result.z, 0.045 - CFG.grasp_depth, abs_tol=1e-6)
     r_x, r_z = 13.5 * CELL, 0.08 - result.z
+    # From 2.5 cm up the wall's top corner is nearer to the TCP than the palm's lower corner
+    # (L < |(d_l, r)|): the palm's bottom edge meets it, alpha = phi + acos(d_l / L).
     palm = SHORT.palm_half_length + CFG.collision_margin
-    # As across the jaws: the palm's lower corner must clear the wall's face.
-    rho = math.hypot(SHORT.finger_length, palm)
-    alpha = math.atan2(palm, SHORT.finger_length) + math.acos(r_x / rho)
+    length = math.hypot(r_x, r_z)
+    assert SHORT.finger_length < length < math.hypot(SHORT.finger_length, palm)
+    alpha = math.atan2(r_z, r_x) + math.acos(SHORT.finger_length / length)
     assert math.isclose(result.c_interval[1], math.pi / 2 - alpha, abs_tol=1e-7)  # heights are float32
     assert result.c_interval[1] < 0  # planar collides: c must lean the palm towards -x, away
     assert result.accepted and result.c <= result.c_interval[1] + 1e-12 and result.c < 0

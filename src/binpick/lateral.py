@@ -190,6 +190,8 @@ class LateralConfig:
     """Added to the palm and fingertip half widths in the collision model [m]."""
     min_known_fraction: float = 0.3
     """Reject when fewer window cells than this have a measured height."""
+    coupling_inset: float = 0.05
+    """How far inside its collision-free interval c is kept while b is bounded [rad]."""
     reject_planar_collisions: bool = False
     """In planar mode, also reject candidates whose b = c = 0 lies outside the collision-free interval."""
 
@@ -495,7 +497,11 @@ class LateralController:
         patch_b = self._section_patch(image, x, y, a, sizes["along"], sizes["reach"], across_jaws=True)
         patch_c = self._section_patch(image, x, y, a, sizes["across"], sizes["reach"], across_jaws=False)
         c_interval = self._clipped(self._interval(patch_c, spacing, test_height, primitive, 0.0, across_jaws=False), limit)
-        c_first = float(np.clip(gamma, *c_interval)) if c_interval[0] <= c_interval[1] else 0.0
+        # For the b pass, c stays a little inside its interval: at the interval's edge the palm just
+        # touches the obstacle in the c section, and the b section's footprint model (a shift by
+        # r_z tan c) is slightly more conservative, so it would still see the touch.
+        inset = min(cfg.coupling_inset, 0.5 * (c_interval[1] - c_interval[0]))
+        c_first = float(np.clip(gamma, c_interval[0] + inset, c_interval[1] - inset)) if inset >= 0 else 0.0
         b_lo, b_hi = self._interval(patch_b, spacing, test_height, primitive, c_first, across_jaws=True)
         b_interval = self._clipped((b_lo, b_hi), limit)
         b_chosen = float(np.clip(beta, *b_interval)) if b_interval[0] <= b_interval[1] else 0.0
