@@ -141,12 +141,13 @@ class ObjectSet:
     name: str
     families: tuple[str, ...] = ()
     seed_range: tuple[int, int] = (0, _TEST_SEED_OFFSET)
-    meshes: tuple[ObjectSpec, ...] = field(default=(), compare=False)
+    fixed: tuple[ObjectSpec, ...] = field(default=(), compare=False)
+    """Explicit objects (user meshes, or a test's own): drawn from instead of the families."""
 
     def sample(self, rng: np.random.Generator, count: int) -> list[ObjectSpec]:
-        """``count`` objects drawn with replacement of the family, not of the instance."""
-        if self.meshes:
-            return [self.meshes[int(i)] for i in rng.integers(0, len(self.meshes), count)]
+        """``count`` objects: random families and instance seeds, or draws from ``fixed``."""
+        if self.fixed:
+            return [self.fixed[int(i)] for i in rng.integers(0, len(self.fixed), count)]
         families = rng.choice(len(self.families), count)
         seeds = rng.integers(*self.seed_range, count)
         return [procedural_object(self.families[f], int(s)) for f, s in zip(families, seeds)]
@@ -168,7 +169,7 @@ def object_set(name: str | os.PathLike) -> ObjectSet:
         files = sorted(p for p in path.iterdir() if p.suffix.lower() in (".obj", ".stl"))
         if not files:
             raise MeshError(f"{path}: no .obj or .stl files in this folder")
-        return ObjectSet(f"meshes:{path}", meshes=tuple(load_mesh_object(f) for f in files))
+        return ObjectSet(f"meshes:{path}", fixed=tuple(load_mesh_object(f) for f in files))
     raise ValueError(f"unknown object set {name_str!r}: use train, test, flat, pybullet-train, pybullet-test or a folder of meshes")
 
 
@@ -270,7 +271,7 @@ def _pybullet_set(name: str) -> ObjectSet:
         meshes = sorted(directory.glob("*.obj"))
         if meshes:
             objects.append(_pybullet_object(meshes))
-    return ObjectSet(name, meshes=tuple(objects))
+    return ObjectSet(name, fixed=tuple(objects))
 
 
 def _pybullet_object(meshes: list[Path]) -> ObjectSpec:

@@ -238,6 +238,21 @@ class SimCell:
         body = self._object_bodies[index]
         self.model.body_gravcomp[body] = 1.0  # parked: it floats, costs no contacts, never falls back
 
+    def place_object(self, index: int, position_world, quaternion=(1.0, 0.0, 0.0, 0.0), settle: bool = True) -> None:
+        """Put object ``index`` at a pose (position [m], quaternion w, x, y, z) and let the bin settle.
+
+        For scripted scenarios and tests (a box against a wall, say); learning never uses it.
+        """
+        q, d = self._object_qpos[index], self._object_dof[index]
+        self.data.qpos[q : q + 3] = position_world
+        self.data.qpos[q + 3 : q + 7] = np.asarray(quaternion, dtype=float) / np.linalg.norm(quaternion)
+        self.data.qvel[d : d + 6] = 0.0
+        self.model.body_gravcomp[self._object_bodies[index]] = 0.0
+        self.state.in_pick_bin[index] = True
+        mujoco.mj_forward(self.model, self.data)
+        if settle:
+            self._settle(max_steps=int(1.5 / self.config.timestep))
+
     def remaining(self) -> int:
         """Objects still in the pick bin."""
         return int(sum(self.state.in_pick_bin))
@@ -334,6 +349,10 @@ class SimCell:
         problem = self._unstable()
         stopped, kinds, fraction = self._move(pregrasp, goal, quat, cfg.approach_speed, cfg.contact_force_stop)
         stop_height = float(np.linalg.norm(goal - stopped))
+        # How well the hand followed the commanded orientation (what a tilted grasp really did).
+        actual = self.hand_pose()[:3, :3]
+        tilt_error = float(np.arccos(np.clip((np.trace(T[:3, :3].T @ actual) - 1.0) / 2.0, -1.0, 1.0)))
+        approach_pose = self.hand_pose()
         if fraction < 1.0:  # stopped on contact: retract a little along the approach axis
             back = stopped + cfg.retract * up
             self._move(stopped, back, quat, cfg.approach_speed)
@@ -374,7 +393,8 @@ class SimCell:
             stop_height=stop_height,
             unstable=problem is not None,
             duration=time.perf_counter() - started,
-            details={"touched_before_lift": sorted(int(i) for i in between), "problem": problem},
+            details={"touched_before_lift": sorted(int(i) for i in between), "problem": problem,
+                     "orientation_error": tilt_error, "T_world_hand_at_contact": approach_pose.tolist()},
         )
         if problem is not None:
             self.reset(self.state.seed, len(self.state.objects))

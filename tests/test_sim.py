@@ -1,0 +1,217 @@
+"""The MuJoCo world: scene contracts over object sets and finger variants, and grasp physics."""
+
+import math
+
+import numpy as np
+import pytest
+
+pytest.importorskip("mujoco")  # binpick.sim (and conftest.py) set MUJOCO_GL before mujoco is imported
+
+from binpick.cell import Cell, GraspCommand  # noqa: E402
+from binpick.geometry import Pose, rot_z  # noqa: E402
+from binpick.gripper import Gripper  # noqa: E402
+from binpick.lateral import LateralController  # noqa: E402
+from binpick.ortho import OrthoSpec, render_depth  # noqa: E402
+from binpick.sim.objects import MeshError, ObjectSet, ObjectSpec, Part, load_mesh_object, object_set  # noqa: E402
+from binpick.sim.scene import DepthNoise, SimConfig  # noqa: E402
+from binpick.sim.world import SimCell  # noqa: E402
+
+EXACT = SimConfig(noise=DepthNoise(enabled=False))
+SHORT = SimConfig(gripper=Gripper().with_short_fingers(), noise=DepthNoise(enabled=False))
+FLOOR = EXACT.T_world_bin[2, 3]
+
+
+def one_box(half=(0.02, 0.015, 0.02)) -> ObjectSet:
+    return ObjectSet("one-box", fixed=(ObjectSpec("box", "box", (Part("box", half),), density=600.0),))
+
+
+def grasp(x, y, z, a=0.0, b=0.0, c=0.0, width=0.07):
+    return GraspCommand.from_pose(Pose(x, y, z, a, b, c), width)
+
+
+@pytest.fixture(scope="module")
+def mesh_folder(tmp_path_factory):
+    trimesh = pytest.importorskip("trimesh")
+    folder = tmp_path_factory.mktemp("meshes")
+    trimesh.creation.box((0.04, 0.03, 0.04)).export(folder / "block.stl")
+    trimesh.creation.cylinder(radius=0.015, height=0.05).export(folder / "can.obj")
+    return folder
+
+
+@pytest.mark.parametrize("config", [EXACT, SHORT], ids=["normal-fingers", "short-fingers"])
+@pytest.mark.parametrize("objects", ["train", "test", "flat", "meshes"])
+def test_scene_contract(config, objects, mesh_folder):
+    source = mesh_folder if objects == "meshes" else objects
+    cell = SimCell(config, source, count=6, seed=5)
+    assert isinstance(cell, Cell)
+    assert cell.state.settle_steps < int(3.0 / config.timestep)  # settled within the step cap
+    assert cell.state.lost == 0 and cell.remaining() == 6  # every object starts inside the bin
+    for i in range(6):
+        assert cell.bin.contains(cell.object_position(i)[None])[0]
+    frame = cell.observe()
+    valid = np.isfinite(frame.depth)
+    assert valid.mean() > 0.95 and (frame.depth[valid] > 0.2).all() and (frame.depth[valid] < 0.6).all()
+    again = SimCell(config, source, count=6, seed=5)
+    np.testing.assert_array_equal([again.object_position(i) for i in range(6)], [cell.object_position(i) for i in range(6)])
+
+
+def test_train_and_test_objects_never_overlap():
+    rng = np.random.default_rng(0)
+    train = {o.name for o in object_set("train").sample(rng, 3000)}
+    test = object_set("test").sample(rng, 3000)
+    assert not train & {o.name for o in test}
+    assert {"cross", "dumbbell", "wedge"} & {o.family for o in test}  # unknown families appear
+
+
+def test_dense_clutter_settles_inside_the_bin():
+    cell = SimCell(EXACT, "train", count=30, seed=1)
+    assert cell.remaining() + cell.state.lost == 30
+    assert cell.state.lost <= 1  # counted, not hidden
+    assert cell.state.settle_steps < int(3.0 / EXACT.timestep)
+
+
+def test_camera_matches_the_ray_cast_oracle():
+    gl = SimCell(EXACT, "train", count=8, seed=2)
+    if gl.camera.backend != "opengl":
+        pytest.skip("no OpenGL context on this machine")
+    ray = SimCell(SimConfig(noise=DepthNoise(enabled=False), camera_backend="raycast"), "train", count=8, seed=2)
+    a, b = gl.observe().depth, ray.observe().depth
+    both = np.isfinite(a) & np.isfinite(b)
+    assert both.mean() > 0.99
+    difference = np.abs(a[both] - b[both])
+    assert np.percentile(difference, 99) < 2e-4  # the same surfaces (GL tessellates curved ones) ...
+    assert (difference > 1e-3).mean() < 0.005  # ... except pixels on depth edges, rasterised differently
+
+
+def test_noise_model_adds_noise_and_holes():
+    exact = SimCell(EXACT, "train", count=10, seed=3).observe().depth
+    noisy = SimCell(SimConfig(), "train", count=10, seed=3).observe().depth
+    both = np.isfinite(exact) & np.isfinite(noisy)
+    assert 1 - np.isfinite(noisy).mean() > 0.005  # holes at edges, shadows and random dropout
+    error = noisy[both] - exact[both]
+    assert 0.0003 < error.std() < 0.003 and abs(error.mean()) < 1e-4
+
+
+def _box_cell(config=EXACT, **kwargs) -> SimCell:
+    return SimCell(config, one_box(**kwargs), count=1, seed=0)
+
+
+def test_top_down_grasp_centred_on_a_single_box_succeeds():
+    cell = _box_cell()
+    x, y, z = cell.object_position(0)
+    outcome = cell.execute(grasp(x, y, max(z - 0.01, FLOOR + 0.004), a=0.0, width=0.07))
+    assert outcome.reward == 1 and outcome.object_id == "box"
+    assert 0.035 < outcome.final_width < 0.045  # the box is 4 cm along the jaws
+    assert cell.remaining() == 0
+    assert not outcome.unstable and outcome.collisions in ((), ("object",))
+
+
+def test_grasp_in_empty_space_fails():
+    cell = _box_cell()
+    x, y, _ = cell.object_position(0)
+    outcome = cell.execute(grasp(-np.sign(x) * 0.08 or 0.08, -np.sign(y) * 0.05 or 0.05, FLOOR + 0.004, width=0.04))
+    assert outcome.reward == 0 and outcome.final_width < 0.002 and cell.remaining() == 1
+
+
+def test_stroke_narrower_than_the_object_fails():
+    cell = _box_cell()
+    x, y, z = cell.object_position(0)
+    outcome = cell.execute(grasp(x, y, max(z - 0.01, FLOOR + 0.004), a=0.0, width=0.025))  # box: 4 cm
+    assert outcome.reward == 0
+    assert outcome.stop_height > 0.005  # the fingers landed on the box's top
+    assert "object" in outcome.collisions
+
+
+def test_tilted_grasp_executes_with_the_commanded_angle():
+    cell = _box_cell()
+    x, y, z = cell.object_position(0)
+    command = grasp(x, y, max(z - 0.005, FLOOR + 0.01), a=0.3, b=0.3, c=-0.2)
+    outcome = cell.execute(command)
+    assert outcome.details["orientation_error"] < 0.02  # rad, measured from the hand's pose
+    hand = np.asarray(outcome.details["T_world_hand_at_contact"])
+    tilt = math.acos(hand[2, 2])
+    assert abs(tilt - math.acos(command.T_world_grasp[2, 2])) < 0.02
+
+
+def _box_against_wall(config):
+    cell = SimCell(config, one_box(half=(0.01, 0.025, 0.02)), count=1, seed=0)
+    inner_x = cell.bin.inner_size[0] / 2
+    cell.place_object(0, (inner_x - 0.0105, 0.0, FLOOR + 0.02))  # 2 cm wide, touching the +x wall
+    return cell
+
+
+def test_short_fingers_planar_grasp_at_the_wall_hits_it_and_the_adapted_grasp_does_not():
+    # Jaws along world y (a = pi/2), so the palm's 2.5 cm half depth reaches over the wall at +x.
+    cell = _box_against_wall(SHORT)
+    x, y, z = cell.object_position(0)
+    planar = cell.execute(grasp(x, y, max(z - 0.02, FLOOR + 0.004), a=math.pi / 2, width=0.07))
+    assert "wall" in planar.collisions and planar.stop_height > 0.01
+
+    cell = _box_against_wall(SHORT)
+    frame = cell.observe()
+    spec = OrthoSpec.for_bin(cell.bin, 320.0)
+    image = render_depth(frame.depth, frame.camera, spec)
+    image = image.masked(spec.bin_interior(cell.bin), fill_height=cell.bin.wall_height)
+    x_plane, y_plane = (spec.world_to_plane(cell.object_position(0)[None])[0])[:2]
+    adapted = LateralController(SHORT.gripper).adapt(image, x_plane, y_plane, math.pi / 2, 3, bin=cell.bin)
+    assert adapted.accepted and abs(adapted.b) > 0.1  # leans the palm away from the wall
+    pose = Pose(x_plane, y_plane, adapted.z, math.pi / 2, adapted.b, adapted.c).transformed(spec.T_world_plane)
+    tilted = cell.execute(GraspCommand.from_pose(pose, SHORT.gripper.width(3)))
+    assert "wall" not in tilted.collisions
+
+
+def test_normal_fingers_planar_grasp_at_the_wall_does_not_hit_it():
+    cell = _box_against_wall(EXACT)
+    x, y, z = cell.object_position(0)
+    outcome = cell.execute(grasp(x, y, max(z - 0.02, FLOOR + 0.004), a=math.pi / 2, width=0.07))
+    assert "wall" not in outcome.collisions
+
+
+def test_user_meshes_load_and_can_be_grasped(mesh_folder):
+    objects = object_set(mesh_folder)
+    block = next(o for o in objects.fixed if o.name == "block")
+    cell = SimCell(EXACT, ObjectSet("block", fixed=(block,)), count=1, seed=0)
+    x, y, z = cell.object_position(0)
+    yaw = 2 * math.atan2(*cell.data.qpos[cell._object_qpos[0] + 3 : cell._object_qpos[0] + 7][[3, 0]])
+    outcome = cell.execute(grasp(x, y, max(z - 0.01, FLOOR + 0.004), a=yaw, width=0.055))  # across its 3 cm side
+    assert outcome.reward == 1
+
+
+def test_bad_meshes_are_refused_naming_the_file(tmp_path):
+    trimesh = pytest.importorskip("trimesh")
+    open_box = trimesh.creation.box((0.04, 0.04, 0.04))
+    open_box.update_faces(np.arange(len(open_box.faces)) != 0)  # remove a face: not watertight
+    open_box.export(tmp_path / "holey.stl")
+    with pytest.raises(MeshError, match="holey.stl.*not watertight"):
+        load_mesh_object(tmp_path / "holey.stl")
+    trimesh.creation.box((40.0, 30.0, 40.0)).export(tmp_path / "millimetres.stl")
+    with pytest.raises(MeshError, match="millimetres.stl.*implausible"):
+        load_mesh_object(tmp_path / "millimetres.stl")
+    (tmp_path / "millimetres.json").write_text('{"unit": "mm"}')
+    assert load_mesh_object(tmp_path / "millimetres.stl").radius < 0.1
+    (tmp_path / "junk.obj").write_text("this is not a mesh")
+    with pytest.raises(MeshError, match="junk.obj"):
+        load_mesh_object(tmp_path / "junk.obj")
+
+
+def test_same_seed_and_actions_give_the_same_outcomes():
+    outcomes = []
+    for _ in range(2):
+        cell = SimCell(SimConfig(), "train", count=8, seed=9)
+        rng = np.random.default_rng(4)
+        run = []
+        for _ in range(3):
+            frame = cell.observe()
+            x, y = rng.uniform(-0.1, 0.1), rng.uniform(-0.06, 0.06)
+            outcome = cell.execute(grasp(x, y, FLOOR + 0.01, a=rng.uniform(-1.5, 1.5), width=0.055))
+            run.append((outcome.reward, round(outcome.final_width, 9), outcome.collisions, float(np.nansum(frame.depth))))
+        outcomes.append(run)
+    assert outcomes[0] == outcomes[1]
+
+
+def test_unstable_physics_is_detected_and_reset():
+    cell = SimCell(EXACT, "train", count=3, seed=4)
+    cell.data.qvel[cell._object_dof[0]] = np.nan
+    outcome = cell.execute(grasp(0.0, 0.0, FLOOR + 0.01))
+    assert outcome.unstable and outcome.reward == 0 and outcome.details["problem"] == "non-finite state"
+    assert np.isfinite(cell.data.qpos).all() and cell.remaining() == 3  # rebuilt from its seed
