@@ -26,7 +26,7 @@ def binpick(*args, check=True):
 
 def test_help_lists_the_subcommands():
     out = binpick("--help").stdout
-    for command in ("info", "demo", "ortho"):
+    for command in ("info", "demo", "ortho", "sim"):
         assert command in out
 
 
@@ -106,3 +106,23 @@ def test_ortho_on_real_arc_frames(tmp_path, camera):
     assert payload["known_fraction"] > 0.8
     assert abs(np.nanmedian(height)) < 0.01
     assert 0.02 < np.nanpercentile(height, 99) < 0.2
+
+
+def test_sim_writes_scene_pictures_config_and_a_grasp_video(tmp_path):
+    pytest.importorskip("mujoco")
+    gripper = tmp_path / "gripper.json"
+    gripper.write_text(json.dumps({"finger_length": 0.09, "primitive_widths": [0.03, 0.06]}))
+    result = binpick("sim", "--seed", "2", "--objects", "4", "--gripper", gripper, "--out", tmp_path / "scene", "--video", "--json")
+    summary = json.loads(result.stdout)
+    assert summary["remaining"] + summary["lost"] == 4
+    for name in ("rgb", "depth", "ortho"):
+        assert cv2.imread(summary["files"][name]) is not None
+    resolved = json.loads((tmp_path / "scene" / "config.json").read_text())
+    assert resolved["sim"]["gripper"]["finger_length"] == 0.09  # the user's gripper, written back resolved
+    assert resolved["sim"]["gripper"]["palm_height"] == 0.06  # and the defaults it filled in
+    if "video" in summary["files"]:
+        assert cv2.VideoCapture(summary["files"]["video"]).read()[0]
+    bad = tmp_path / "bad_gripper.json"
+    bad.write_text(json.dumps({"finger_lenght": 0.09}))
+    failed = binpick("sim", "--gripper", bad, "--out", tmp_path / "x", check=False)
+    assert failed.returncode == 2 and "finger_lenght" in failed.stderr

@@ -38,3 +38,20 @@ def test_core_imports_and_runs_without_mujoco_or_torch():
 def test_info_works_without_optional_packages():
     result = _run_with_blocked(["mujoco", "torch", "onnxruntime"], "from binpick.cli import main; sys.exit(main(['info', '--json']))")
     assert result.returncode == 0, result.stderr
+
+
+def test_simulator_never_imports_torch():
+    code = textwrap.dedent("""
+        import os
+        os.environ.setdefault("MUJOCO_GL", "egl")
+        from binpick.sim.world import SimCell
+        cell = SimCell(None, "train", count=2, seed=0)
+        cell.observe()
+        assert "torch" not in sys.modules
+        print("ok")
+    """)
+    result = _run_with_blocked(["torch"], code)
+    if "No module named 'mujoco'" in result.stderr:
+        import pytest
+        pytest.skip("mujoco is not installed")
+    assert result.returncode == 0, result.stderr

@@ -4,7 +4,7 @@ Every subcommand prints a human-readable summary, or with ``--json`` one JSON ob
 (progress goes to stderr then), so scripts can rely on it.  Exit codes: 0 success, 2 bad input
 (a clear message on stderr, no traceback), 1 an unexpected failure.
 
-Subcommands: ``info``, ``demo``, ``ortho``.  See ``binpick SUBCOMMAND --help``.
+Subcommands: ``info``, ``demo``, ``ortho``, ``sim``.  See ``binpick SUBCOMMAND --help``.
 """
 
 from __future__ import annotations
@@ -101,6 +101,27 @@ def _cmd_ortho(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_sim(args: argparse.Namespace) -> int:
+    import importlib.util
+
+    if importlib.util.find_spec("mujoco") is None:
+        raise UsageError("the simulator needs MuJoCo: pip install 'binpick[sim]'")
+    from .gripper import Gripper
+    from .sim.scene import DepthNoise, SimConfig
+    from .sim.view import view_scene
+    from .workspace import Bin
+
+    gripper = config.load(Gripper, args.gripper) if args.gripper else Gripper()
+    if args.short_fingers:
+        gripper = gripper.with_short_fingers()
+    bin = config.load(Bin, args.bin) if args.bin else Bin()
+    sim_config = SimConfig(bin=bin, gripper=gripper, camera_tilt=args.camera_tilt,
+                           noise=DepthNoise(enabled=not args.no_noise), camera_backend=args.camera_backend)
+    summary = view_scene(Path(args.out), sim_config, args.object_set, args.objects, args.seed, args.video, log=_log(args))
+    _emit(args, summary, f"done: pictures in {args.out}/")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="binpick", description="Learned 6-DoF bin picking with model-based adaptive primitives.")
@@ -133,6 +154,21 @@ def build_parser() -> argparse.ArgumentParser:
     ortho.add_argument("--out", default="binpick-ortho", help="output folder (default: binpick-ortho)")
     ortho.add_argument("--json", action="store_true", help="print one JSON object")
     ortho.set_defaults(handler=_cmd_ortho)
+
+    sim = sub.add_parser("sim", help="build a simulated scene from a seed; write its images (and a grasp video)")
+    sim.add_argument("--seed", type=int, default=0, help="scene seed (default 0)")
+    sim.add_argument("--objects", type=int, default=20, help="objects in the pick bin (default 20)")
+    sim.add_argument("--object-set", default="train", help="train, test, flat, pybullet-train/-test, or a mesh folder")
+    sim.add_argument("--gripper", help="gripper JSON (see binpick.gripper.Gripper)")
+    sim.add_argument("--short-fingers", action="store_true", help="fingers shorter than the walls are high")
+    sim.add_argument("--bin", help="bin JSON (inner_size, wall_height, wall_thickness)")
+    sim.add_argument("--camera-tilt", type=float, default=0.0, help="camera tilt about world x [rad] (default 0)")
+    sim.add_argument("--camera-backend", default="auto", choices=["auto", "egl", "osmesa", "raycast"])
+    sim.add_argument("--no-noise", action="store_true", help="exact depth, no sensor noise model")
+    sim.add_argument("--video", action="store_true", help="also execute one grasp and write grasp.mp4")
+    sim.add_argument("--out", default="binpick-sim", help="output folder (default: binpick-sim)")
+    sim.add_argument("--json", action="store_true", help="print one JSON object")
+    sim.set_defaults(handler=_cmd_sim)
     return parser
 
 

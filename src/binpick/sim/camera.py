@@ -105,6 +105,14 @@ class SimCamera:
         depth[~np.isfinite(depth) | (depth <= 0)] = np.nan
         return RGBDFrame(depth, self.camera, color)
 
+    def render_rgb(self, data: mujoco.MjData) -> np.ndarray:
+        """(H, W, 3) uint8 colour image only (for videos); from the ray caster without OpenGL."""
+        if self._renderer is None:
+            return self._raycast(data)[1]
+        self._renderer.disable_depth_rendering()
+        self._renderer.update_scene(data, self.camera_id)
+        return self._renderer.render().copy()
+
     def _raycast(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
         T = self.camera.T_world_cam
         directions = (self._rays_cam / self._ray_norm[:, None]) @ T[:3, :3].T

@@ -84,6 +84,7 @@ class SimCell:
         self.state: SceneState | None = None
         self._next_seed = seed
         self._observations = 0
+        self._video: list[np.ndarray] | None = None
         self.reset(seed)
 
     # ------------------------------------------------------------------ scene
@@ -201,11 +202,29 @@ class SimCell:
                     return False
         return True
 
+    def _step(self) -> None:
+        mujoco.mj_step(self.model, self.data)
+        if self._video is not None:
+            self._steps += 1
+            if self._steps % self._video_every == 0:
+                self._video.append(self.camera.render_rgb(self.data))
+
+    def record(self, every_steps: int = 10) -> list[np.ndarray]:
+        """Start collecting an RGB frame every ``every_steps`` physics steps; returns the list it fills.
+
+        ``stop_recording()`` ends it.  For looking at a grasp (``binpick sim --video``), not for learning.
+        """
+        self._video, self._video_every, self._steps = [], max(1, every_steps), 0
+        return self._video
+
+    def stop_recording(self) -> None:
+        self._video = None
+
     def _settle(self, max_steps: int, min_steps: int = 10) -> int:
         """Step until the objects in the pick bin are at rest (or ``max_steps``); returns steps taken."""
         calm = 0
         for step in range(max_steps):
-            mujoco.mj_step(self.model, self.data)
+            self._step()
             calm = calm + 1 if self._at_rest() else 0
             if step >= min_steps and calm >= 5:
                 return step + 1
@@ -310,7 +329,7 @@ class SimCell:
         for step in range(1, steps + 1):
             target = start + (end - start) * (step / steps)
             self.data.mocap_pos[self._target_mocap] = target
-            mujoco.mj_step(self.model, self.data)
+            self._step()
             if stop_force is not None:
                 force, kinds, _ = self._gripper_contacts()
                 touched_kinds |= kinds
@@ -320,7 +339,7 @@ class SimCell:
 
     def _hold(self, seconds: float) -> None:
         for _ in range(max(1, int(seconds / self.config.timestep))):
-            mujoco.mj_step(self.model, self.data)
+            self._step()
 
     def _pregrasp_distance(self, command: GraspCommand) -> float:
         """How far back along the approach axis the hand starts: above every object and the walls."""
