@@ -215,3 +215,42 @@ def test_unstable_physics_is_detected_and_reset():
     outcome = cell.execute(grasp(0.0, 0.0, FLOOR + 0.01))
     assert outcome.unstable and outcome.reward == 0 and outcome.details["problem"] == "non-finite state"
     assert np.isfinite(cell.data.qpos).all() and cell.remaining() == 3  # rebuilt from its seed
+
+
+def _oracle_policy(cell):
+    """Grasp the highest remaining object from above, jaws along its yaw (needs the simulator's state)."""
+    def policy(frame, history):
+        inside = [i for i, flag in enumerate(cell.state.in_pick_bin) if flag]
+        if not inside:
+            return None
+        i = max(inside, key=lambda k: cell.object_position(k)[2])
+        x, y, z = cell.object_position(i)
+        return grasp(x, y, max(z - 0.01, FLOOR + 0.004), a=0.3 * len(history), width=0.07)
+    return policy
+
+
+def test_n_out_of_m_episode_counts_attempts_without_replacement():
+    from binpick.episode import default_attempt_cap, run_episode
+
+    cell = SimCell(EXACT, "train", count=5, seed=0)
+    result = run_episode(cell, _oracle_policy(cell), n=2, m=5, seed=21)
+    assert result.objects == 5 and result.attempts == len([r for r in result.rows if not r["unstable"]])
+    assert result.successes == sum(r["reward"] for r in result.rows)
+    assert cell.remaining() == 5 - result.successes - result.lost
+    assert result.stopped_because in ("target reached", "attempt cap")
+    assert result.attempts <= default_attempt_cap(2)
+    if result.stopped_because == "target reached":
+        assert result.successes == 2
+    again = run_episode(cell, _oracle_policy(cell), n=2, m=5, seed=21)
+    assert again.rows == [dict(r, duration_s=a["duration_s"]) for r, a in zip(result.rows, again.rows)]
+
+
+def test_episode_stops_at_the_cap_for_a_policy_that_always_misses():
+    from binpick.episode import run_episode
+
+    cell = SimCell(EXACT, "train", count=3, seed=0)
+    empty_corner = lambda frame, history: grasp(0.12, 0.07, FLOOR + 0.004, width=0.025)  # noqa: E731
+    result = run_episode(cell, empty_corner, n=1, m=3, seed=5, max_attempts=4)
+    assert result.attempts == 4 and result.successes == 0 and result.stopped_because == "attempt cap"
+    with pytest.raises(ValueError, match="0 < n <= m"):
+        run_episode(cell, empty_corner, n=4, m=3, seed=5)

@@ -1,0 +1,91 @@
+"""Episodes "n out of m" (paper Table I), for any :class:`binpick.cell.Cell`.
+
+A scene starts with m objects in the pick bin.  Grasps are attempted without putting objects back
+until n have been removed, or until the attempt cap is reached (default ``max(2 n, n + 10)``: a
+policy that keeps failing must not run forever), or until the policy has nothing to propose.
+Objects that fall out of the bin are counted as ``lost``, not hidden.  Attempts whose physics went
+unstable are recorded but count neither as attempts nor as results (the scene was rebuilt).
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+from typing import Callable
+
+from .cell import Cell, GraspCommand, GraspOutcome
+from .frame import RGBDFrame
+
+__all__ = ["EpisodeResult", "run_episode", "default_attempt_cap"]
+
+Policy = Callable[[RGBDFrame, list], GraspCommand | None]
+"""policy(frame, history) -> the next grasp, or None when it has nothing to propose; ``history``
+is the list of this episode's earlier (command, outcome) pairs (e.g. to take one of the best 5 after
+a failure, as the paper does)."""
+
+
+def default_attempt_cap(n: int) -> int:
+    """The documented cap on attempts for an episode that should remove n objects."""
+    return max(2 * n, n + 10)
+
+
+@dataclass
+class EpisodeResult:
+    """One episode's numbers; ``rows`` has one dictionary per attempt."""
+
+    seed: int
+    target: int
+    objects: int
+    successes: int = 0
+    attempts: int = 0
+    unstable: int = 0
+    lost: int = 0
+    stopped_because: str = ""
+    rows: list = field(default_factory=list)
+
+    @property
+    def grasp_rate(self) -> float:
+        return self.successes / self.attempts if self.attempts else float("nan")
+
+    def to_dict(self) -> dict:
+        return {**asdict(self), "grasp_rate": self.grasp_rate}
+
+
+def run_episode(cell: Cell, policy: Policy, n: int, m: int, seed: int, max_attempts: int | None = None,
+                on_attempt: Callable[[EpisodeResult, GraspOutcome], None] | None = None) -> EpisodeResult:
+    """Run one "n out of m" episode on ``cell`` (reset with ``seed`` and ``m`` objects)."""
+    if not 0 < n <= m:
+        raise ValueError(f"need 0 < n <= m, got n={n}, m={m}")
+    cap = default_attempt_cap(n) if max_attempts is None else max_attempts
+    try:
+        present = cell.reset(seed, m)
+    except TypeError:  # a real cell that cannot choose the object count
+        present = cell.reset(seed)
+    result = EpisodeResult(seed, n, m if present is None else present)
+    history: list = []
+    while True:
+        if result.successes >= n:
+            result.stopped_because = "target reached"
+            break
+        if result.attempts >= cap:
+            result.stopped_because = "attempt cap"
+            break
+        frame = cell.observe()
+        command = policy(frame, history)
+        if command is None:
+            result.stopped_because = "no grasp proposed"
+            break
+        outcome = cell.execute(command)
+        history.append((command, outcome))
+        if outcome.unstable:
+            result.unstable += 1
+        else:
+            result.attempts += 1
+            result.successes += outcome.reward
+        result.rows.append({"reward": outcome.reward, "final_width": outcome.final_width, "object": outcome.object_id,
+                            "collisions": list(outcome.collisions), "unstable": outcome.unstable,
+                            "primitive": command.primitive, "duration_s": outcome.duration})
+        if on_attempt is not None:
+            on_attempt(result, outcome)
+    state = getattr(cell, "state", None)
+    result.lost = getattr(state, "lost", 0)
+    return result
