@@ -1,0 +1,107 @@
+"""Running psi: a torch backend (CPU or CUDA) and an ONNX Runtime backend (no torch needed).
+
+Both map a batch (N, C, H, W) float32 of pre-rotated input images to raw outputs
+(N, output_channels, H', W') float32; :class:`RewardModel` turns those into grasp probabilities.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+
+from .checkpoint import ONNX_FILE, ModelCard, read_card
+
+__all__ = ["TorchBackend", "OnnxBackend", "RewardModel", "load_model", "export_onnx"]
+
+
+class TorchBackend:
+    """psi in torch; ``device`` ``cpu``, ``cuda`` or ``auto`` (CUDA when available)."""
+
+    def __init__(self, network, device: str = "auto"):
+        import torch
+
+        if device == "auto":
+            device = "cuda" if torch.cuda.is_available() else "cpu"
+        self.device = device
+        self.network = network.to(device).eval()
+        self._torch = torch
+
+    def __call__(self, batch: np.ndarray) -> np.ndarray:
+        with self._torch.inference_mode():
+            x = self._torch.from_numpy(np.ascontiguousarray(batch, dtype=np.float32)).to(self.device)
+            return self.network(x).float().cpu().numpy()
+
+
+class OnnxBackend:
+    """psi in ONNX Runtime (CPU, or CUDA when onnxruntime-gpu offers it)."""
+
+    def __init__(self, path: str | os.PathLike, threads: int | None = None):
+        import onnxruntime
+
+        options = onnxruntime.SessionOptions()
+        if threads:
+            options.intra_op_num_threads = threads
+        providers = [p for p in ("CUDAExecutionProvider", "CPUExecutionProvider") if p in onnxruntime.get_available_providers()]
+        self.session = onnxruntime.InferenceSession(str(path), options, providers=providers)
+        self.device = self.session.get_providers()[0]
+        self._input = self.session.get_inputs()[0].name
+
+    def __call__(self, batch: np.ndarray) -> np.ndarray:
+        return self.session.run(None, {self._input: np.ascontiguousarray(batch, dtype=np.float32)})[0]
+
+
+class RewardModel:
+    """A trained psi with its card: batch of rotated inputs -> rewards (N, M, H', W') in [0, 1]."""
+
+    def __init__(self, backend, card: ModelCard):
+        self.backend = backend
+        self.card = card
+
+    def outputs(self, batch: np.ndarray) -> np.ndarray:
+        """Raw network outputs (N, output_channels, H', W')."""
+        return self.backend(batch)
+
+    def rewards(self, batch: np.ndarray) -> np.ndarray:
+        logits = self.outputs(batch)[:, : self.card.network.primitives]
+        return (1.0 / (1.0 + np.exp(-logits))).astype(np.float32)
+
+
+def export_onnx(network, card: ModelCard, path: str | os.PathLike, image_size: int = 110) -> Path:
+    """Export psi to ONNX with dynamic batch and image size; returns the file."""
+    import torch
+
+    path = Path(path)
+    network = network.cpu().eval()
+    dummy = torch.zeros(1, card.inputs.channels, image_size, image_size)
+    torch.onnx.export(network, (dummy,), str(path), input_names=["images"], output_names=["outputs"],
+                      dynamic_axes={"images": {0: "batch", 2: "height", 3: "width"},
+                                    "outputs": {0: "batch", 2: "out_height", 3: "out_width"}},
+                      opset_version=17, dynamo=False)
+    return path
+
+
+def load_model(folder: str | os.PathLike, backend: str = "auto", device: str = "auto") -> RewardModel:
+    """A RewardModel from a checkpoint folder.
+
+    ``backend``: ``torch``, ``onnx`` (needs ``model.onnx`` in the folder), or ``auto`` (ONNX Runtime
+    when the folder has ``model.onnx`` and onnxruntime is installed, measured faster on CPU; else torch).
+    """
+    folder = Path(folder)
+    card = read_card(folder)
+    onnx_path = folder / ONNX_FILE
+    if backend == "auto":
+        import importlib.util
+
+        backend = "onnx" if onnx_path.is_file() and importlib.util.find_spec("onnxruntime") else "torch"
+    if backend == "onnx":
+        if not onnx_path.is_file():
+            raise FileNotFoundError(f"{onnx_path}: export it first (binpick.model.backend.export_onnx)")
+        return RewardModel(OnnxBackend(onnx_path), card)
+    if backend == "torch":
+        from .checkpoint import load_checkpoint
+
+        network, card = load_checkpoint(folder)
+        return RewardModel(TorchBackend(network, device), card)
+    raise ValueError(f"backend must be torch, onnx or auto, got {backend!r}")

@@ -1,0 +1,115 @@
+"""Checkpoints: weights in safetensors (no pickle, nothing runs on load) and a JSON model card.
+
+A checkpoint is a folder::
+
+    model.json          ModelCard: architecture, inputs, image settings, primitives, provenance
+    weights.safetensors the network's state dict
+    model.onnx          optional, from binpick.model.export (for ONNX Runtime, without torch)
+
+Loading a checkpoint for a camera or gripper whose settings differ (pixel size, window size,
+primitive widths, input channels) is refused with a message that lists every difference.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from .. import config as config_io
+from .inputs import InputConfig
+from .network import NetworkConfig
+
+__all__ = ["ModelCard", "CheckpointMismatch", "save_checkpoint", "load_checkpoint", "read_card", "check_compatible"]
+
+CARD_FILE = "model.json"
+WEIGHTS_FILE = "weights.safetensors"
+ONNX_FILE = "model.onnx"
+
+
+class CheckpointMismatch(ValueError):
+    """The checkpoint was trained for other image or gripper settings."""
+
+
+@dataclass(frozen=True)
+class ModelCard:
+    """Everything needed to use a trained network correctly, and where it came from."""
+
+    network: NetworkConfig
+    inputs: InputConfig = field(default_factory=InputConfig)
+    pixels_per_metre: float = 320.0
+    window_size: int = 32
+    rotations: int = 20
+    primitive_widths: tuple[float, ...] = (0.025, 0.04, 0.055, 0.07)
+    trained_for: str = "6dof"
+    """The controller mode the training data was collected with: ``6dof`` or ``planar``."""
+    provenance: dict = field(default_factory=dict, compare=False)
+    """Free-form: the command, data set, attempts, seeds, date that produced the weights."""
+
+    def __post_init__(self) -> None:
+        if self.network.input_channels != self.inputs.channels:
+            raise ValueError(f"network has {self.network.input_channels} input channels, inputs say {self.inputs.channels}")
+        if self.network.primitives != len(self.primitive_widths):
+            raise ValueError(f"network has {self.network.primitives} primitives, card lists {len(self.primitive_widths)} widths")
+        if self.trained_for not in ("6dof", "planar"):
+            raise ValueError(f"trained_for must be 6dof or planar, got {self.trained_for!r}")
+
+
+def save_checkpoint(folder: str | os.PathLike, network, card: ModelCard) -> Path:
+    """Write the weights and the card into ``folder`` (created); returns the folder."""
+    from safetensors.torch import save_file
+
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    state = {k: v.detach().cpu().contiguous() for k, v in network.state_dict().items()}
+    save_file(state, str(folder / WEIGHTS_FILE))
+    config_io.save(card, folder / CARD_FILE)
+    return folder
+
+
+def read_card(folder: str | os.PathLike) -> ModelCard:
+    path = Path(folder) / CARD_FILE
+    if not path.is_file():
+        raise FileNotFoundError(f"no model card {path}: not a binpick checkpoint folder")
+    return config_io.load(ModelCard, path)
+
+
+def load_checkpoint(folder: str | os.PathLike, device: str = "cpu"):
+    """(GraspNetwork in eval mode, ModelCard) from a checkpoint folder."""
+    from safetensors.torch import load_file
+
+    from .network import GraspNetwork
+
+    card = read_card(folder)
+    network = GraspNetwork(card.network)
+    weights = Path(folder) / WEIGHTS_FILE
+    if not weights.is_file():
+        raise FileNotFoundError(f"no weights {weights}")
+    state = load_file(str(weights), device=device)
+    missing, unexpected = network.load_state_dict(state, strict=False)
+    if missing or unexpected:
+        raise CheckpointMismatch(f"{weights}: weights do not fit the card's architecture "
+                                 f"(missing {sorted(missing)[:5]}, unexpected {sorted(unexpected)[:5]})")
+    return network.to(device).eval(), card
+
+
+def check_compatible(card: ModelCard, pixels_per_metre: float, primitive_widths, input_channels: int | None = None,
+                     where: str = "checkpoint") -> None:
+    """Raise CheckpointMismatch listing every setting in which the card differs from the use."""
+    problems = []
+    if not math.isclose(card.pixels_per_metre, pixels_per_metre, rel_tol=1e-6):
+        problems.append(f"pixel size: trained at {card.pixels_per_metre} px/m, used at {pixels_per_metre} px/m")
+    widths = tuple(float(w) for w in primitive_widths)
+    if len(widths) != len(card.primitive_widths) or any(not math.isclose(a, b, abs_tol=1e-6)
+                                                        for a, b in zip(widths, card.primitive_widths)):
+        problems.append(f"primitive widths: trained with {list(card.primitive_widths)} m, gripper has {list(widths)} m")
+    if input_channels is not None and input_channels != card.inputs.channels:
+        problems.append(f"input channels: trained with {card.inputs.channels}, frame gives {input_channels}")
+    if problems:
+        raise CheckpointMismatch(f"{where} does not match this camera/gripper: " + "; ".join(problems))
+
+
+def card_summary(card: ModelCard) -> str:
+    return json.dumps(config_io.to_dict(card), indent=2)

@@ -1,0 +1,57 @@
+"""A model-free reward "network": grasp what stands highest between the jaws (a baseline).
+
+It has the interface of :class:`binpick.model.backend.RewardModel` and the output geometry of a
+fully convolutional network with a 32 px receptive field and stride 2, so the planner, the
+benchmarks and ``binpick plan`` run with it before (or instead of) a trained model.  The reward of
+a planar grasp is how much the surface at its centre stands above the two spots where the jaws
+come down, (h_centre - max(h_left, h_right)) / 3 cm, clipped to [0, 1]: the highest point, taken
+across its narrow side.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .checkpoint import ModelCard
+from .inputs import InputConfig
+from .network import LayerSpec, NetworkConfig
+
+__all__ = ["HeightHeuristic"]
+
+_CONTRAST = 0.03  # [m] height above the jaw spots that counts as a sure grasp
+
+
+class HeightHeuristic:
+    """See the module docstring.  ``primitive_widths`` [m] and ``pixels_per_metre`` as the planner's."""
+
+    def __init__(self, primitive_widths, pixels_per_metre: float = 320.0, finger_thickness: float = 0.01,
+                 rotations: int = 20):
+        inputs = InputConfig(channels=1)
+        # Stand-in architecture with the right receptive field (32) and stride (2); never run.
+        layers = (LayerSpec(1, 4, 1, 2), LayerSpec(1, 5), LayerSpec(1, 3, 2), LayerSpec(1, 3, 2), LayerSpec(1, 3))
+        network = NetworkConfig("height-heuristic", layers, input_channels=1, primitives=len(primitive_widths))
+        self.card = ModelCard(network, inputs, pixels_per_metre, 32, rotations, tuple(primitive_widths), "6dof",
+                              {"kind": "model-free baseline: highest point across its narrow side"})
+        self.finger_thickness = finger_thickness
+
+    def rewards(self, batch: np.ndarray) -> np.ndarray:
+        """(N, M, H', W') from (N, C, S, S) inputs (channel 0: scaled height, 0 unknown)."""
+        config = self.card.network
+        stride, window = config.stride, config.receptive_field
+        inputs = self.card.inputs
+        height = batch[:, 0].astype(np.float64) * inputs.height_scale - inputs.height_offset
+        height[batch[:, 0] <= 0] = np.nan
+        size = batch.shape[-1]
+        out = config.output_size(size)
+        centre = (np.arange(out) * stride + (window - 1) / 2.0)
+        rows = np.rint(centre).astype(int)
+        rewards = np.zeros((batch.shape[0], config.primitives, out, out), dtype=np.float32)
+        for m, width in enumerate(self.card.primitive_widths):
+            offset = (0.5 * width + 0.5 * self.finger_thickness) * self.card.pixels_per_metre
+            left = np.clip(np.rint(centre - offset).astype(int), 0, size - 1)
+            right = np.clip(np.rint(centre + offset).astype(int), 0, size - 1)
+            mid = height[:, rows][:, :, rows]
+            jaws = np.fmax(height[:, rows][:, :, left], height[:, rows][:, :, right])
+            contrast = (mid - np.nan_to_num(jaws, nan=0.0)) / _CONTRAST
+            rewards[:, m] = np.clip(np.nan_to_num(contrast, nan=0.0), 0.0, 1.0)
+        return rewards

@@ -1,0 +1,81 @@
+"""Selection functions sigma (paper III-D, III-E): which planar grasps to try, in which order.
+
+Every function takes rewards (any shape, flattened here) in [0, 1], an optional boolean mask of
+allowed cells (same shape), an explicit ``np.random.Generator``, and returns flat indices in the
+order in which the planner should try them (the planner takes the first that passes the checks).
+Disallowed cells never appear.
+
+- ``greedy``: descending reward (inference).
+- ``top_k``: a random order of the k best, then the rest greedily (paper: one of the best 5 after a
+  failed grasp).
+- ``boltzmann``: sampling without replacement with probability proportional to exp(r / T), via the
+  Gumbel-top-k trick (exploration; T lowered over training).
+- ``epsilon_greedy``: with probability epsilon a uniformly random order, else greedy (paper, end of
+  training: epsilon = 0.1).
+- ``uniform``: a uniformly random order (the first exploration phase).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["select", "METHODS", "non_maximum_suppression"]
+
+METHODS = ("greedy", "top_k", "boltzmann", "epsilon_greedy", "uniform")
+
+
+def _allowed(rewards: np.ndarray, mask: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+    flat = np.asarray(rewards, dtype=np.float64).ravel()
+    if mask is None:
+        index = np.arange(flat.size)
+    else:
+        mask = np.asarray(mask, dtype=bool)
+        if mask.shape != np.shape(rewards):
+            raise ValueError(f"mask shape {mask.shape} differs from rewards shape {np.shape(rewards)}")
+        index = np.flatnonzero(mask.ravel())
+    values = flat[index]
+    if not np.all(np.isfinite(values)):
+        raise ValueError("rewards contain NaN or inf")
+    return index, values
+
+
+def select(rewards: np.ndarray, method: str, rng: np.random.Generator, mask: np.ndarray | None = None,
+           count: int | None = None, temperature: float = 0.1, epsilon: float = 0.1, k: int = 5) -> np.ndarray:
+    """Flat indices (at most ``count``) in the order to try them (see the module docstring)."""
+    index, values = _allowed(rewards, mask)
+    count = index.size if count is None else min(count, index.size)
+    if method == "greedy":
+        order = np.argsort(-values, kind="stable")
+    elif method == "top_k":
+        greedy = np.argsort(-values, kind="stable")
+        head = rng.permutation(greedy[:k])
+        order = np.concatenate([head, greedy[k:]])
+    elif method == "boltzmann":
+        if not temperature > 0:
+            raise ValueError(f"temperature must be positive, got {temperature}")
+        gumbel = -np.log(-np.log(rng.uniform(1e-12, 1.0, values.size)))
+        order = np.argsort(-(values / temperature + gumbel), kind="stable")
+    elif method == "epsilon_greedy":
+        if not 0 <= epsilon <= 1:
+            raise ValueError(f"epsilon must lie in [0, 1], got {epsilon}")
+        order = rng.permutation(values.size) if rng.random() < epsilon else np.argsort(-values, kind="stable")
+    elif method == "uniform":
+        order = rng.permutation(values.size)
+    else:
+        raise ValueError(f"unknown selection method {method!r}; choose one of {METHODS}")
+    return index[order[:count]]
+
+
+def non_maximum_suppression(order: np.ndarray, positions: np.ndarray, radius: float, count: int | None = None) -> np.ndarray:
+    """Keep candidates (in ``order``) farther than ``radius`` [m] from every earlier kept one.
+
+    ``positions`` (len(order), 2) are the candidates' plane coordinates (x, y) [m].
+    """
+    positions = np.asarray(positions, dtype=float)
+    kept: list[int] = []
+    for i in range(len(order)):
+        if all(np.hypot(*(positions[i] - positions[j])) > radius for j in kept):
+            kept.append(i)
+            if count is not None and len(kept) >= count:
+                break
+    return np.asarray(order)[kept]

@@ -1,0 +1,196 @@
+"""The planner: RGBD frame + camera model (+ bin) -> ranked, adapted, collision-checked 6-DoF grasps.
+
+This is the library's front door (paper Sec. III-B to III-D)::
+
+    frame -> orthographic image of the bin floor (outside of the bin painted as wall)
+          -> N pre-rotated images -> psi -> rewards over (rotation, primitive, row, column)
+          -> candidates in selection order -> C_bc: z, b, c and the checks (rejection sampling)
+          -> the first ``grasps`` accepted, with their poses in the world and camera frames.
+
+Modes (a setting, not a fork): ``6dof`` (the paper's method; with a planar-trained network this is
+the paper's "Planar + Model"), ``planar`` (b = c = 0).  A frame in which nothing can be grasped
+returns an empty list and the rejection counts, never a traceback.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .frame import RGBDFrame
+from .geometry import Pose, invert_transform
+from .gripper import Gripper
+from .lateral import ControllerMode, LateralConfig, LateralController
+from .model.checkpoint import check_compatible
+from .model.inputs import network_input
+from .model.selection import non_maximum_suppression, select
+from .ortho import OrthoImage, OrthoSpec, render_depth
+from .window import PlanarGrid, default_angles, rotate_stack
+from .workspace import Bin
+
+__all__ = ["PlannerConfig", "Planner", "PlannedGrasp", "PlanResult"]
+
+
+@dataclass(frozen=True)
+class PlannerConfig:
+    """Settings of the planner (the network's own settings come from its model card)."""
+
+    mode: str = "6dof"
+    """``6dof`` or ``planar`` (see the module docstring)."""
+    selection: str = "greedy"
+    """A method of :mod:`binpick.model.selection`."""
+    temperature: float = 0.1
+    epsilon: float = 0.1
+    top_k: int = 5
+    grasps: int = 5
+    """How many accepted grasps to return (ranked)."""
+    max_candidates: int = 300
+    """How many candidates the controller may examine before giving up."""
+    nms_radius: float = 0.01
+    """Returned grasps are at least this far apart [m] (0 disables)."""
+    margin: float = 0.02
+    """Border around the bin's inner floor in the orthographic image [m]."""
+    image_size: int | None = None
+    """Side of the rotated images [px]; None: large enough for every grasp centre inside the bin."""
+    lateral: LateralConfig = field(default_factory=LateralConfig)
+
+    def __post_init__(self) -> None:
+        ControllerMode(self.mode)
+        if self.grasps < 1 or self.max_candidates < 1:
+            raise ValueError("grasps and max_candidates must be at least 1")
+
+
+@dataclass(frozen=True)
+class PlannedGrasp:
+    """One accepted grasp.
+
+    ``pose_world`` / ``pose_camera``: (x, y, z, a, b, c) of the grasp frame (TCP between the
+    fingertips, jaws along x, approach along -z) in the world and camera frames;
+    ``T_world_grasp`` / ``T_cam_grasp`` the same as 4x4 matrices; ``pose_plane`` in the
+    orthographic image's plane frame, where a, b, c are the paper's angles.
+    """
+
+    rank: int
+    reward: float
+    primitive: int
+    width: float
+    pose_plane: Pose
+    pose_world: Pose
+    pose_camera: Pose
+    T_world_grasp: np.ndarray
+    T_cam_grasp: np.ndarray
+    index: tuple[int, int, int, int]
+    """(rotation, primitive, row, column) of the network output."""
+
+    def to_dict(self) -> dict:
+        return {
+            "rank": self.rank, "reward": self.reward, "primitive": self.primitive, "width": self.width,
+            "pose_plane": self.pose_plane.to_dict(), "pose_world": self.pose_world.to_dict(),
+            "pose_camera": self.pose_camera.to_dict(), "T_world_grasp": self.T_world_grasp.tolist(),
+            "T_cam_grasp": self.T_cam_grasp.tolist(), "index": list(self.index),
+        }
+
+
+@dataclass
+class PlanResult:
+    """Grasps (best first), why the other candidates were rejected, and where the time went [ms]."""
+
+    grasps: list[PlannedGrasp]
+    rejections: dict[str, int]
+    timing_ms: dict[str, float]
+    image: OrthoImage
+    rewards: np.ndarray
+    """(N, M, H', W') rewards of every planar grasp."""
+    grid: PlanarGrid
+
+    def to_dict(self) -> dict:
+        return {"grasps": [g.to_dict() for g in self.grasps], "rejections": self.rejections, "timing_ms": self.timing_ms}
+
+
+class Planner:
+    """Plans grasps for one gripper, bin and reward model (see the module docstring)."""
+
+    def __init__(self, model, gripper: Gripper, bin: Bin, config: PlannerConfig | None = None):
+        self.model = model
+        self.gripper = gripper
+        self.bin = bin
+        self.config = config or PlannerConfig()
+        card = model.card
+        check_compatible(card, card.pixels_per_metre, gripper.primitive_widths, where="the model")
+        self.controller = LateralController(gripper, self.config.lateral)
+        self.spec = OrthoSpec.for_bin(bin, card.pixels_per_metre, self.config.margin)
+        self.interior = self.spec.bin_interior(bin)
+        size = self.config.image_size or self._covering_size()
+        stride = card.network.stride
+        size = card.window_size + stride * ((size - card.window_size + stride - 1) // stride)
+        self.grid = PlanarGrid(default_angles(card.rotations), size, card.network.receptive_field, card.pixels_per_metre,
+                               stride)
+        k, i, j = np.indices(self.grid.shape)
+        x, y, _ = self.grid.pose(k, i, j)
+        points = self.spec.plane_to_world(np.stack([x, y, np.zeros_like(x)], axis=-1).reshape(-1, 3))
+        # Candidate centres must lie over the bin's floor (rewards elsewhere are never chosen).
+        self.allowed = bin.contains(points, margin=0.005).reshape(self.grid.shape)
+
+    def _covering_size(self) -> int:
+        half_diagonal = 0.5 * math.hypot(*self.bin.inner_size)
+        return int(math.ceil(2 * half_diagonal * self.spec.pixels_per_metre)) + self.model.card.window_size
+
+    def orthographic(self, frame: RGBDFrame) -> OrthoImage:
+        """The frame as an orthographic image of the bin, everything outside painted as rim."""
+        image = render_depth(frame.depth, frame.camera, self.spec, frame.color)
+        fill = self.bin.wall_height if self.bin.wall_height > 0 else np.nan
+        return image.masked(self.interior, fill_height=fill)
+
+    def plan(self, frame: RGBDFrame, rng: np.random.Generator | None = None, selection: str | None = None) -> PlanResult:
+        """Ranked collision-free 6-DoF grasps for ``frame`` (see the module docstring)."""
+        cfg = self.config
+        rng = rng or np.random.default_rng(0)
+        card = self.model.card
+        started = time.perf_counter()
+        if card.inputs.channels == 4 and frame.color is None:
+            raise ValueError("the model needs colour (RGBD), but the frame has no colour image")
+        image = self.orthographic(frame)
+        channels = network_input(image.height, image.color, card.inputs)
+        stack = rotate_stack(channels, self.spec, self.grid, fill=0.0)
+        batch = np.ascontiguousarray(np.moveaxis(stack, -1, 1))  # (N, C, S, S)
+        processed = time.perf_counter()
+        rewards = self.model.rewards(batch)
+        inferred = time.perf_counter()
+
+        mask = np.broadcast_to(self.allowed[:, None], rewards.shape)
+        order = select(rewards, selection or cfg.selection, rng, mask, count=cfg.max_candidates,
+                       temperature=cfg.temperature, epsilon=cfg.epsilon, k=cfg.top_k)
+        k, m, i, j = np.unravel_index(order, rewards.shape)
+        x, y, a = self.grid.pose(k, i, j)
+        grasps: list[PlannedGrasp] = []
+        rejections: dict[str, int] = {}
+        kept_xy: list[tuple[float, float]] = []
+        T_cam_plane = invert_transform(frame.camera.T_world_cam) @ self.spec.T_world_plane
+        for n in range(len(order)):
+            if cfg.nms_radius > 0 and any(math.hypot(x[n] - px, y[n] - py) < cfg.nms_radius for px, py in kept_xy):
+                rejections["near_a_better_grasp"] = rejections.get("near_a_better_grasp", 0) + 1
+                continue
+            result = self.controller.adapt(image, float(x[n]), float(y[n]), float(a[n]), int(m[n]), cfg.mode, self.bin)
+            if not result.accepted:
+                rejections[result.rejection.value] = rejections.get(result.rejection.value, 0) + 1
+                continue
+            pose_plane = Pose(float(x[n]), float(y[n]), result.z, float(a[n]), result.b, result.c)
+            T_plane = pose_plane.to_matrix()
+            T_world = self.spec.T_world_plane @ T_plane
+            T_cam = T_cam_plane @ T_plane
+            grasps.append(PlannedGrasp(len(grasps), float(rewards[k[n], m[n], i[n], j[n]]), int(m[n]),
+                                       self.gripper.width(int(m[n])), pose_plane, Pose.from_matrix(T_world),
+                                       Pose.from_matrix(T_cam), T_world, T_cam, (int(k[n]), int(m[n]), int(i[n]), int(j[n]))))
+            kept_xy.append((float(x[n]), float(y[n])))
+            if len(grasps) >= cfg.grasps:
+                break
+        adapted = time.perf_counter()
+        timing = {"processing": 1e3 * (processed - started), "inference": 1e3 * (inferred - processed),
+                  "adaption": 1e3 * (adapted - inferred), "overall": 1e3 * (adapted - started)}
+        return PlanResult(grasps, rejections, timing, image, rewards, self.grid)
+
+
+__all__ += ["non_maximum_suppression"]
