@@ -126,3 +126,46 @@ def test_sim_writes_scene_pictures_config_and_a_grasp_video(tmp_path):
     bad.write_text(json.dumps({"finger_lenght": 0.09}))
     failed = binpick("sim", "--gripper", bad, "--out", tmp_path / "x", check=False)
     assert failed.returncode == 2 and "finger_lenght" in failed.stderr
+
+
+def test_plan_prints_valid_json_with_a_grasp_inside_the_bin(synthetic_frame):
+    d = synthetic_frame
+    result = binpick("plan", "--depth", d / "depth.png", "--depth-unit", "mm", "--intrinsics", d / "intrinsics.json",
+                     "--color", d / "color.png", "--pose", d / "pose.json", "--bin", d / "bin.json",
+                     "--draw", d / "plan.png", "--json")
+    payload = json.loads(result.stdout)
+    assert payload["grasps"], payload["rejections"]
+    bin = config.load(__import__("binpick").Bin, d / "bin.json")
+    for grasp in payload["grasps"]:
+        assert bin.contains(np.array(grasp["T_world_grasp"])[:3, 3][None])[0]
+        assert set(grasp["pose_world"]) == {"x", "y", "z", "a", "b", "c"}
+    assert cv2.imread(payload["drawing"]) is not None
+    assert set(payload["timing_ms"]) == {"processing", "inference", "adaption", "overall"}
+
+
+@pytest.mark.realdata
+@pytest.mark.skipif(not REALDATA.is_dir(), reason="../shared/realdata is not here")
+@pytest.mark.parametrize("camera", [0, 1])
+def test_plan_on_real_arc_frames(tmp_path, camera):
+    stem = REALDATA / "parallel-jaw-grasping_"
+    result = binpick(
+        "plan", "--depth", f"{stem}input-{camera}.depth.png", "--depth-unit", "0.1mm",
+        "--intrinsics", f"{stem}camera-{camera}.intrinsics.txt", "--color", f"{stem}input-{camera}.color.png",
+        "--pose", f"{stem}camera-{camera}.pose.txt", "--bin", FIXTURES / f"arc_camera{camera}_bin.json",
+        "--draw", tmp_path / "plan.png", "--json",
+    )
+    payload = json.loads(result.stdout)
+    bin = config.load(__import__("binpick").Bin, FIXTURES / f"arc_camera{camera}_bin.json")
+    assert payload["grasps"]
+    for grasp in payload["grasps"]:
+        assert bin.contains(np.array(grasp["T_world_grasp"])[:3, 3][None])[0]  # in the tote, not on its rim
+    assert cv2.imread(payload["drawing"]) is not None
+
+
+def test_timing_json_has_the_table_ii_breakdown():
+    pytest.importorskip("torch")
+    report = json.loads(binpick("timing", "--repeats", "2", "--json").stdout)
+    for key in ("default/6dof", "default/planar", "paper/6dof", "paper/planar"):
+        entry = report["configurations"][key]
+        for part in ("processing", "inference", "adaption", "overall"):
+            assert entry[part]["median"] > 0

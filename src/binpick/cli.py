@@ -4,7 +4,7 @@ Every subcommand prints a human-readable summary, or with ``--json`` one JSON ob
 (progress goes to stderr then), so scripts can rely on it.  Exit codes: 0 success, 2 bad input
 (a clear message on stderr, no traceback), 1 an unexpected failure.
 
-Subcommands: ``info``, ``demo``, ``ortho``, ``sim``.  See ``binpick SUBCOMMAND --help``.
+Subcommands: ``info``, ``demo``, ``ortho``, ``plan``, ``timing``, ``sim``.  See ``binpick SUBCOMMAND --help``.
 """
 
 from __future__ import annotations
@@ -66,16 +66,74 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     return 0
 
 
+def _frame_and_bin(args: argparse.Namespace):
+    """The RGBD frame and the bin named on the command line (the bin defaults to Bin())."""
+    from .frame import load_frame
+    from .workspace import Bin
+
+    frame = load_frame(args.depth, args.intrinsics, args.depth_unit, args.color, args.pose)
+    return frame, (config.load(Bin, args.bin) if args.bin else Bin())
+
+
+def _add_frame_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--depth", required=True, help="depth image (.png uint16, .npy, .npz)")
+    parser.add_argument("--depth-unit", required=True,
+                        help="unit of the depth values: m, mm, 0.1mm, um, or metres per count (e.g. 0.00025)")
+    parser.add_argument("--intrinsics", required=True, help="intrinsics JSON (or a 3x3 matrix text file)")
+    parser.add_argument("--color", help="colour image (PNG/JPEG) registered to the depth")
+    parser.add_argument("--pose", help="camera pose T_world_cam (JSON or 4x4 text); default: world = camera")
+    parser.add_argument("--bin", help="bin JSON (inner_size, wall_height, wall_thickness, T_world_bin)")
+
+
+def _cmd_plan(args: argparse.Namespace) -> int:
+    from .draw import plan_picture, write_png
+    from .gripper import Gripper
+    from .planner import Planner, PlannerConfig
+
+    frame, bin = _frame_and_bin(args)
+    gripper = config.load(Gripper, args.gripper) if args.gripper else Gripper()
+    if args.model == "heuristic":
+        from .model.heuristic import HeightHeuristic
+
+        model = HeightHeuristic(gripper.primitive_widths, finger_thickness=gripper.finger_thickness,
+                                finger_width=gripper.finger_width)
+    else:
+        from .model.backend import load_model
+
+        model = load_model(args.model, args.backend)
+    planner = Planner(model, gripper, bin, PlannerConfig(mode=args.mode, selection=args.selection, grasps=args.grasps))
+    result = planner.plan(frame)
+    payload = {**result.to_dict(), "model": args.model, "mode": args.mode, "gripper": config.to_dict(gripper),
+               "bin": config.to_dict(bin)}
+    if args.draw:
+        payload["drawing"] = str(write_png(args.draw, plan_picture(result)))
+    if result.grasps:
+        best = result.grasps[0]
+        p = best.pose_world
+        text = (f"{len(result.grasps)} grasp(s); best: reward {best.reward:.3f}, primitive {best.primitive} "
+                f"({best.width * 100:.1f} cm), world x={p.x:.4f} y={p.y:.4f} z={p.z:.4f} m, "
+                f"a={p.a:.3f} b={p.b:.3f} c={p.c:.3f} rad; {result.timing_ms['overall']:.1f} ms")
+    else:
+        text = f"no grasp found; rejections: {result.rejections}"
+    _emit(args, payload, text)
+    return 0
+
+
+def _cmd_timing(args: argparse.Namespace) -> int:
+    from .timing import run_timing
+
+    report = run_timing(args.repeats, args.backend, args.model, log=_log(args))
+    _emit(args, report, "medians over %d plans per configuration (ms)" % args.repeats)
+    return 0
+
+
 def _cmd_ortho(args: argparse.Namespace) -> int:
     import numpy as np
 
     from .draw import ortho_panel, write_png
-    from .frame import load_frame
     from .ortho import OrthoSpec, render_depth
-    from .workspace import Bin
 
-    frame = load_frame(args.depth, args.intrinsics, args.depth_unit, args.color, args.pose)
-    bin = config.load(Bin, args.bin) if args.bin else Bin()
+    frame, bin = _frame_and_bin(args)
     spec = OrthoSpec.for_bin(bin, args.pixels_per_metre, args.margin)
     started = time.perf_counter()
     image = render_depth(frame.depth, frame.camera, spec, frame.color)
@@ -141,19 +199,32 @@ def build_parser() -> argparse.ArgumentParser:
     demo.set_defaults(handler=_cmd_demo)
 
     ortho = sub.add_parser("ortho", help="render an RGBD frame on disk into an orthographic image of the bin")
-    ortho.add_argument("--depth", required=True, help="depth image (.png uint16, .npy, .npz)")
-    ortho.add_argument("--depth-unit", required=True,
-                       help="unit of the depth values: m, mm, 0.1mm, um, or metres per count (e.g. 0.00025)")
-    ortho.add_argument("--intrinsics", required=True, help="intrinsics JSON (or a 3x3 matrix text file)")
-    ortho.add_argument("--color", help="colour image (PNG/JPEG) registered to the depth")
-    ortho.add_argument("--pose", help="camera pose T_world_cam (JSON or 4x4 text); default: world = camera")
-    ortho.add_argument("--bin", help="bin JSON (inner_size, wall_height, wall_thickness, T_world_bin)")
+    _add_frame_arguments(ortho)
     ortho.add_argument("--pixels-per-metre", type=float, default=320.0, help="resolution [px/m] (default 320)")
     ortho.add_argument("--margin", type=float, default=0.02, help="border around the bin [m] (default 0.02)")
     ortho.add_argument("--scale", type=int, default=3, help="enlarge the picture this many times (default 3)")
     ortho.add_argument("--out", default="binpick-ortho", help="output folder (default: binpick-ortho)")
     ortho.add_argument("--json", action="store_true", help="print one JSON object")
     ortho.set_defaults(handler=_cmd_ortho)
+
+    plan = sub.add_parser("plan", help="plan 6-DoF grasps for an RGBD frame on disk")
+    _add_frame_arguments(plan)
+    plan.add_argument("--gripper", help="gripper JSON (see binpick.gripper.Gripper)")
+    plan.add_argument("--model", default="heuristic", help="checkpoint folder, or 'heuristic' (model-free baseline)")
+    plan.add_argument("--backend", default="auto", choices=["auto", "torch", "onnx"])
+    plan.add_argument("--mode", default="6dof", choices=["6dof", "planar"])
+    plan.add_argument("--selection", default="greedy", choices=["greedy", "top_k", "boltzmann", "epsilon_greedy", "uniform"])
+    plan.add_argument("--grasps", type=int, default=5, help="how many ranked grasps to return (default 5)")
+    plan.add_argument("--draw", help="write a picture (image, reward heatmap, grasps) to this PNG")
+    plan.add_argument("--json", action="store_true", help="print one JSON object")
+    plan.set_defaults(handler=_cmd_plan)
+
+    timing = sub.add_parser("timing", help="processing / inference / overall planning time (paper Table II)")
+    timing.add_argument("--repeats", type=int, default=20)
+    timing.add_argument("--backend", default="auto", choices=["auto", "torch", "onnx"])
+    timing.add_argument("--model", help="a trained checkpoint folder for the default configuration")
+    timing.add_argument("--json", action="store_true", help="print one JSON object")
+    timing.set_defaults(handler=_cmd_timing)
 
     sim = sub.add_parser("sim", help="build a simulated scene from a seed; write its images (and a grasp video)")
     sim.add_argument("--seed", type=int, default=0, help="scene seed (default 0)")

@@ -14,7 +14,7 @@ import numpy as np
 
 from .ortho import OrthoImage
 
-__all__ = ["colorize", "ortho_panel", "write_png", "hstack_panels"]
+__all__ = ["colorize", "ortho_panel", "write_png", "hstack_panels", "reward_heatmap", "draw_grasps", "plan_picture"]
 
 
 def colorize(values: np.ndarray, value_range: tuple[float, float] | None = None, colormap: int = cv2.COLORMAP_TURBO) -> np.ndarray:
@@ -74,3 +74,61 @@ def write_png(path: str | os.PathLike, rgb: np.ndarray, scale: int = 1) -> Path:
     if not cv2.imwrite(str(path), bgr):
         raise OSError(f"could not write {path}")
     return path
+
+
+def reward_heatmap(result) -> np.ndarray:
+    """(rows, cols) float32: per orthographic cell, the best reward of any planar grasp centred there.
+
+    ``result`` is a :class:`binpick.planner.PlanResult`; cells no grasp is centred on are NaN.
+    """
+    image, grid, rewards = result.image, result.grid, result.rewards
+    spec = image.spec
+    k, i, j = np.indices(grid.shape)
+    x, y, _ = grid.pose(k, i, j)
+    rows, cols = spec.plane_to_pixel(x, y)
+    rows, cols = np.rint(rows).astype(int), np.rint(cols).astype(int)
+    inside = (rows >= 0) & (rows < spec.shape[0]) & (cols >= 0) & (cols < spec.shape[1])
+    best = rewards.max(axis=1)  # over primitives
+    inside &= result.allowed  # only grasps the planner may choose
+    heat = np.full(spec.shape, -np.inf, dtype=np.float32)
+    np.maximum.at(heat, (rows[inside], cols[inside]), best[inside])
+    heat[~np.isfinite(heat)] = np.nan
+    return heat
+
+
+def draw_grasps(picture: np.ndarray, result, scale: int, count: int | None = None) -> np.ndarray:
+    """Draw the planned grasps onto an orthographic picture enlarged ``scale`` times (in place).
+
+    Each grasp: the two jaws as bars at +-d_m / 2 along the jaw axis (red for the best, orange for
+    the others), the line between them, and the approach direction tilted by (b, c) as a green
+    arrow from the TCP (its projection onto the image plane: the paper's Fig. 5 convention).
+    """
+    spec = result.image.spec
+    for grasp in result.grasps[:count]:
+        pose = grasp.pose_plane
+        colour = (230, 30, 30) if grasp.rank == 0 else (250, 160, 40)
+        rotation = pose.rotation
+        jaw, across = rotation[:, 0], rotation[:, 1]
+        def pixel(point):
+            row, col = spec.plane_to_pixel(point[0], point[1])
+            return int(round((col + 0.5) * scale - 0.5)), int(round((row + 0.5) * scale - 0.5))
+        centre = pose.translation
+        half = 0.5 * grasp.width
+        jaw_face = 0.5 * 0.02
+        left, right = centre - half * jaw, centre + half * jaw
+        cv2.line(picture, pixel(left), pixel(right), colour, 1, cv2.LINE_AA)
+        for end in (left, right):
+            cv2.line(picture, pixel(end - jaw_face * across), pixel(end + jaw_face * across), colour, 2, cv2.LINE_AA)
+        tip = centre + 0.04 * rotation[:, 2]  # towards the palm; its image offset shows b and c
+        cv2.arrowedLine(picture, pixel(centre), pixel(tip), (40, 200, 60), 1, cv2.LINE_AA, tipLength=0.3)
+    return picture
+
+
+def plan_picture(result, scale: int = 4) -> np.ndarray:
+    """Colour (or height), reward heatmap and the chosen grasps side by side, as one RGB picture."""
+    image = result.image
+    base = image.color if image.color is not None else colorize(image.height)
+    big = lambda rgb: cv2.resize(rgb, (rgb.shape[1] * scale, rgb.shape[0] * scale), interpolation=cv2.INTER_NEAREST)  # noqa: E731
+    heat = colorize(reward_heatmap(result), (0.0, 1.0), cv2.COLORMAP_INFERNO)
+    grasps = draw_grasps(big(base).copy(), result, scale)
+    return hstack_panels([big(base), big(heat), grasps])

@@ -26,7 +26,7 @@ from .gripper import Gripper
 from .lateral import ControllerMode, LateralConfig, LateralController
 from .model.checkpoint import check_compatible
 from .model.inputs import network_input
-from .model.selection import non_maximum_suppression, select
+from .model.selection import near_any, select
 from .ortho import OrthoImage, OrthoSpec, render_depth
 from .window import PlanarGrid, default_angles, rotate_stack
 from .workspace import Bin
@@ -105,6 +105,8 @@ class PlanResult:
     rewards: np.ndarray
     """(N, M, H', W') rewards of every planar grasp."""
     grid: PlanarGrid
+    allowed: np.ndarray
+    """(N, H', W') bool: output cells whose grasp centre lies over the bin floor."""
 
     def to_dict(self) -> dict:
         return {"grasps": [g.to_dict() for g in self.grasps], "rejections": self.rejections, "timing_ms": self.timing_ms}
@@ -170,7 +172,7 @@ class Planner:
         kept_xy: list[tuple[float, float]] = []
         T_cam_plane = invert_transform(frame.camera.T_world_cam) @ self.spec.T_world_plane
         for n in range(len(order)):
-            if cfg.nms_radius > 0 and any(math.hypot(x[n] - px, y[n] - py) < cfg.nms_radius for px, py in kept_xy):
+            if cfg.nms_radius > 0 and near_any((x[n], y[n]), kept_xy, cfg.nms_radius):
                 rejections["near_a_better_grasp"] = rejections.get("near_a_better_grasp", 0) + 1
                 continue
             result = self.controller.adapt(image, float(x[n]), float(y[n]), float(a[n]), int(m[n]), cfg.mode, self.bin)
@@ -190,7 +192,4 @@ class Planner:
         adapted = time.perf_counter()
         timing = {"processing": 1e3 * (processed - started), "inference": 1e3 * (inferred - processed),
                   "adaption": 1e3 * (adapted - inferred), "overall": 1e3 * (adapted - started)}
-        return PlanResult(grasps, rejections, timing, image, rewards, self.grid)
-
-
-__all__ += ["non_maximum_suppression"]
+        return PlanResult(grasps, rejections, timing, image, rewards, self.grid, self.allowed)

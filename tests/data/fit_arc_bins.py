@@ -6,7 +6,8 @@ The two ARC cameras' world calibrations disagree about the floor (about 9 cm in 
 in tilt), so each camera gets its own bin: a RANSAC plane fit to the empty tote
 (``background-N``), refined by least squares, then the inner footprint from the largest connected
 patch of floor cells in an orthographic image on that plane.  Wall height: the 90th percentile of
-the heights of the cells just outside that patch (about 0.12 m and 0.10 m).
+the heights of the cells just outside that patch (about 0.12 m and 0.10 m).  The inner size is the
+floor patch shrunk by 1 cm on each side, to stay off the tapered walls.
 """
 
 import json
@@ -64,7 +65,8 @@ def main() -> None:
         wall_height = float(np.nanpercentile(image.height[rim], 90))
         T_world_bin = T_world_plane @ make_transform(np.eye(3), [(x0 + x1) / 2, (y0 + y1) / 2, 0.0])
         bin_json = {
-            "inner_size": [round(float(x1 - x0), 4), round(float(y1 - y0), 4)],
+            # 1 cm in from the floor patch's edge on every side: ARC totes have tapered walls.
+            "inner_size": [round(float(x1 - x0) - 0.02, 4), round(float(y1 - y0) - 0.02, 4)],
             "wall_height": round(wall_height, 4),
             "wall_thickness": 0.01,
             "T_world_bin": np.round(T_world_bin, 6).tolist(),

@@ -3,9 +3,9 @@
 It has the interface of :class:`binpick.model.backend.RewardModel` and the output geometry of a
 fully convolutional network with a 32 px receptive field and stride 2, so the planner, the
 benchmarks and ``binpick plan`` run with it before (or instead of) a trained model.  The reward of
-a planar grasp is how much the surface at its centre stands above the two spots where the jaws
-come down, (h_centre - max(h_left, h_right)) / 3 cm, clipped to [0, 1]: the highest point, taken
-across its narrow side.
+a planar grasp is how much the surface at its centre stands above the highest of the spots where the
+jaws come down (both ends and the middle of each jaw face), 1 - exp(-max(h_centre - max(h_left, h_right), 0) / 3 cm) (0 where any of the three is
+unknown): the highest point, taken across its narrow side.
 """
 
 from __future__ import annotations
@@ -18,14 +18,14 @@ from .network import LayerSpec, NetworkConfig
 
 __all__ = ["HeightHeuristic"]
 
-_CONTRAST = 0.03  # [m] height above the jaw spots that counts as a sure grasp
+_CONTRAST = 0.03  # [m] scale of the height above the jaw spots
 
 
 class HeightHeuristic:
     """See the module docstring.  ``primitive_widths`` [m] and ``pixels_per_metre`` as the planner's."""
 
     def __init__(self, primitive_widths, pixels_per_metre: float = 320.0, finger_thickness: float = 0.01,
-                 rotations: int = 20):
+                 rotations: int = 20, finger_width: float = 0.02):
         inputs = InputConfig(channels=1)
         # Stand-in architecture with the right receptive field (32) and stride (2); never run.
         layers = (LayerSpec(1, 4, 1, 2), LayerSpec(1, 5), LayerSpec(1, 3, 2), LayerSpec(1, 3, 2), LayerSpec(1, 3))
@@ -33,6 +33,7 @@ class HeightHeuristic:
         self.card = ModelCard(network, inputs, pixels_per_metre, 32, rotations, tuple(primitive_widths), "6dof",
                               {"kind": "model-free baseline: highest point across its narrow side"})
         self.finger_thickness = finger_thickness
+        self.finger_width = finger_width
 
     def rewards(self, batch: np.ndarray) -> np.ndarray:
         """(N, M, H', W') from (N, C, S, S) inputs (channel 0: scaled height, 0 unknown)."""
@@ -46,12 +47,19 @@ class HeightHeuristic:
         centre = (np.arange(out) * stride + (window - 1) / 2.0)
         rows = np.rint(centre).astype(int)
         rewards = np.zeros((batch.shape[0], config.primitives, out, out), dtype=np.float32)
+        mid = height[:, rows][:, :, rows]
+        face = 0.5 * self.finger_width * self.card.pixels_per_metre
         for m, width in enumerate(self.card.primitive_widths):
             offset = (0.5 * width + 0.5 * self.finger_thickness) * self.card.pixels_per_metre
             left = np.clip(np.rint(centre - offset).astype(int), 0, size - 1)
             right = np.clip(np.rint(centre + offset).astype(int), 0, size - 1)
-            mid = height[:, rows][:, :, rows]
-            jaws = np.fmax(height[:, rows][:, :, left], height[:, rows][:, :, right])
-            contrast = (mid - np.nan_to_num(jaws, nan=0.0)) / _CONTRAST
-            rewards[:, m] = np.clip(np.nan_to_num(contrast, nan=0.0), 0.0, 1.0)
+            # Where the jaws land: both ends and the middle of each jaw face (rows across the jaws).
+            # An unknown spot (a hole, a shadow) could be anything: it vetoes the grasp.
+            jaws = np.full(mid.shape, -np.inf)
+            for shift in (-face, 0.0, face):
+                face_rows = np.clip(np.rint(centre + shift).astype(int), 0, size - 1)
+                spots = np.maximum(height[:, face_rows][:, :, left], height[:, face_rows][:, :, right])
+                jaws = np.maximum(jaws, spots)
+            contrast = np.nan_to_num(np.maximum(mid - jaws, 0.0), nan=0.0)
+            rewards[:, m] = 1.0 - np.exp(-contrast / _CONTRAST)
         return rewards

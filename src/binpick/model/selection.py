@@ -17,9 +17,11 @@ Disallowed cells never appear.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
-__all__ = ["select", "METHODS", "non_maximum_suppression"]
+__all__ = ["select", "METHODS", "non_maximum_suppression", "near_any"]
 
 METHODS = ("greedy", "top_k", "boltzmann", "epsilon_greedy", "uniform")
 
@@ -66,15 +68,21 @@ def select(rewards: np.ndarray, method: str, rng: np.random.Generator, mask: np.
     return index[order[:count]]
 
 
+def near_any(point, points, radius: float) -> bool:
+    """True if ``point`` (x, y) [m] lies within ``radius`` of any of ``points`` [(x, y), ...]."""
+    return any(math.hypot(point[0] - px, point[1] - py) <= radius for px, py in points)
+
+
 def non_maximum_suppression(order: np.ndarray, positions: np.ndarray, radius: float, count: int | None = None) -> np.ndarray:
     """Keep candidates (in ``order``) farther than ``radius`` [m] from every earlier kept one.
 
-    ``positions`` (len(order), 2) are the candidates' plane coordinates (x, y) [m].
+    ``positions`` (len(order), 2) are the candidates' plane coordinates (x, y) [m].  (The planner
+    applies the same rule lazily, to accepted grasps only, via :func:`near_any`.)
     """
     positions = np.asarray(positions, dtype=float)
     kept: list[int] = []
     for i in range(len(order)):
-        if all(np.hypot(*(positions[i] - positions[j])) > radius for j in kept):
+        if not near_any(positions[i], [positions[j] for j in kept], radius):
             kept.append(i)
             if count is not None and len(kept) >= count:
                 break

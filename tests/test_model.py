@@ -1,0 +1,162 @@
+"""The reward network, its losses, selection, checkpoints and backends (real code, toy sizes)."""
+
+import math
+
+import numpy as np
+import pytest
+
+torch = pytest.importorskip("torch")
+
+from binpick.model.checkpoint import CheckpointMismatch, ModelCard, check_compatible, load_checkpoint, save_checkpoint  # noqa: E402
+from binpick.model.inputs import InputConfig, network_input  # noqa: E402
+from binpick.model.loss import class_weights, grasp_loss  # noqa: E402
+from binpick.model.network import GraspNetwork, LayerSpec, architecture  # noqa: E402
+from binpick.model.selection import non_maximum_suppression, select  # noqa: E402
+from binpick.window import PlanarGrid, default_angles  # noqa: E402
+
+TINY = architecture("fast", layers=(LayerSpec(4, 4, 1, 2), LayerSpec(4, 5), LayerSpec(4, 3, 2), LayerSpec(4, 3, 2), LayerSpec(4, 3)))
+
+
+@pytest.mark.parametrize("name", ["paper", "fast"])
+def test_fully_convolutional_contract(name):
+    config = architecture(name)
+    network = GraspNetwork(config).eval()
+    assert config.receptive_field == 32
+    assert network(torch.zeros(2, 4, 32, 32)).shape == (2, 4, 1, 1)
+    out = network(torch.zeros(3, 4, 110, 110))
+    assert out.shape == (3, 4, config.output_size(110), config.output_size(110))
+    assert config.output_size(110) == (110 - 32) // config.stride + 1
+
+
+def test_paper_architecture_has_about_300k_parameters_and_8_layers():
+    network = GraspNetwork(architecture("paper"))
+    assert 270_000 < network.parameter_count() < 330_000
+    convolutions = [m for m in network.modules() if isinstance(m, torch.nn.Conv2d)]
+    assert len(convolutions) == 8
+    assert any(c.dilation != (1, 1) for c in convolutions)
+    kinds = [type(m).__name__ for m in network.body[:4]]
+    assert kinds == ["Conv2d", "LeakyReLU", "BatchNorm2d", "Dropout2d"]  # the paper's order
+    rates = [m.p for m in network.modules() if isinstance(m, torch.nn.Dropout2d)]
+    assert math.isclose(rates[0], 0.2) and math.isclose(rates[-1], 0.4)
+
+
+def test_auxiliary_heads_add_channels():
+    config = architecture("fast", aux_lateral=True, aux_width=True)
+    assert config.output_channels == 4 * 4
+    assert GraspNetwork(config).eval()(torch.zeros(1, 4, 32, 32)).shape == (1, 16, 1, 1)
+
+
+def test_output_cells_map_to_poses_for_the_network_strides():
+    for name in ("paper", "fast"):
+        config = architecture(name)
+        grid = PlanarGrid(default_angles(6), 96, config.receptive_field, 320.0, config.stride)
+        assert grid.output_size == config.output_size(96)
+        k, i, j = (a.ravel() for a in np.indices(grid.shape))
+        back = grid.index(*grid.pose(k, i, j))
+        assert all(np.array_equal(u, v) for u, v in zip(back[:3], (k, i, j)))
+
+
+def test_one_optimiser_step_lowers_the_loss_on_a_tiny_batch():
+    torch.manual_seed(0)
+    config = architecture("fast", aux_lateral=True, aux_width=True, dropout=(0.0, 0.0))
+    network = GraspNetwork(config)
+    x = torch.rand(16, 4, 32, 32)
+    primitive = torch.randint(0, 4, (16,))
+    reward = torch.randint(0, 2, (16,)).float()
+    lateral = torch.rand(16, 2) - 0.5
+    width = torch.rand(16) * 0.05
+    weights = torch.from_numpy(class_weights(primitive.numpy(), reward.numpy(), 4))
+    optimiser = torch.optim.Adam(network.parameters(), lr=1e-3)
+    before, _ = grasp_loss(network(x), primitive, reward, 4, weights, lateral, width)
+    optimiser.zero_grad()
+    before.backward()
+    optimiser.step()
+    after, parts = grasp_loss(network(x), primitive, reward, 4, weights, lateral, width)
+    assert float(after) < float(before)
+    assert set(parts) == {"bce", "lateral_mse", "width_mse"}
+
+
+def test_loss_uses_only_the_executed_primitive_channel():
+    outputs = torch.tensor([[[[5.0]], [[-5.0]]]])  # primitive 0 says success, primitive 1 failure
+    good, _ = grasp_loss(outputs, torch.tensor([0]), torch.tensor([1.0]), 2)
+    bad, _ = grasp_loss(outputs, torch.tensor([1]), torch.tensor([1.0]), 2)
+    assert float(good) < 0.01 < float(bad)
+
+
+def test_class_weights_balance_primitives_by_mean_reward():
+    primitives = np.array([0, 0, 0, 0, 1, 1])
+    rewards = np.array([1, 0, 0, 0, 1, 1])
+    weights = class_weights(primitives, rewards, 3)
+    np.testing.assert_allclose(weights[0], [0.5 / 0.75, 0.5 / 0.25])
+    np.testing.assert_allclose(weights[1], [0.5 / 0.02, 0.5 / 0.98])  # floored: never failed
+    np.testing.assert_allclose(weights[2], [1.0, 1.0])  # no data
+
+
+def test_network_input_marks_unknown_as_zero_and_keeps_the_floor_visible():
+    height = np.array([[0.0, np.nan], [0.1, 0.5]], dtype=np.float32)
+    color = np.full((2, 2, 3), 255, dtype=np.uint8)
+    x = network_input(height, color, InputConfig())
+    assert x.shape == (2, 2, 4)
+    assert x[0, 1, 0] == 0 and x[0, 0, 0] > 0.05 and x[1, 1, 0] == 1.0
+    assert (x[0, 1, 1:] == 0).all() and (x[0, 0, 1:] == 1).all()
+    with pytest.raises(ValueError, match="colour"):
+        network_input(height, None, InputConfig())
+
+
+def test_selection_methods_honour_seeds_temperatures_and_masks():
+    rng = np.random.default_rng
+    rewards = np.linspace(0, 1, 200).reshape(2, 100)
+    mask = np.ones_like(rewards, dtype=bool)
+    mask[1, 90:] = False  # the best ten are forbidden
+    greedy = select(rewards, "greedy", rng(0), mask)
+    assert greedy[0] == 189 and 199 not in greedy and len(greedy) == 190
+    for method in ("top_k", "boltzmann", "epsilon_greedy", "uniform"):
+        a = select(rewards, method, rng(3), mask, count=20)
+        b = select(rewards, method, rng(3), mask, count=20)
+        np.testing.assert_array_equal(a, b)  # the same seed, the same order
+        assert not set(a) & set(np.flatnonzero(~mask))
+    top = select(rewards, "top_k", rng(1), mask, k=5)
+    assert set(top[:5]) == set(greedy[:5]) and len(set(top)) == len(top)
+    cold = np.mean([select(rewards, "boltzmann", rng(s), mask, count=1, temperature=0.01)[0] for s in range(50)])
+    hot = np.mean([select(rewards, "boltzmann", rng(s), mask, count=1, temperature=10.0)[0] for s in range(50)])
+    assert cold > 180 and hot < 150  # low temperature is greedy, high is nearly uniform
+    eps = [select(rewards, "epsilon_greedy", rng(s), mask, count=1, epsilon=0.0)[0] for s in range(10)]
+    assert set(eps) == {189}
+    with pytest.raises(ValueError, match="temperature"):
+        select(rewards, "boltzmann", rng(0), temperature=0.0)
+    with pytest.raises(ValueError, match="unknown selection"):
+        select(rewards, "best", rng(0))
+
+
+def test_non_maximum_suppression_keeps_distant_candidates():
+    positions = np.array([[0.0, 0.0], [0.005, 0.0], [0.02, 0.0], [0.021, 0.0]])
+    kept = non_maximum_suppression(np.arange(4), positions, radius=0.01)
+    np.testing.assert_array_equal(kept, [0, 2])
+
+
+def test_safetensors_round_trip_and_mismatch_message(tmp_path):
+    network = GraspNetwork(TINY).eval()
+    card = ModelCard(TINY, rotations=8, provenance={"command": "test"})
+    save_checkpoint(tmp_path, network, card)
+    assert not list(tmp_path.glob("*.pt")) and (tmp_path / "weights.safetensors").is_file()
+    loaded, card2 = load_checkpoint(tmp_path)
+    assert card2 == card and card2.provenance == {"command": "test"}
+    x = torch.rand(2, 4, 40, 40)
+    torch.testing.assert_close(loaded(x), network(x))
+    with pytest.raises(CheckpointMismatch, match=r"pixel size: trained at 320.0 px/m, used at 400.0.*primitive widths"):
+        check_compatible(card, 400.0, (0.03, 0.06))
+
+
+def test_onnx_equals_torch(tmp_path):
+    pytest.importorskip("onnxruntime")
+    from binpick.model.backend import export_onnx, load_model
+
+    network = GraspNetwork(architecture("fast")).eval()
+    card = ModelCard(architecture("fast"))
+    save_checkpoint(tmp_path, network, card)
+    export_onnx(network, card, tmp_path / "model.onnx")
+    batch = np.random.default_rng(0).random((3, 4, 96, 96), dtype=np.float32)
+    a = load_model(tmp_path, "torch", "cpu").outputs(batch)
+    b = load_model(tmp_path, "onnx").outputs(batch)
+    assert a.shape == b.shape == (3, 4, 33, 33)
+    assert np.abs(a - b).max() < 1e-4

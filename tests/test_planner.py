@@ -1,0 +1,92 @@
+"""The planner facade end to end on synthetic frames, with the model-free baseline and a tiny network."""
+
+import json
+
+import numpy as np
+import pytest
+
+from binpick.camera import D435_640x480, Camera, look_at
+from binpick.frame import RGBDFrame
+from binpick.geometry import invert_transform
+from binpick.gripper import Gripper
+from binpick.model.heuristic import HeightHeuristic
+from binpick.planner import Planner, PlannerConfig
+from binpick.synthetic import Box, SyntheticScene
+from binpick.workspace import Bin
+
+GRIPPER = Gripper()
+
+
+def frame_of(scene, eye=(0.0, -0.05, 0.45)):
+    return scene.render(Camera(D435_640x480, look_at(eye, (0.0, 0.0, 0.0))))
+
+
+@pytest.fixture(scope="module")
+def cluttered():
+    return SyntheticScene.random(np.random.default_rng(4), 12)
+
+
+def test_plan_returns_ranked_grasps_inside_the_bin_with_consistent_frames(cluttered):
+    frame = frame_of(cluttered)
+    planner = Planner(HeightHeuristic(GRIPPER.primitive_widths), GRIPPER, cluttered.bin)
+    result = planner.plan(frame)
+    assert 1 <= len(result.grasps) <= 5
+    assert [g.rank for g in result.grasps] == list(range(len(result.grasps)))
+    assert all(a.reward >= b.reward for a, b in zip(result.grasps, result.grasps[1:]))
+    for grasp in result.grasps:
+        assert cluttered.bin.contains(grasp.T_world_grasp[:3, 3][None])[0]
+        np.testing.assert_allclose(grasp.T_world_grasp, planner.spec.T_world_plane @ grasp.pose_plane.to_matrix(), atol=1e-12)
+        np.testing.assert_allclose(grasp.T_cam_grasp, invert_transform(frame.camera.T_world_cam) @ grasp.T_world_grasp, atol=1e-9)
+        np.testing.assert_allclose(grasp.pose_world.to_matrix(), grasp.T_world_grasp, atol=1e-9)
+        assert abs(grasp.pose_plane.b) <= 0.5 + 1e-9 and abs(grasp.pose_plane.c) <= 0.5 + 1e-9
+    assert set(result.timing_ms) == {"processing", "inference", "adaption", "overall"}
+    assert result.rewards.shape[:2] == (20, 4)
+    json.dumps(result.to_dict())  # the CLI's contract: plain JSON
+
+
+def test_a_box_alone_is_grasped_with_the_jaws_beside_it_not_on_it():
+    centre, half, yaw = np.array([0.02, -0.01]), np.array([0.04, 0.012]), 0.4
+    scene = SyntheticScene(Bin(), (Box((*centre, 0.025), (*half, 0.025), yaw=yaw),))
+    result = Planner(HeightHeuristic(GRIPPER.primitive_widths), GRIPPER, scene.bin).plan(frame_of(scene))
+    rotation = np.array([[np.cos(yaw), -np.sin(yaw)], [np.sin(yaw), np.cos(yaw)]])
+    for grasp in result.grasps:
+        pose = grasp.pose_plane
+        jaw = pose.rotation[:2, 0]
+        local_centre = rotation.T @ (np.array([pose.x, pose.y]) - centre)
+        assert (np.abs(local_centre) <= half).all()  # the grasp point is on the box
+        for side in (-1, 1):  # both jaws come down beside it
+            local_jaw = rotation.T @ (np.array([pose.x, pose.y]) + side * 0.5 * grasp.width * jaw - centre)
+            assert (np.abs(local_jaw) > half - 1e-3).any()
+
+
+def test_planar_mode_keeps_b_and_c_zero(cluttered):
+    result = Planner(HeightHeuristic(GRIPPER.primitive_widths), GRIPPER, cluttered.bin,
+                     PlannerConfig(mode="planar")).plan(frame_of(cluttered))
+    assert result.grasps and all(g.pose_plane.b == 0 and g.pose_plane.c == 0 for g in result.grasps)
+
+
+def test_a_frame_with_nothing_to_grasp_gives_an_empty_list_and_reasons():
+    camera = Camera(D435_640x480, look_at((0.0, 0.0, 0.45), (0.0, 0.0, 0.0)))
+    depth = np.full((480, 640), np.nan, dtype=np.float32)
+    depth[:5] = 0.45  # a few valid pixels, none over the bin
+    frame = RGBDFrame(depth, camera)
+    result = Planner(HeightHeuristic(GRIPPER.primitive_widths), GRIPPER, Bin()).plan(frame)
+    assert result.grasps == [] and result.rejections.get("too_little_depth", 0) > 0
+
+
+def test_planner_runs_a_tiny_network_and_refuses_a_mismatched_one(cluttered):
+    torch = pytest.importorskip("torch")
+    from binpick.model.backend import RewardModel, TorchBackend
+    from binpick.model.checkpoint import CheckpointMismatch, ModelCard
+    from binpick.model.network import GraspNetwork, LayerSpec, architecture
+
+    config = architecture("fast", layers=(LayerSpec(4, 4, 1, 2), LayerSpec(4, 5), LayerSpec(4, 3, 2), LayerSpec(4, 3, 2), LayerSpec(4, 3)))
+    torch.manual_seed(0)
+    model = RewardModel(TorchBackend(GraspNetwork(config), "cpu"), ModelCard(config, rotations=6))
+    result = Planner(model, GRIPPER, cluttered.bin).plan(frame_of(cluttered))
+    assert result.rewards.shape[:2] == (6, 4) and result.grasps
+    other = RewardModel(model.backend, ModelCard(config, rotations=6, primitive_widths=(0.02, 0.03, 0.05, 0.08)))
+    with pytest.raises(CheckpointMismatch, match="primitive widths"):
+        Planner(other, GRIPPER, cluttered.bin)
+    with pytest.raises(ValueError, match="colour"):
+        Planner(model, GRIPPER, cluttered.bin).plan(RGBDFrame(frame_of(cluttered).depth, frame_of(cluttered).camera))
