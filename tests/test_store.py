@@ -1,0 +1,130 @@
+"""The attempt store: round trip, crash safety under kill -9, concurrent reading, clear errors."""
+
+import os
+import signal
+import sqlite3
+import subprocess
+import sys
+import textwrap
+import time
+
+import numpy as np
+import pytest
+
+from binpick.data.store import SCHEMA_VERSION, Attempt, AttemptStore, StoreError
+
+
+def attempt(i: int, crop: bool = True) -> Attempt:
+    rng = np.random.default_rng(i)
+    height = rng.uniform(0, 0.05, (48, 48)).astype(np.float32)
+    height[0, 0] = np.nan
+    return Attempt(scene_id=f"s{i // 3}", scene_seed=i // 3, episode=i // 3, step=i % 3, x=0.01 * i, y=-0.01, a=0.3,
+                   primitive=i % 4, z=0.02, b=0.1, c=-0.2, method="boltzmann", reward=i % 2, final_width=0.03,
+                   estimated_reward=0.7, method_params={"temperature": 0.5}, controller={"beta": 0.1},
+                   timings={"execute": 0.2}, collisions=["object"], object_count=5,
+                   crop_height=height if crop else None,
+                   crop_color=rng.integers(0, 255, (48, 48, 3), dtype=np.uint8) if crop else None)
+
+
+def test_round_trip_summary_validate_and_export(tmp_path):
+    path = tmp_path / "attempts.sqlite"
+    with AttemptStore(path, create=True) as store:
+        for i in range(7):
+            store.add(attempt(i, crop=i != 3))
+        store.set_meta("config", {"a": 1})
+    with AttemptStore(path) as store:
+        assert len(store) == 7 and store.get_meta("config") == {"a": 1}
+        rows = store.attempts()
+        original = attempt(5)
+        assert rows[5].x == original.x and rows[5].method_params == {"temperature": 0.5} and rows[5].collisions == ["object"]
+        np.testing.assert_allclose(rows[5].crop_height, original.crop_height, atol=1e-4, equal_nan=True)  # float16
+        np.testing.assert_array_equal(rows[5].crop_color, original.crop_color)
+        assert rows[3].crop_height is None
+        assert store.validate()["integrity"] == "ok"
+        assert store.summary()["successes"] == 3
+        exported = np.load(store.export(tmp_path / "attempts.npz"))
+        assert exported["reward"].shape == (7,) and exported["crop_height"].shape == (6, 48, 48)
+
+
+WRITER = textwrap.dedent("""
+    import sys
+    sys.path.insert(0, {tests!r})
+    from test_store import attempt
+    from binpick.data.store import AttemptStore
+    store = AttemptStore({path!r}, create=True)
+    for i in range(100000):
+        store.add(attempt(i))
+        print(i, flush=True)
+""")
+
+
+def test_kill_9_mid_write_keeps_every_committed_attempt_and_readers_see_them(tmp_path):
+    path = tmp_path / "attempts.sqlite"
+    code = WRITER.format(tests=os.path.dirname(__file__), path=str(path))
+    child = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
+    committed = -1
+    read_while_writing = []
+    deadline = time.time() + 60
+    while committed < 60 and time.time() < deadline:
+        committed = int(child.stdout.readline())
+        if committed in (20, 40):
+            with AttemptStore(path, readonly=True) as reader:  # a trainer reading while the collector writes
+                read_while_writing.append(len(reader))
+    os.kill(child.pid, signal.SIGKILL)
+    child.wait()
+    assert committed >= 60
+    assert read_while_writing[0] >= 21 and read_while_writing[1] >= 41
+    with AttemptStore(path) as store:
+        assert len(store) >= committed + 1  # nothing committed was lost (at most the one in flight)
+        assert store.validate()["integrity"] == "ok"
+        assert [a.id for a in store.attempts(with_crops=False)] == list(range(1, len(store) + 1))
+
+
+def test_foreign_files_other_versions_and_missing_files_are_refused(tmp_path):
+    (tmp_path / "notes.txt").write_text("hello")
+    with pytest.raises(StoreError, match="notes.txt: not a binpick attempt store"):
+        AttemptStore(tmp_path / "notes.txt")
+    other = sqlite3.connect(tmp_path / "other.sqlite")
+    other.execute("CREATE TABLE t (x)")
+    other.commit()
+    other.close()
+    with pytest.raises(StoreError, match="SQLite file of something else"):
+        AttemptStore(tmp_path / "other.sqlite")
+    path = tmp_path / "old.sqlite"
+    AttemptStore(path, create=True).close()
+    raw = sqlite3.connect(path)
+    raw.execute(f"PRAGMA user_version = {SCHEMA_VERSION + 1}")
+    raw.commit()
+    raw.close()
+    with pytest.raises(StoreError, match=f"schema version {SCHEMA_VERSION + 1}"):
+        AttemptStore(path)
+    with pytest.raises(StoreError, match="no such attempt store"):
+        AttemptStore(tmp_path / "missing.sqlite")
+
+
+def test_a_second_writer_is_told_the_store_is_locked(tmp_path):
+    path = tmp_path / "attempts.sqlite"
+    first = AttemptStore(path, create=True)
+    first.connection.execute("BEGIN IMMEDIATE")  # a writer in the middle of a transaction
+    second = AttemptStore(path, timeout=0.2)
+    with pytest.raises(StoreError, match="locked by another writer"):
+        second.add(attempt(0))
+    first.connection.execute("ROLLBACK")
+    assert len(second) == 0
+    second.add(attempt(0))
+    assert len(first) == 1
+
+
+def test_a_full_disk_gives_a_clear_error_and_leaves_the_store_as_it_was(tmp_path):
+    path = tmp_path / "attempts.sqlite"
+    store = AttemptStore(path, create=True)
+    store.add(attempt(0))
+    pages = store.connection.execute("PRAGMA page_count").fetchone()[0]
+    store.connection.execute(f"PRAGMA max_page_count = {pages + 1}")  # the disk is now (nearly) full
+    with pytest.raises(StoreError, match="disk is full"):
+        for i in range(1, 50):
+            store.add(attempt(i))
+    count = len(store)
+    store.close()
+    with AttemptStore(path) as again:
+        assert len(again) == count and again.validate()["integrity"] == "ok"
