@@ -71,6 +71,9 @@ def test_a_frame_with_nothing_to_grasp_gives_an_empty_list_and_reasons():
     depth[:5] = 0.45  # a few valid pixels, none over the bin
     frame = RGBDFrame(depth, camera)
     result = Planner(HeightHeuristic(GRIPPER.primitive_widths), GRIPPER, Bin()).plan(frame)
+    assert result.grasps == [] and result.rejections == {"no_candidate_over_the_bin": 1}
+    anywhere = Planner(HeightHeuristic(GRIPPER.primitive_widths), GRIPPER, Bin(), PlannerConfig(min_centre_height=None))
+    result = anywhere.plan(frame)
     assert result.grasps == [] and result.rejections.get("too_little_depth", 0) > 0
 
 

@@ -4,12 +4,14 @@ Every subcommand prints a human-readable summary, or with ``--json`` one JSON ob
 (progress goes to stderr then), so scripts can rely on it.  Exit codes: 0 success, 2 bad input
 (a clear message on stderr, no traceback), 1 an unexpected failure.
 
-Subcommands: ``info``, ``demo``, ``ortho``, ``plan``, ``timing``, ``sim``.  See ``binpick SUBCOMMAND --help``.
+Subcommands: ``info``, ``demo``, ``ortho``, ``plan``, ``timing``, ``sim``, ``learn``, ``train``,
+``validate``.  See ``binpick SUBCOMMAND --help``.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import sys
 import time
@@ -127,6 +129,59 @@ def _cmd_timing(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_learn(args: argparse.Namespace) -> int:
+    from .learn.loop import LearnConfig, learn
+
+    learn_config = config.load(LearnConfig, args.config) if args.config else LearnConfig()
+    if args.attempts is not None:
+        learn_config = dataclasses.replace(learn_config, attempts=args.attempts)
+    if args.mode is not None:
+        learn_config = dataclasses.replace(learn_config, mode=args.mode)
+    summary = learn(Path(args.out), learn_config, log=_log(args))
+    _emit(args, summary, f"done: {summary['attempts']} attempts, {summary['successes']} successes; newest model "
+          f"{summary['newest_checkpoint']}")
+    return 0
+
+
+def _cmd_train(args: argparse.Namespace) -> int:
+    from .data.store import AttemptStore
+    from .learn.train import TrainConfig, train_network
+    from .learn.windows import windows_from_attempts
+    from .model.checkpoint import ModelCard, save_checkpoint
+    from .model.inputs import InputConfig
+    from .model.network import architecture
+
+    network_config = architecture(args.architecture, aux_lateral=args.aux_lateral, aux_width=args.aux_width,
+                                  input_channels=args.channels)
+    inputs = InputConfig(channels=args.channels)
+    with AttemptStore(args.store, readonly=True) as store:
+        attempts = store.attempts()
+        if args.limit:
+            attempts = attempts[: args.limit]
+    windows = windows_from_attempts(attempts, network_config.receptive_field, inputs)
+    train_config = TrainConfig(learning_rate=args.learning_rate, steps=args.steps, seed=args.seed)
+    network, report = train_network(windows, network_config, train_config, log=_log(args))
+    card = ModelCard(network_config, inputs, rotations=args.rotations,
+                     provenance={"command": "binpick train", "store": str(args.store), "attempts": len(attempts),
+                                 "train": report})
+    save_checkpoint(args.out, network, card)
+    _emit(args, {"checkpoint": str(args.out), **report},
+          f"checkpoint {args.out}: validation BCE {report['validation_bce']:.4f}")
+    return 0
+
+
+def _cmd_validate(args: argparse.Namespace) -> int:
+    from .data.store import AttemptStore
+
+    with AttemptStore(args.store, readonly=True) as store:
+        report = store.validate()
+        if args.export:
+            report["export"] = str(store.export(args.export))
+    _emit(args, report, f"{args.store}: ok, {report['attempts']} attempts ({report['successes']} successes) "
+          f"in {report['scenes']} scenes, schema version {report['schema_version']}")
+    return 0
+
+
 def _cmd_ortho(args: argparse.Namespace) -> int:
     import numpy as np
 
@@ -226,6 +281,35 @@ def build_parser() -> argparse.ArgumentParser:
     timing.add_argument("--json", action="store_true", help="print one JSON object")
     timing.set_defaults(handler=_cmd_timing)
 
+    learn = sub.add_parser("learn", help="start or resume a self-supervised learning run in the simulator")
+    learn.add_argument("--out", required=True, help="run folder (the same command resumes an interrupted run)")
+    learn.add_argument("--config", help="LearnConfig JSON (schedule, network, training, objects)")
+    learn.add_argument("--attempts", type=int, help="stop after this many attempts (overrides the config)")
+    learn.add_argument("--mode", choices=["6dof", "planar"], help="controller mode while collecting")
+    learn.add_argument("--json", action="store_true", help="print one JSON object at the end")
+    learn.set_defaults(handler=_cmd_learn)
+
+    train = sub.add_parser("train", help="train a network from an attempt store")
+    train.add_argument("--store", required=True, help="attempts.sqlite")
+    train.add_argument("--out", required=True, help="checkpoint folder to write")
+    train.add_argument("--architecture", default="fast", choices=["fast", "paper"])
+    train.add_argument("--channels", type=int, default=4, choices=[1, 4], help="4 = RGBD, 1 = depth only")
+    train.add_argument("--rotations", type=int, default=12)
+    train.add_argument("--aux-lateral", action="store_true", help="auxiliary head: the controller's b, c")
+    train.add_argument("--aux-width", action="store_true", help="auxiliary head: the final gripper width")
+    train.add_argument("--steps", type=int, default=2000)
+    train.add_argument("--learning-rate", type=float, default=1e-4)
+    train.add_argument("--limit", type=int, help="use only the first N attempts")
+    train.add_argument("--seed", type=int, default=0)
+    train.add_argument("--json", action="store_true")
+    train.set_defaults(handler=_cmd_train)
+
+    validate = sub.add_parser("validate", help="check an attempt store (integrity, schema, images)")
+    validate.add_argument("store")
+    validate.add_argument("--export", help="also write all attempts as NumPy arrays to this .npz")
+    validate.add_argument("--json", action="store_true")
+    validate.set_defaults(handler=_cmd_validate)
+
     sim = sub.add_parser("sim", help="build a simulated scene from a seed; write its images (and a grasp video)")
     sim.add_argument("--seed", type=int, default=0, help="scene seed (default 0)")
     sim.add_argument("--objects", type=int, default=20, help="objects in the pick bin (default 20)")
@@ -251,6 +335,9 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     try:
         return args.handler(args)
+    except KeyboardInterrupt:
+        print(f"binpick {args.command}: interrupted; what was committed is kept", file=sys.stderr)
+        return 130
     except (UsageError, ConfigError, ValueError, FileNotFoundError) as error:
         print(f"binpick {args.command}: error: {error}", file=sys.stderr)
         return 2

@@ -55,6 +55,10 @@ class PlannerConfig:
     """Border around the bin's inner floor in the orthographic image [m]."""
     image_size: int | None = None
     """Side of the rotated images [px]; None: large enough for every grasp centre inside the bin."""
+    min_centre_height: float | None = 0.004
+    """Candidates are centred on something at least this high above the floor [m] (None: anywhere
+    over the bin, as in the paper).  Training and inference use the same rule: the network never
+    learns about grasps centred on the bare floor, so it must not be asked about them."""
     lateral: LateralConfig = field(default_factory=LateralConfig)
 
     def __post_init__(self) -> None:
@@ -135,6 +139,9 @@ class Planner:
         points = self.spec.plane_to_world(np.stack([x, y, np.zeros_like(x)], axis=-1).reshape(-1, 3))
         # Candidate centres must lie over the bin's floor (rewards elsewhere are never chosen).
         self.allowed = bin.contains(points, margin=0.005).reshape(self.grid.shape)
+        rows, cols = self.spec.plane_to_pixel(x, y)
+        self._centre_pixel = (np.clip(np.rint(rows).astype(int), 0, self.spec.shape[0] - 1),
+                              np.clip(np.rint(cols).astype(int), 0, self.spec.shape[1] - 1))
 
     def _covering_size(self) -> int:
         half_diagonal = 0.5 * math.hypot(*self.bin.inner_size)
@@ -162,13 +169,19 @@ class Planner:
         rewards = self.model.rewards(batch)
         inferred = time.perf_counter()
 
-        mask = np.broadcast_to(self.allowed[:, None], rewards.shape)
-        order = select(rewards, selection or cfg.selection, rng, mask, count=cfg.max_candidates,
-                       temperature=cfg.temperature, epsilon=cfg.epsilon, k=cfg.top_k)
-        k, m, i, j = np.unravel_index(order, rewards.shape)
-        x, y, a = self.grid.pose(k, i, j)
         grasps: list[PlannedGrasp] = []
         rejections: dict[str, int] = {}
+        allowed = self.allowed
+        if cfg.min_centre_height is not None:
+            with np.errstate(invalid="ignore"):
+                allowed = allowed & (image.height[self._centre_pixel] >= cfg.min_centre_height)
+        mask = np.broadcast_to(allowed[:, None], rewards.shape)
+        order = select(rewards, selection or cfg.selection, rng, mask, count=cfg.max_candidates,
+                       temperature=cfg.temperature, epsilon=cfg.epsilon, k=cfg.top_k)
+        if order.size == 0:
+            rejections["no_candidate_over_the_bin"] = 1
+        k, m, i, j = np.unravel_index(order, rewards.shape)
+        x, y, a = self.grid.pose(k, i, j)
         kept_xy: list[tuple[float, float]] = []
         T_cam_plane = invert_transform(frame.camera.T_world_cam) @ self.spec.T_world_plane
         for n in range(len(order)):
@@ -192,4 +205,4 @@ class Planner:
         adapted = time.perf_counter()
         timing = {"processing": 1e3 * (processed - started), "inference": 1e3 * (inferred - processed),
                   "adaption": 1e3 * (adapted - inferred), "overall": 1e3 * (adapted - started)}
-        return PlanResult(grasps, rejections, timing, image, rewards, self.grid, self.allowed)
+        return PlanResult(grasps, rejections, timing, image, rewards, self.grid, allowed)

@@ -1,0 +1,93 @@
+"""Training psi on stored attempts (paper IV-A): Adam, augmentations, class weights, auxiliary heads.
+
+The validation split is by scene (never by attempt), and the validation binary cross-entropy is
+unweighted and without augmentation, so that it is comparable between retrainings and runs.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+
+from ..model.loss import class_weights, grasp_loss
+from ..model.network import GraspNetwork, NetworkConfig
+from .windows import Augmentation, WindowSet, augment, split_by_scene
+
+__all__ = ["TrainConfig", "train_network", "validation_bce"]
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    learning_rate: float = 1e-4
+    """Adam's step size (paper: 1e-4)."""
+    batch_size: int = 64
+    steps: int = 300
+    """Optimiser steps per (re)training."""
+    validation: float = 0.2
+    """Share of scenes held out."""
+    aux_weight: float = 0.5
+    augmentation: Augmentation = field(default_factory=Augmentation)
+    height_scale: float = 0.2
+    seed: int = 0
+
+
+def validation_bce(network: GraspNetwork, windows: WindowSet, batch: int = 512) -> float:
+    """Unweighted BCE of the executed primitive's reward over ``windows`` (NaN if empty)."""
+    if len(windows) == 0:
+        return float("nan")
+    network.eval()
+    losses = []
+    with torch.inference_mode():
+        for start in range(0, len(windows), batch):
+            x = torch.from_numpy(windows.inputs[start : start + batch])
+            logits = network(x).reshape(x.shape[0], -1)
+            chosen = logits[torch.arange(x.shape[0]), torch.from_numpy(windows.primitive[start : start + batch])]
+            target = torch.from_numpy(windows.reward[start : start + batch])
+            losses.append(float(F.binary_cross_entropy_with_logits(chosen, target, reduction="sum")))
+    return sum(losses) / len(windows)
+
+
+def train_network(windows: WindowSet, network_config: NetworkConfig, config: TrainConfig,
+                  network: GraspNetwork | None = None, log=None) -> tuple[GraspNetwork, dict]:
+    """Train (or continue training) psi on ``windows``; returns the network and a report."""
+    torch.manual_seed(config.seed)
+    rng = np.random.default_rng(config.seed)
+    network = network or GraspNetwork(network_config)
+    train_index, validation_index = split_by_scene(windows.scene, config.validation)
+    if train_index.size == 0:
+        raise ValueError("no training windows (every scene fell into the validation split?)")
+    train_set, validation_set = windows.subset(train_index), windows.subset(validation_index)
+    primitives = network_config.primitives
+    weights = torch.from_numpy(class_weights(train_set.primitive, train_set.reward, primitives))
+    optimiser = torch.optim.Adam(network.parameters(), lr=config.learning_rate)
+    started = time.perf_counter()
+    network.train()
+    losses = []
+    batch = min(config.batch_size, len(train_set))
+    for step in range(config.steps):
+        index = rng.choice(len(train_set), batch, replace=len(train_set) < batch)
+        x = torch.from_numpy(augment(train_set.inputs[index], rng, config.augmentation, config.height_scale))
+        lateral = torch.from_numpy(train_set.lateral[index]) if network_config.aux_lateral else None
+        width = torch.from_numpy(train_set.width[index]) if network_config.aux_width else None
+        loss, _ = grasp_loss(network(x), torch.from_numpy(train_set.primitive[index]),
+                             torch.from_numpy(train_set.reward[index]), primitives, weights, lateral, width,
+                             config.aux_weight)
+        optimiser.zero_grad()
+        loss.backward()
+        optimiser.step()
+        losses.append(loss.item())
+    report = {
+        "train_windows": int(len(train_set)), "validation_windows": int(len(validation_set)),
+        "train_loss_last": float(np.mean(losses[-20:])) if losses else float("nan"),
+        "validation_bce": validation_bce(network, validation_set), "seconds": time.perf_counter() - started,
+        "steps": config.steps,
+    }
+    network.eval()
+    if log:
+        log(f"trained {config.steps} steps on {report['train_windows']} windows in {report['seconds']:.1f} s: "
+            f"validation BCE {report['validation_bce']:.4f} ({report['validation_windows']} windows)")
+    return network, report

@@ -1,0 +1,140 @@
+"""The learning loop: schedule, windows and augmentations, the split by scene, a toy run and resume."""
+
+import csv
+import json
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from binpick import config
+from binpick.learn.schedule import Schedule
+from binpick.learn.windows import Augmentation, augment, split_by_scene
+
+
+def test_schedule_methods_and_temperatures_at_given_counts():
+    schedule = Schedule(random_attempts=4000, boltzmann_until=18000, temperature_start=0.3, temperature_end=0.03,
+                        epsilon=0.1, retrain_every=200)
+    assert schedule.selection(0) == ("uniform", {}) and schedule.selection(3999) == ("uniform", {})
+    method, params = schedule.selection(4000)
+    assert method == "boltzmann" and math.isclose(params["temperature"], 0.3)
+    assert math.isclose(schedule.temperature(11000), math.sqrt(0.3 * 0.03))  # geometric midpoint
+    assert math.isclose(schedule.selection(17999)[1]["temperature"], 0.03, rel_tol=1e-3)
+    assert schedule.selection(18000) == ("epsilon_greedy", {"epsilon": 0.1})
+    assert [schedule.retrain_due(n) for n in (0, 199, 200, 400)] == [False, False, True, True]
+    assert [schedule.objects(n) for n in (0, 1999, 2000, 6000, 50000)] == [1, 1, 5, 10, 20]
+    with pytest.raises(ValueError):
+        Schedule(random_attempts=10, boltzmann_until=5)
+
+
+def test_augmentations_keep_shapes_and_ranges():
+    rng = np.random.default_rng(0)
+    x = rng.random((16, 4, 32, 32)).astype(np.float32)
+    x[:, :, :4, :4] = 0.0  # unknown cells
+    y = augment(x, rng, Augmentation(), height_scale=0.2)
+    assert y.shape == x.shape and y.dtype == np.float32
+    assert y.min() >= 0.0 and y.max() <= 1.0
+    assert (y[:, :, :4, :4] == 0).all()  # unknown stays unknown
+    assert not np.allclose(y, x) and np.isfinite(y).all()
+    assert ((y == 0).mean() > (x == 0).mean())  # black noise added
+
+
+def test_split_never_puts_one_scene_on_both_sides():
+    scenes = np.array([f"0-{i // 4}" for i in range(400)])
+    train, validation = split_by_scene(scenes, 0.25)
+    assert set(scenes[train]).isdisjoint(set(scenes[validation]))
+    assert len(train) + len(validation) == 400 and 0.1 < len(validation) / 400 < 0.4
+    np.testing.assert_array_equal(split_by_scene(scenes, 0.25)[1], validation)  # stable
+
+
+def _tiny_config(tmp_path, attempts):
+    pytest.importorskip("torch")
+    pytest.importorskip("mujoco")
+    from binpick.learn.loop import LearnConfig
+    from binpick.learn.train import TrainConfig
+    from binpick.model.network import LayerSpec, architecture
+
+    tiny = architecture("fast", layers=(LayerSpec(4, 4, 1, 2), LayerSpec(4, 5), LayerSpec(4, 3, 2), LayerSpec(4, 3, 2), LayerSpec(4, 3)))
+    learn_config = LearnConfig(attempts=attempts, network=tiny, rotations=6, train=TrainConfig(steps=5, batch_size=8),
+                               schedule=Schedule(random_attempts=6, boltzmann_until=12, retrain_every=6,
+                                                 curriculum=((0, 1), (6, 3))))
+    path = tmp_path / "learn.json"
+    config.save(learn_config, path)
+    return path
+
+
+def test_toy_learn_run_end_to_end_and_resume(tmp_path):
+    path = _tiny_config(tmp_path, attempts=12)
+    run = tmp_path / "run"
+    command = [sys.executable, "-m", "binpick", "learn", "--out", str(run), "--config", str(path)]
+    first = subprocess.run(command + ["--attempts", "12"], capture_output=True, text=True, timeout=600)
+    assert first.returncode == 0, first.stderr
+    assert (run / "config.json").is_file() and (run / "checkpoints" / "000012" / "weights.safetensors").is_file()
+    rows = list(csv.DictReader(open(run / "curve.csv")))
+    assert [int(r["attempts"]) for r in rows] == [6, 12]
+    assert "grasp rate" in first.stdout and "%" in first.stdout  # the progress line
+    # The same command with another target is another configuration: refused, nothing changed.
+    clash = subprocess.run(command + ["--attempts", "18"], capture_output=True, text=True, timeout=600)
+    assert clash.returncode == 2 and "another configuration" in clash.stderr
+    # Resuming: a run interrupted at 12 attempts of 12 continues from the store and the checkpoint.
+    again = subprocess.run(command + ["--attempts", "12"], capture_output=True, text=True, timeout=600)
+    assert again.returncode == 0
+    validate = subprocess.run([sys.executable, "-m", "binpick", "validate", str(run / "attempts.sqlite"), "--json"],
+                              capture_output=True, text=True, timeout=120)
+    report = json.loads(validate.stdout)
+    assert report["attempts"] == 12 and report["integrity"] == "ok"
+    assert set(report["methods"]) <= {"uniform", "boltzmann", "epsilon_greedy"}
+
+
+def test_resume_after_kill_continues_where_it_stopped(tmp_path):
+    import os
+    import signal
+    import time
+
+    path = _tiny_config(tmp_path, attempts=30)
+    run = tmp_path / "run"
+    command = [sys.executable, "-m", "binpick", "learn", "--out", str(run), "--config", str(path)]
+    child = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    from binpick.data.store import AttemptStore
+
+    deadline = time.time() + 300
+    while time.time() < deadline:
+        time.sleep(0.5)
+        store_path = run / "attempts.sqlite"
+        if store_path.exists():
+            with AttemptStore(store_path, readonly=True) as store:
+                if len(store) >= 8:
+                    break
+    os.kill(child.pid, signal.SIGKILL)
+    child.wait()
+    with AttemptStore(run / "attempts.sqlite", readonly=True) as store:
+        before = len(store)
+    assert 8 <= before < 30
+    done = subprocess.run(command, capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr
+    with AttemptStore(run / "attempts.sqlite", readonly=True) as store:
+        assert len(store) == 30
+        ids = [a.id for a in store.attempts(with_crops=False)]
+    assert ids == list(range(1, 31))
+
+
+def test_train_command_trains_from_a_store(tmp_path):
+    pytest.importorskip("torch")
+    from binpick.data.store import Attempt, AttemptStore
+
+    rng = np.random.default_rng(0)
+    with AttemptStore(tmp_path / "a.sqlite", create=True) as store:
+        for i in range(40):
+            height = np.where(rng.random((48, 48)) < 0.5, 0.03, 0.0).astype(np.float32)
+            store.add(Attempt(f"s{i % 10}", i % 10, i % 10, i, 0.0, 0.0, 0.0, i % 4, 0.01, 0.0, 0.0, "uniform",
+                              int(height[24, 24] > 0), 0.02, crop_height=height,
+                              crop_color=rng.integers(0, 255, (48, 48, 3), dtype=np.uint8)))
+    result = subprocess.run([sys.executable, "-m", "binpick", "train", "--store", str(tmp_path / "a.sqlite"),
+                             "--out", str(tmp_path / "ckpt"), "--steps", "20", "--json"],
+                            capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stderr
+    report = json.loads(result.stdout)
+    assert report["train_windows"] + report["validation_windows"] == 40
+    assert (tmp_path / "ckpt" / "model.json").is_file()
