@@ -17,6 +17,14 @@ REALDATA = Path(__file__).resolve().parents[1] / ".." / "shared" / "realdata" / 
 FIXTURES = Path(__file__).resolve().parent / "data"
 
 
+def arc_frame_arguments(camera: int) -> list:
+    """Command-line arguments for a real ARC frame (RealSense SR300, 0.1 mm depth, oblique, posed)."""
+    stem = REALDATA / "parallel-jaw-grasping_"
+    return ["--depth", f"{stem}input-{camera}.depth.png", "--depth-unit", "0.1mm",
+            "--intrinsics", f"{stem}camera-{camera}.intrinsics.txt", "--color", f"{stem}input-{camera}.color.png",
+            "--pose", f"{stem}camera-{camera}.pose.txt", "--bin", FIXTURES / f"arc_camera{camera}_bin.json"]
+
+
 def binpick(*args, check=True):
     result = subprocess.run([sys.executable, "-m", "binpick", *map(str, args)], capture_output=True, text=True, timeout=300)
     if check and result.returncode != 0:
@@ -92,13 +100,7 @@ def test_bad_input_is_one_clear_line_and_exit_code_2(synthetic_frame):
 @pytest.mark.skipif(not REALDATA.is_dir(), reason="../shared/realdata is not here")
 @pytest.mark.parametrize("camera", [0, 1])
 def test_ortho_on_real_arc_frames(tmp_path, camera):
-    stem = REALDATA / "parallel-jaw-grasping_"
-    result = binpick(
-        "ortho", "--depth", f"{stem}input-{camera}.depth.png", "--depth-unit", "0.1mm",
-        "--intrinsics", f"{stem}camera-{camera}.intrinsics.txt", "--color", f"{stem}input-{camera}.color.png",
-        "--pose", f"{stem}camera-{camera}.pose.txt", "--bin", FIXTURES / f"arc_camera{camera}_bin.json",
-        "--out", tmp_path, "--json",
-    )
+    result = binpick("ortho", *arc_frame_arguments(camera), "--out", tmp_path, "--json")
     payload = json.loads(result.stdout)
     height = np.load(payload["height"])
     # Oblique, 25-40 % holes in the depth, yet most of the tote is seen, the floor is at ~0 and the
@@ -147,13 +149,7 @@ def test_plan_prints_valid_json_with_a_grasp_inside_the_bin(synthetic_frame):
 @pytest.mark.skipif(not REALDATA.is_dir(), reason="../shared/realdata is not here")
 @pytest.mark.parametrize("camera", [0, 1])
 def test_plan_on_real_arc_frames(tmp_path, camera):
-    stem = REALDATA / "parallel-jaw-grasping_"
-    result = binpick(
-        "plan", "--depth", f"{stem}input-{camera}.depth.png", "--depth-unit", "0.1mm",
-        "--intrinsics", f"{stem}camera-{camera}.intrinsics.txt", "--color", f"{stem}input-{camera}.color.png",
-        "--pose", f"{stem}camera-{camera}.pose.txt", "--bin", FIXTURES / f"arc_camera{camera}_bin.json",
-        "--draw", tmp_path / "plan.png", "--json",
-    )
+    result = binpick("plan", *arc_frame_arguments(camera), "--draw", tmp_path / "plan.png", "--json")
     payload = json.loads(result.stdout)
     bin = config.load(__import__("binpick").Bin, FIXTURES / f"arc_camera{camera}_bin.json")
     assert payload["grasps"]
