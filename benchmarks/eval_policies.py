@@ -1,0 +1,86 @@
+"""Grasp rate of policies on "n out of m" episodes in the simulator (a first cut of ``binpick bench``).
+
+Run:  python benchmarks/eval_policies.py --model runs/6dof-v1/checkpoints/003000 [--episodes 10] [--n 5] [--m 20]
+
+Policies, side by side on the same benchmark seeds (0 .. episodes-1, disjoint from the training
+seeds, which start at 10,000,000): uniformly random grasps through the planner (the floor), the
+model-free height heuristic, and each given checkpoint (greedy; after a failure one of the best 5,
+as in the paper).  Grasp rate = successes / attempts over all episodes, with its binomial standard
+error.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import time
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import numpy as np  # noqa: E402
+
+from binpick.cell import GraspCommand  # noqa: E402
+from binpick.episode import run_episode  # noqa: E402
+from binpick.gripper import Gripper  # noqa: E402
+from binpick.model.heuristic import HeightHeuristic  # noqa: E402
+from binpick.planner import Planner, PlannerConfig  # noqa: E402
+from binpick.sim.scene import SimConfig  # noqa: E402
+from binpick.sim.world import SimCell  # noqa: E402
+
+
+def _policy(planner: Planner, selection: str, rng: np.random.Generator):
+    def policy(frame, history):
+        failed = bool(history) and history[-1][1].reward == 0
+        method = selection if selection == "uniform" else ("top_k" if failed else "greedy")
+        result = planner.plan(frame, rng, selection=method)
+        if not result.grasps:
+            return None
+        grasp = result.grasps[0]
+        return GraspCommand(grasp.T_world_grasp, grasp.width, grasp.primitive)
+    return policy
+
+
+def evaluate(name: str, model, selection: str, args, gripper: Gripper, mode: str = "6dof") -> dict:
+    cell = SimCell(SimConfig(gripper=gripper), args.objects, count=args.m, seed=0)
+    planner = Planner(model, gripper, cell.bin, PlannerConfig(mode=mode, grasps=1))
+    successes = attempts = 0
+    started = time.perf_counter()
+    for seed in range(args.episodes):
+        result = run_episode(cell, _policy(planner, selection, np.random.default_rng(seed)), args.n, args.m, seed)
+        successes += result.successes
+        attempts += result.attempts
+    rate = successes / attempts if attempts else float("nan")
+    error = math.sqrt(rate * (1 - rate) / attempts) if attempts else float("nan")
+    return {"policy": name, "grasp_rate": rate, "standard_error": error, "successes": successes,
+            "attempts": attempts, "episodes": args.episodes, "seconds": time.perf_counter() - started}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--model", action="append", default=[], help="checkpoint folder (repeatable)")
+    parser.add_argument("--episodes", type=int, default=10)
+    parser.add_argument("--n", type=int, default=5)
+    parser.add_argument("--m", type=int, default=20)
+    parser.add_argument("--objects", default="train")
+    parser.add_argument("--json", action="store_true")
+    args = parser.parse_args()
+    gripper = Gripper()
+    from binpick.model.backend import load_model
+
+    rows = [evaluate("random", HeightHeuristic(gripper.primitive_widths, rotations=12), "uniform", args, gripper),
+            evaluate("height heuristic", HeightHeuristic(gripper.primitive_widths), "greedy", args, gripper)]
+    for folder in args.model:
+        rows.append(evaluate(folder, load_model(folder, "torch", "cpu"), "greedy", args, gripper))
+    if args.json:
+        print(json.dumps(rows, indent=2))
+        return
+    print(f"{args.n} out of {args.m}, {args.episodes} episodes, objects '{args.objects}':")
+    for row in rows:
+        print(f"  {row['policy']:40s} {100 * row['grasp_rate']:5.1f} % +- {100 * row['standard_error']:.1f}"
+              f"  ({row['successes']}/{row['attempts']}, {row['seconds']:.0f} s)")
+
+
+if __name__ == "__main__":
+    main()
