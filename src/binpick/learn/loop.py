@@ -52,14 +52,16 @@ class LearnConfig:
     attempts: int = 3000
     """Stop after this many stored attempts."""
     schedule: Schedule = field(default_factory=lambda: Schedule(
-        random_attempts=600, boltzmann_until=2400, retrain_every=200,
+        random_attempts=600, boltzmann_until=2400, temperature_start=0.1, temperature_end=0.01, retrain_every=200,
         curriculum=((0, 1), (300, 3), (800, 8), (1500, 15))))
     network: NetworkConfig = field(default_factory=lambda: architecture("fast"))
     inputs: InputConfig = field(default_factory=InputConfig)
     rotations: int = 12
     mode: str = "6dof"
     """Controller mode during collection: ``6dof`` (the paper) or ``planar`` (the planar baseline)."""
-    train: TrainConfig = field(default_factory=TrainConfig)
+    train: TrainConfig = field(default_factory=lambda: TrainConfig(learning_rate=1e-3, steps=600))
+    """Faster than the paper's Adam 1e-4 for short runs: on the first 989 attempts of a run, 300 steps
+    at 1e-4 gave a validation AUC of 0.45 (chance), 600 steps at 1e-3 gave 0.78."""
     object_set: str = "train"
     short_fingers: bool = False
     crop_size: int = 48
