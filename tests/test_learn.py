@@ -138,3 +138,12 @@ def test_train_command_trains_from_a_store(tmp_path):
     report = json.loads(result.stdout)
     assert report["train_windows"] + report["validation_windows"] == 40
     assert (tmp_path / "ckpt" / "model.json").is_file()
+
+
+def test_ranking_auc_by_hand():
+    pytest.importorskip("torch")
+    from binpick.learn.train import ranking_auc
+
+    assert ranking_auc(np.array([0.1, 0.4, 0.35, 0.8]), np.array([0, 0, 1, 1])) == 0.75  # 3 of 4 pairs in order
+    assert ranking_auc(np.array([0.2, 0.9]), np.array([0, 1])) == 1.0
+    assert math.isnan(ranking_auc(np.array([0.2, 0.9]), np.array([1, 1])))

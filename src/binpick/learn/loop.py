@@ -193,7 +193,8 @@ def learn(out: str | Path, config: LearnConfig, log=print, progress_every: int =
                    "grasp_rate_last_100": float(np.mean(recent)) if recent else math.nan,
                    "grasp_rate_since_last_model": float(np.mean([a.reward for a in store.attempts(done - schedule.retrain_every, False)]))
                    if done >= schedule.retrain_every else math.nan,
-                   "validation_bce": report["validation_bce"], "train_windows": report["train_windows"],
+                   "validation_bce": report["validation_bce"], "validation_auc": report["validation_auc"],
+                   "train_windows": report["train_windows"],
                    "train_seconds": report["seconds"], "wall_seconds": time.perf_counter() - started}
             new_file = not curve_path.exists()
             with open(curve_path, "a", newline="") as handle:

@@ -17,7 +17,7 @@ from ..model.loss import class_weights, grasp_loss
 from ..model.network import GraspNetwork, NetworkConfig
 from .windows import Augmentation, WindowSet, augment, split_by_scene
 
-__all__ = ["TrainConfig", "train_network", "validation_bce"]
+__all__ = ["TrainConfig", "train_network", "validation_bce", "ranking_auc", "executed_rewards"]
 
 
 @dataclass(frozen=True)
@@ -33,6 +33,30 @@ class TrainConfig:
     augmentation: Augmentation = field(default_factory=Augmentation)
     height_scale: float = 0.2
     seed: int = 0
+
+
+def ranking_auc(scores: np.ndarray, labels: np.ndarray) -> float:
+    """Area under the ROC curve (how well scores rank successes above failures); NaN if one class is absent."""
+    labels = np.asarray(labels) > 0.5
+    positives, negatives = int(labels.sum()), int((~labels).sum())
+    if positives == 0 or negatives == 0:
+        return float("nan")
+    order = np.argsort(scores, kind="stable")
+    ranks = np.empty(len(scores))
+    ranks[order] = np.arange(1, len(scores) + 1)
+    return float((ranks[labels].sum() - positives * (positives + 1) / 2) / (positives * negatives))
+
+
+def executed_rewards(network: GraspNetwork, windows: WindowSet, batch: int = 512) -> np.ndarray:
+    """(N,) predicted probability of the executed primitive for each window."""
+    network.eval()
+    out = []
+    with torch.inference_mode():
+        for start in range(0, len(windows), batch):
+            x = torch.from_numpy(windows.inputs[start : start + batch])
+            logits = network(x).reshape(x.shape[0], -1)
+            out.append(torch.sigmoid(logits[torch.arange(x.shape[0]), torch.from_numpy(windows.primitive[start : start + batch])]).numpy())
+    return np.concatenate(out) if out else np.zeros(0)
 
 
 def validation_bce(network: GraspNetwork, windows: WindowSet, batch: int = 512) -> float:
@@ -83,11 +107,14 @@ def train_network(windows: WindowSet, network_config: NetworkConfig, config: Tra
     report = {
         "train_windows": int(len(train_set)), "validation_windows": int(len(validation_set)),
         "train_loss_last": float(np.mean(losses[-20:])) if losses else float("nan"),
-        "validation_bce": validation_bce(network, validation_set), "seconds": time.perf_counter() - started,
+        "validation_bce": validation_bce(network, validation_set),
+        "validation_auc": ranking_auc(executed_rewards(network, validation_set), validation_set.reward),
+        "seconds": time.perf_counter() - started,
         "steps": config.steps,
     }
     network.eval()
     if log:
         log(f"trained {config.steps} steps on {report['train_windows']} windows in {report['seconds']:.1f} s: "
-            f"validation BCE {report['validation_bce']:.4f} ({report['validation_windows']} windows)")
+            f"validation BCE {report['validation_bce']:.4f}, AUC {report['validation_auc']:.3f} "
+            f"({report['validation_windows']} windows)")
     return network, report
