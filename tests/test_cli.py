@@ -45,8 +45,8 @@ def test_info_json_reports_packages_backends_devices():
     assert info["devices"]["cpu_count"] >= 1
 
 
-def test_demo_writes_pictures_and_resolved_config(tmp_path):
-    result = binpick("demo", "--out", tmp_path / "demo", "--objects", "5", "--json")
+def test_imaging_demo_writes_pictures_and_resolved_config(tmp_path):
+    result = binpick("demo", "--imaging", "--out", tmp_path / "demo", "--objects", "5", "--json")
     summary = json.loads(result.stdout)
     for name in ("rgb", "depth", "ortho", "rotations", "windows"):
         picture = cv2.imread(summary["files"][name])
@@ -55,6 +55,19 @@ def test_demo_writes_pictures_and_resolved_config(tmp_path):
     assert resolved["demo"]["objects"] == 5 and resolved["grid"]["window_size"] == 32
     assert 0.5 < summary["known_fraction"] <= 1.0
     assert "[4/4]" in result.stderr  # progress goes to stderr with --json
+
+
+def test_sim_demo_picks_with_the_shipped_model(tmp_path):
+    pytest.importorskip("mujoco")
+    pytest.importorskip("onnxruntime")
+    result = binpick("demo", "--out", tmp_path / "demo", "--objects", "3", "--json")
+    summary = json.loads(result.stdout)
+    assert summary["target"] == 3 and summary["attempts"] >= summary["successes"]
+    assert summary["stopped_because"] in ("target reached", "attempt cap", "no grasp proposed")
+    assert "attempt  1:" in result.stderr and "grasp rate" in result.stderr
+    assert cv2.imread(summary["files"]["plan"]) is not None
+    episode = json.loads((tmp_path / "demo" / "episode.json").read_text())
+    assert len(episode["rows"]) == summary["attempts"] + summary["unstable"]
 
 
 @pytest.fixture

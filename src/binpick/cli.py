@@ -60,11 +60,10 @@ def _cmd_info(args: argparse.Namespace) -> int:
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
-    from .demo import DemoConfig, run_demo
+    from .demo import run_demo
 
-    settings = DemoConfig(seed=args.seed, objects=args.objects)
-    summary = run_demo(Path(args.out), settings, log=_log(args))
-    _emit(args, summary, f"done: open {args.out}/ortho.png, rotations.png and windows.png")
+    summary = run_demo(Path(args.out), log=_log(args), imaging_only=args.imaging, seed=args.seed, objects=args.objects)
+    _emit(args, summary, f"done: pictures in {args.out}/")
     return 0
 
 
@@ -87,6 +86,24 @@ def _add_frame_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--bin", help="bin JSON (inner_size, wall_height, wall_thickness, T_world_bin)")
 
 
+def _load_model(name: str, backend: str, gripper):
+    """A reward model from a checkpoint folder, a shipped model's name, or ``heuristic``."""
+    if name == "heuristic":
+        from .model.heuristic import HeightHeuristic
+
+        return HeightHeuristic(gripper.primitive_widths, finger_thickness=gripper.finger_thickness,
+                               finger_width=gripper.finger_width)
+    import importlib.util
+
+    from .model.backend import load_model
+    from .models import SHIPPED, model_path
+
+    folder = model_path(name) if name in SHIPPED else Path(name)
+    if importlib.util.find_spec("onnxruntime") is None and importlib.util.find_spec("torch") is None:
+        raise UsageError("running a trained model needs ONNX Runtime or torch: pip install 'binpick[onnx]'")
+    return load_model(folder, backend)
+
+
 def _cmd_plan(args: argparse.Namespace) -> int:
     from .draw import plan_picture, write_png
     from .gripper import Gripper
@@ -94,15 +111,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
 
     frame, bin = _frame_and_bin(args)
     gripper = config.load(Gripper, args.gripper) if args.gripper else Gripper()
-    if args.model == "heuristic":
-        from .model.heuristic import HeightHeuristic
-
-        model = HeightHeuristic(gripper.primitive_widths, finger_thickness=gripper.finger_thickness,
-                                finger_width=gripper.finger_width)
-    else:
-        from .model.backend import load_model
-
-        model = load_model(args.model, args.backend)
+    model = _load_model(args.model, args.backend, gripper)
     planner = Planner(model, gripper, bin, PlannerConfig(mode=args.mode, selection=args.selection, grasps=args.grasps))
     result = planner.plan(frame)
     payload = {**result.to_dict(), "model": args.model, "mode": args.mode, "gripper": config.to_dict(gripper),
@@ -249,7 +258,8 @@ def build_parser() -> argparse.ArgumentParser:
     demo = sub.add_parser("demo", help="the main job on a fresh machine, headless, with pictures")
     demo.add_argument("--out", default="binpick-demo", help="folder for pictures and JSON (default: binpick-demo)")
     demo.add_argument("--seed", type=int, default=0, help="scene seed (default 0)")
-    demo.add_argument("--objects", type=int, default=20, help="objects in the bin (default 20)")
+    demo.add_argument("--objects", type=int, help="objects in the bin (default 30; imaging demo 20)")
+    demo.add_argument("--imaging", action="store_true", help="the imaging pipeline on a synthetic bin only")
     demo.add_argument("--json", action="store_true", help="print one JSON object")
     demo.set_defaults(handler=_cmd_demo)
 
@@ -265,7 +275,8 @@ def build_parser() -> argparse.ArgumentParser:
     plan = sub.add_parser("plan", help="plan 6-DoF grasps for an RGBD frame on disk")
     _add_frame_arguments(plan)
     plan.add_argument("--gripper", help="gripper JSON (see binpick.gripper.Gripper)")
-    plan.add_argument("--model", default="heuristic", help="checkpoint folder, or 'heuristic' (model-free baseline)")
+    plan.add_argument("--model", default="sim-6dof-v2",
+                      help="checkpoint folder, a shipped model (default: sim-6dof-v2), or 'heuristic' (model-free baseline)")
     plan.add_argument("--backend", default="auto", choices=["auto", "torch", "onnx"])
     plan.add_argument("--mode", default="6dof", choices=["6dof", "planar"])
     plan.add_argument("--selection", default="greedy", choices=["greedy", "top_k", "boltzmann", "epsilon_greedy", "uniform"])

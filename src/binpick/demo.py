@@ -1,9 +1,11 @@
-"""``binpick demo``: the imaging pipeline on a synthetic bin, end to end, with pictures.
+"""``binpick demo``: the main job on a fresh machine, headless, with pictures.
 
-Until the simulator and the trained model land, the demo shows the part of the planner that exists:
-an exact synthetic RGBD frame of a cluttered bin from a top-down D435-like camera, its
-orthographic image on the bin floor, the 20 pre-rotated images the network consumes, and grasp
-windows s' at a few places.  Everything it used is written beside the pictures as resolved JSON.
+With the simulator and a model runtime installed (extras ``sim`` and ``onnx``), the shipped model
+picks 20 of 30 objects from a simulated bin (:func:`run_sim_demo`): a progress line per attempt,
+the final grasp rate, and pictures of the first plan (colour, reward heatmap, the chosen 6-DoF
+grasp).  Without them it shows the imaging pipeline on an exact synthetic bin instead
+(:func:`run_imaging_demo`): the orthographic image, the pre-rotated images and grasp windows.
+Everything it used is written beside the pictures as resolved JSON.
 """
 
 from __future__ import annotations
@@ -24,7 +26,7 @@ from .synthetic import SyntheticScene
 from .window import PlanarGrid, crop_window, default_angles, rotate_stack
 from .workspace import Bin
 
-__all__ = ["DemoConfig", "run_demo"]
+__all__ = ["DemoConfig", "run_demo", "run_imaging_demo", "run_sim_demo", "SimDemoConfig"]
 
 
 @dataclass(frozen=True)
@@ -41,8 +43,8 @@ class DemoConfig:
     window_size: int = 32
 
 
-def run_demo(out: Path, settings: DemoConfig = DemoConfig(), log=print) -> dict:
-    """Run the demo, write pictures and JSON into ``out``, return the summary dictionary."""
+def run_imaging_demo(out: Path, settings: DemoConfig = DemoConfig(), log=print) -> dict:
+    """The imaging pipeline on a synthetic bin; writes pictures and JSON into ``out``."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     rng = np.random.default_rng(settings.seed)
@@ -98,3 +100,82 @@ def run_demo(out: Path, settings: DemoConfig = DemoConfig(), log=print) -> dict:
     }
     log(f"[4/4] pictures and resolved config written to {out}/")
     return summary
+
+
+@dataclass(frozen=True)
+class SimDemoConfig:
+    """Settings of the simulated demo (benchmark seed range, never a training seed)."""
+
+    seed: int = 0
+    objects: int = 30
+    target: int = 20
+    model: str = "sim-6dof-v2"
+
+
+def run_sim_demo(out: Path, settings: SimDemoConfig = SimDemoConfig(), log=print) -> dict:
+    """The shipped model picks ``target`` of ``objects`` in the simulator (see the module docstring)."""
+    from .cell import GraspCommand
+    from .draw import plan_picture
+    from .episode import run_episode
+    from .gripper import Gripper
+    from .model.backend import load_model
+    from .models import SHIPPED, model_path
+    from .planner import Planner, PlannerConfig
+    from .sim.scene import SimConfig
+    from .sim.world import SimCell
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    started = time.perf_counter()
+    gripper = Gripper()
+    model = load_model(model_path(settings.model) if settings.model in SHIPPED else settings.model)
+    cell = SimCell(SimConfig(gripper=gripper), "train", count=settings.objects, seed=settings.seed)
+    planner = Planner(model, gripper, cell.bin, PlannerConfig(grasps=1))
+    rng = np.random.default_rng(settings.seed)
+    pictures: dict = {}
+
+    def policy(frame, history):
+        failed = bool(history) and history[-1][1].reward == 0
+        result = planner.plan(frame, rng, selection="top_k" if failed else "greedy")
+        if not pictures:
+            pictures["rgb"] = write_png(out / "rgb.png", frame.color)
+            pictures["plan"] = write_png(out / "plan.png", plan_picture(result))
+        if not result.grasps:
+            return None
+        grasp = result.grasps[0]
+        policy.last = (grasp, result.timing_ms["overall"])
+        return GraspCommand(grasp.T_world_grasp, grasp.width, grasp.primitive)
+
+    def progress(episode, outcome):
+        grasp, plan_ms = policy.last
+        pose = grasp.pose_plane
+        log(f"attempt {episode.attempts:2d}: {'picked ' + outcome.object_id if outcome.reward else 'missed':28s} "
+            f"b={pose.b:+.2f} c={pose.c:+.2f} rad, primitive {grasp.primitive}, plan {plan_ms:.0f} ms | "
+            f"{episode.successes}/{settings.target} picked, grasp rate {100 * episode.grasp_rate:.0f}%")
+
+    log(f"{settings.target} out of {settings.objects} objects with model '{settings.model}' "
+        f"(camera: {cell.camera.backend}, planner backend: {type(model.backend).__name__})")
+    result = run_episode(cell, policy, settings.target, settings.objects, settings.seed, on_attempt=progress)
+    summary = {"out": str(out), **result.to_dict(), "files": {k: str(v) for k, v in pictures.items()},
+               "seconds": time.perf_counter() - started, "model": settings.model}
+    summary.pop("rows")
+    (out / "config.json").write_text(json.dumps({"demo": config.to_dict(settings), "sim": config.to_dict(cell.config)},
+                                                indent=2) + "\n")
+    (out / "episode.json").write_text(json.dumps(result.to_dict(), indent=2) + "\n")
+    log(f"grasp rate {100 * result.grasp_rate:.1f}% ({result.successes}/{result.attempts}), stopped: "
+        f"{result.stopped_because}; {summary['seconds']:.0f} s; pictures in {out}/")
+    return summary
+
+
+def run_demo(out: Path, log=print, imaging_only: bool = False, seed: int = 0, objects: int | None = None) -> dict:
+    """The simulated demo when its packages are installed, else the imaging demo."""
+    import importlib.util
+
+    has_sim = importlib.util.find_spec("mujoco") is not None
+    has_runtime = importlib.util.find_spec("onnxruntime") is not None or importlib.util.find_spec("torch") is not None
+    if imaging_only or not (has_sim and has_runtime):
+        if not imaging_only:
+            log("the simulator or a model runtime is not installed (pip install -e '.[sim,onnx]'): "
+                "showing the imaging pipeline on a synthetic bin instead")
+        return run_imaging_demo(out, DemoConfig(seed=seed, objects=objects or 20), log)
+    return run_sim_demo(out, SimDemoConfig(seed=seed, objects=objects or 30, target=min(20, objects or 30)), log)

@@ -1,0 +1,23 @@
+"""Trained models shipped with binpick, each a checkpoint folder with its run's config and curve.
+
+``sim-6dof-v2``: the ``fast`` network (stride 2, receptive field 32 px, RGBD) trained by
+``binpick learn --out runs/6dof-v2 --attempts 3000`` from scratch in the simulator (6-DoF mode,
+train objects, normal fingers; 13.4 min on 2 CPU cores).  ``learn_config.json`` is the run's
+resolved configuration and ``curve.csv`` its learning curve.  Measured: see the README.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+__all__ = ["SHIPPED", "DEFAULT_MODEL", "model_path"]
+
+SHIPPED = ("sim-6dof-v2",)
+DEFAULT_MODEL = "sim-6dof-v2"
+
+
+def model_path(name: str) -> Path:
+    """Folder of a shipped model; raises ValueError for an unknown name."""
+    if name not in SHIPPED:
+        raise ValueError(f"no shipped model {name!r}; shipped: {list(SHIPPED)}")
+    return Path(__file__).resolve().parent / name
