@@ -75,9 +75,9 @@ def test_toy_learn_run_end_to_end_and_resume(tmp_path):
     rows = list(csv.DictReader(open(run / "curve.csv")))
     assert [int(r["attempts"]) for r in rows] == [6, 12]
     assert "grasp rate" in first.stdout and "%" in first.stdout  # the progress line
-    # The same command with another target is another configuration: refused, nothing changed.
-    clash = subprocess.run(command + ["--attempts", "18"], capture_output=True, text=True, timeout=600)
-    assert clash.returncode == 2 and "another configuration" in clash.stderr
+    # Other settings are another configuration: refused, nothing changed.
+    clash = subprocess.run(command + ["--mode", "planar"], capture_output=True, text=True, timeout=600)
+    assert clash.returncode == 2 and "another configuration" in clash.stderr and "mode" in clash.stderr
     # Resuming: a run interrupted at 12 attempts of 12 continues from the store and the checkpoint.
     again = subprocess.run(command + ["--attempts", "12"], capture_output=True, text=True, timeout=600)
     assert again.returncode == 0
@@ -85,6 +85,10 @@ def test_toy_learn_run_end_to_end_and_resume(tmp_path):
                               capture_output=True, text=True, timeout=120)
     report = json.loads(validate.stdout)
     assert report["attempts"] == 12 and report["integrity"] == "ok"
+    # Training longer: the same run, a larger target, continues from the store.
+    longer = subprocess.run(command + ["--attempts", "18"], capture_output=True, text=True, timeout=600)
+    assert longer.returncode == 0, longer.stderr
+    assert [int(r["attempts"]) for r in csv.DictReader(open(run / "curve.csv"))] == [6, 12, 18]
     assert set(report["methods"]) <= {"uniform", "boltzmann", "epsilon_greedy"}
 
 

@@ -109,12 +109,14 @@ def learn(out: str | Path, config: LearnConfig, log=print, progress_every: int =
     out.mkdir(parents=True, exist_ok=True)
     config_path = out / "config.json"
     if config_path.exists():
-        previous = json.loads(config_path.read_text())
-        if previous != config_io.to_dict(config):
-            raise ValueError(f"{config_path}: this run was started with another configuration; "
-                             "use a new --out folder or the same settings")
-    else:
-        config_io.save(config, config_path)
+        # A resumed run must ask for the same settings; only the target may grow (train longer).
+        previous = {k: v for k, v in json.loads(config_path.read_text()).items() if k != "attempts"}
+        requested = {k: v for k, v in config_io.to_dict(config).items() if k != "attempts"}
+        if previous != requested:
+            different = sorted(k for k in set(previous) | set(requested) if previous.get(k) != requested.get(k))
+            raise ValueError(f"{config_path}: this run was started with another configuration (differs in "
+                             f"{different}); use a new --out folder or the same settings")
+    config_io.save(config, config_path)
     torch.set_num_threads(max(1, torch.get_num_threads()))
     store = AttemptStore(out / "attempts.sqlite", create=True)
     cell, gripper = _make_cell(config)
