@@ -55,3 +55,30 @@ def test_simulator_never_imports_torch():
         import pytest
         pytest.skip("mujoco is not installed")
     assert result.returncode == 0, result.stderr
+
+
+def test_planning_with_the_shipped_model_needs_no_torch():
+    import importlib.util
+
+    import pytest
+
+    if importlib.util.find_spec("onnxruntime") is None:
+        pytest.skip("onnxruntime is not installed")
+    code = textwrap.dedent("""
+        import numpy as np
+        from binpick.camera import D435_640x480, Camera, look_at
+        from binpick.gripper import Gripper
+        from binpick.model.backend import load_model
+        from binpick.models import model_path
+        from binpick.planner import Planner
+        from binpick.synthetic import SyntheticScene
+        scene = SyntheticScene.random(np.random.default_rng(0), 8)
+        frame = scene.render(Camera(D435_640x480, look_at((0, 0, 0.45), (0, 0, 0))))
+        model = load_model(model_path("sim-6dof-v2"))
+        result = Planner(model, Gripper(), scene.bin).plan(frame)
+        assert result.grasps and type(model.backend).__name__ == "OnnxBackend"
+        assert "torch" not in sys.modules and "mujoco" not in sys.modules
+        print("ok")
+    """)
+    result = _run_with_blocked(["torch", "mujoco"], code)
+    assert result.returncode == 0, result.stderr

@@ -35,7 +35,7 @@ from ..cell import GraspCommand
 from ..data.store import Attempt, AttemptStore
 from ..model.checkpoint import ModelCard, load_checkpoint, save_checkpoint
 from ..model.inputs import InputConfig
-from ..model.network import NetworkConfig, architecture
+from ..model.architecture import NetworkConfig, architecture
 from ..planner import Planner, PlannerConfig
 from ..window import crop_window
 from .schedule import Schedule

@@ -20,7 +20,7 @@ from pathlib import Path
 
 from .. import config as config_io
 from .inputs import InputConfig
-from .network import NetworkConfig
+from .architecture import NetworkConfig
 
 __all__ = ["ModelCard", "CheckpointMismatch", "save_checkpoint", "load_checkpoint", "read_card", "check_compatible"]
 

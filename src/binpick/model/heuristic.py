@@ -14,7 +14,7 @@ import numpy as np
 
 from .checkpoint import ModelCard
 from .inputs import InputConfig
-from .network import LayerSpec, NetworkConfig
+from .architecture import LayerSpec, NetworkConfig
 
 __all__ = ["HeightHeuristic"]
 
