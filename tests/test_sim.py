@@ -8,7 +8,7 @@ import pytest
 pytest.importorskip("mujoco")  # binpick.sim (and conftest.py) set MUJOCO_GL before mujoco is imported
 
 from binpick.cell import Cell, GraspCommand  # noqa: E402
-from binpick.geometry import Pose, rot_z  # noqa: E402
+from binpick.geometry import Pose  # noqa: E402
 from binpick.gripper import Gripper  # noqa: E402
 from binpick.lateral import LateralController  # noqa: E402
 from binpick.ortho import OrthoSpec, render_depth  # noqa: E402

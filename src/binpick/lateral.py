@@ -118,12 +118,11 @@ from __future__ import annotations
 
 import enum
 import math
-import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from .gripper import Gripper, SectionModel
+from .gripper import Gripper
 from .ortho import OrthoImage
 from .window import crop_window
 

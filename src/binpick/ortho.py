@@ -19,7 +19,6 @@ image is ``W = round(size_x * p)`` by ``H = round(size_y * p)`` cells.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import numpy as np

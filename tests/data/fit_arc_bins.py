@@ -47,7 +47,7 @@ def fit_plane(points: np.ndarray, rng: np.random.Generator, tolerance: float = 0
 def main() -> None:
     rng = np.random.default_rng(0)
     for camera in (0, 1):
-        stem = f"parallel-jaw-grasping_"
+        stem = "parallel-jaw-grasping_"
         frame = load_frame(REALDATA / f"{stem}background-{camera}.depth.png",
                            REALDATA / f"{stem}camera-{camera}.intrinsics.txt", "0.1mm",
                            pose_path=REALDATA / f"{stem}camera-{camera}.pose.txt")

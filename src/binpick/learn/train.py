@@ -92,7 +92,7 @@ def train_network(windows: WindowSet, network_config: NetworkConfig, config: Tra
     network.train()
     losses = []
     batch = min(config.batch_size, len(train_set))
-    for step in range(config.steps):
+    for _ in range(config.steps):
         index = rng.choice(len(train_set), batch, replace=len(train_set) < batch)
         x = torch.from_numpy(augment(train_set.inputs[index], rng, config.augmentation, config.height_scale))
         lateral = torch.from_numpy(train_set.lateral[index]) if network_config.aux_lateral else None
