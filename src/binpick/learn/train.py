@@ -47,32 +47,29 @@ def ranking_auc(scores: np.ndarray, labels: np.ndarray) -> float:
     return float((ranks[labels].sum() - positives * (positives + 1) / 2) / (positives * negatives))
 
 
-def executed_rewards(network: GraspNetwork, windows: WindowSet, batch: int = 512) -> np.ndarray:
-    """(N,) predicted probability of the executed primitive for each window."""
+def _executed_logits(network: GraspNetwork, windows: WindowSet, batch: int = 512) -> np.ndarray:
+    """(N,) the network's logit for the executed primitive of each window (eval mode)."""
     network.eval()
     out = []
     with torch.inference_mode():
         for start in range(0, len(windows), batch):
             x = torch.from_numpy(windows.inputs[start : start + batch])
             logits = network(x).reshape(x.shape[0], -1)
-            out.append(torch.sigmoid(logits[torch.arange(x.shape[0]), torch.from_numpy(windows.primitive[start : start + batch])]).numpy())
-    return np.concatenate(out) if out else np.zeros(0)
+            out.append(logits[torch.arange(x.shape[0]), torch.from_numpy(windows.primitive[start : start + batch])].numpy())
+    return np.concatenate(out) if out else np.zeros(0, dtype=np.float32)
 
 
-def validation_bce(network: GraspNetwork, windows: WindowSet, batch: int = 512) -> float:
+def executed_rewards(network: GraspNetwork, windows: WindowSet) -> np.ndarray:
+    """(N,) predicted probability of the executed primitive for each window."""
+    return 1.0 / (1.0 + np.exp(-_executed_logits(network, windows)))
+
+
+def validation_bce(network: GraspNetwork, windows: WindowSet) -> float:
     """Unweighted BCE of the executed primitive's reward over ``windows`` (NaN if empty)."""
     if len(windows) == 0:
         return float("nan")
-    network.eval()
-    losses = []
-    with torch.inference_mode():
-        for start in range(0, len(windows), batch):
-            x = torch.from_numpy(windows.inputs[start : start + batch])
-            logits = network(x).reshape(x.shape[0], -1)
-            chosen = logits[torch.arange(x.shape[0]), torch.from_numpy(windows.primitive[start : start + batch])]
-            target = torch.from_numpy(windows.reward[start : start + batch])
-            losses.append(float(F.binary_cross_entropy_with_logits(chosen, target, reduction="sum")))
-    return sum(losses) / len(windows)
+    logits = torch.from_numpy(_executed_logits(network, windows))
+    return float(F.binary_cross_entropy_with_logits(logits, torch.from_numpy(windows.reward)))
 
 
 def train_network(windows: WindowSet, network_config: NetworkConfig, config: TrainConfig,
