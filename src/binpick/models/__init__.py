@@ -1,9 +1,11 @@
 """Trained models shipped with binpick, each a checkpoint folder with its run's config and curve.
 
-``sim-6dof-v2``: the ``fast`` network (stride 2, receptive field 32 px, RGBD) trained by
-``binpick learn --out runs/6dof-v2 --attempts 3000`` from scratch in the simulator (6-DoF mode,
-train objects, normal fingers; 13.4 min on 2 CPU cores).  ``learn_config.json`` is the run's
-resolved configuration and ``curve.csv`` its learning curve.  Measured: see the README.
+``sim-6dof-v2``: the ``fast`` network (stride 2, receptive field 32 px, RGBD) trained from scratch
+in the simulator (6-DoF mode, train objects, normal fingers) by ``binpick learn --out runs/6dof-v2
+--attempts 3000`` (13.4 min on 2 CPU cores), resumed with ``--attempts 9000`` (about 60 min more,
+partly sharing the cores with other work); these are the weights after 9,000 attempts.
+``learn_config.json`` is the run's resolved configuration and ``curve.csv`` its learning curve.
+Measured: see the README.
 """
 
 from __future__ import annotations
