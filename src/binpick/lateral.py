@@ -495,20 +495,20 @@ class LateralController:
         limit = cfg.max_lateral_angle
         patch_b = self._section_patch(image, x, y, a, sizes["along"], sizes["reach"], across_jaws=True)
         patch_c = self._section_patch(image, x, y, a, sizes["across"], sizes["reach"], across_jaws=False)
-        c_interval = self._clipped(self._interval(patch_c, spacing, test_height, primitive, 0.0, across_jaws=False), limit)
-        # For the b pass, c stays a little inside its interval: at the interval's edge the palm just
-        # touches the obstacle in the c section, and the b section's footprint model (a shift by
-        # r_z tan c) is slightly more conservative, so it would still see the touch.
-        inset = min(cfg.coupling_inset, 0.5 * (c_interval[1] - c_interval[0]))
-        c_first = float(np.clip(gamma, c_interval[0] + inset, c_interval[1] - inset)) if inset >= 0 else 0.0
-        b_lo, b_hi = self._interval(patch_b, spacing, test_height, primitive, c_first, across_jaws=True)
-        b_interval = self._clipped((b_lo, b_hi), limit)
-        b_chosen = float(np.clip(beta, *b_interval)) if b_interval[0] <= b_interval[1] else 0.0
-        c_lo, c_hi = self._interval(patch_c, spacing, test_height, primitive, b_chosen, across_jaws=False)
-        c_interval = self._clipped((c_lo, c_hi), limit)
-        if mode is ControllerMode.PLANAR:  # the planar gripper's own intervals, upright
+        c_lo, c_hi = self._interval(patch_c, spacing, test_height, primitive, 0.0, across_jaws=False)
+        if mode is ControllerMode.PLANAR:  # the planar gripper stays upright: no coupling to compute
             b_lo, b_hi = self._interval(patch_b, spacing, test_height, primitive, 0.0, across_jaws=True)
-            c_lo, c_hi = self._interval(patch_c, spacing, test_height, primitive, 0.0, across_jaws=False)
+            b_interval, c_interval = self._clipped((b_lo, b_hi), limit), self._clipped((c_lo, c_hi), limit)
+        else:
+            c_interval = self._clipped((c_lo, c_hi), limit)
+            # For the b pass, c stays a little inside its interval: at the interval's edge the palm
+            # just touches the obstacle in the c section, and the b section's footprint model (a
+            # shift by r_z tan c) is slightly more conservative, so it would still see the touch.
+            inset = min(cfg.coupling_inset, 0.5 * (c_interval[1] - c_interval[0]))
+            c_first = float(np.clip(gamma, c_interval[0] + inset, c_interval[1] - inset)) if inset >= 0 else 0.0
+            b_interval = self._clipped(self._interval(patch_b, spacing, test_height, primitive, c_first, True), limit)
+            b_chosen = float(np.clip(beta, *b_interval)) if b_interval[0] <= b_interval[1] else 0.0
+            c_interval = self._clipped(self._interval(patch_c, spacing, test_height, primitive, b_chosen, False), limit)
 
         fields = dict(beta=beta, gamma=gamma, b_interval=b_interval, c_interval=c_interval, gamma_l=gamma_l,
                       gamma_r=gamma_r, gamma_m=gamma_m, surface_height=surface, known_fraction=known_fraction,
