@@ -124,6 +124,58 @@ def test_resume_after_kill_continues_where_it_stopped(tmp_path):
     assert ids == list(range(1, 31))
 
 
+def test_parallel_collectors_with_one_writer_and_training_beside_them(tmp_path):
+    path = _tiny_config(tmp_path, attempts=18)
+    run = tmp_path / "run"
+    command = [sys.executable, "-m", "binpick", "learn", "--out", str(run), "--config", str(path), "--workers", "2"]
+    done = subprocess.run(command, capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr
+    from binpick.data.store import AttemptStore
+
+    with AttemptStore(run / "attempts.sqlite", readonly=True) as store:
+        attempts = store.attempts(with_crops=False)
+    assert [a.id for a in attempts] == list(range(1, 19))
+    # Both collectors contributed (each plays its own scenes); whether a retraining finished before
+    # the last toy attempt depends on timing, so the model switch is tested on its own below.
+    assert len({a.episode for a in attempts}) >= 2
+    assert attempts[0].model_version == 0
+    rows = [int(r["attempts"]) for r in csv.DictReader(open(run / "curve.csv"))]
+    assert rows[-1] == 18 and rows == sorted(rows)
+    assert (run / "checkpoints" / "000018" / "model.json").is_file()
+    assert not list((run / "checkpoints").glob(".partial-*"))  # no half-written checkpoint left behind
+    # The worker count is how the run is executed, not what it learns: resuming with another is allowed.
+    again = subprocess.run(command[:-1] + ["0", "--attempts", "20"], capture_output=True, text=True, timeout=600)
+    assert again.returncode == 0, again.stderr
+
+
+def test_collector_switches_to_a_checkpoint_once_it_is_complete(tmp_path):
+    from binpick import config as config_io
+    from binpick.data.store import AttemptStore
+    from binpick.learn.loop import LearnConfig, _Collector, retrain
+
+    learn_config = config_io.load(LearnConfig, _tiny_config(tmp_path, attempts=6))
+    run = tmp_path / "run"
+    run.mkdir()
+    collector = _Collector(learn_config, run)
+    with AttemptStore(run / "attempts.sqlite", create=True) as store:
+        for attempt in collector.play_scene(episode=1, count=0):
+            store.add(attempt)
+        for attempt in collector.play_scene(episode=2, count=len(store)):
+            store.add(attempt)
+        stored = len(store)
+    assert stored >= 2 and collector.version == 0
+    # A half-written checkpoint (no card yet) is not taken.
+    (run / "checkpoints" / "000099").mkdir(parents=True)
+    collector.refresh_model()
+    assert collector.version == 0
+    retrain(run, learn_config, stored)
+    collector.refresh_model()
+    assert collector.version == stored
+    attempt = next(collector.play_scene(episode=3, count=stored))
+    assert attempt.model_version == stored
+    assert attempt.method == learn_config.schedule.selection(stored)[0]  # no longer uniform: a model exists
+
+
 def test_train_command_trains_from_a_store(tmp_path):
     pytest.importorskip("torch")
     from binpick.data.store import Attempt, AttemptStore

@@ -254,3 +254,31 @@ def test_episode_stops_at_the_cap_for_a_policy_that_always_misses():
     assert result.attempts == 4 and result.successes == 0 and result.stopped_because == "attempt cap"
     with pytest.raises(ValueError, match="0 < n <= m"):
         run_episode(cell, empty_corner, n=4, m=3, seed=5)
+
+
+def test_clutter_protocol_ends_a_round_after_consecutive_failures():
+    from binpick.episode import run_episode
+
+    cell = SimCell(EXACT, "train", count=3, seed=0)
+    empty_corner = lambda frame, history: grasp(0.12, 0.07, FLOOR + 0.004, width=0.025)  # noqa: E731
+    result = run_episode(cell, empty_corner, n=3, m=3, seed=5, max_consecutive_failures=2)
+    assert result.attempts == 2 and result.stopped_because == "2 failures in a row"
+    assert result.declutter_rate == 0.0
+
+
+def test_wall_less_table_is_built_and_its_image_is_not_cut_off():
+    import dataclasses
+
+    from binpick.model.heuristic import HeightHeuristic
+    from binpick.planner import Planner
+    from binpick.workspace import Bin
+
+    config = dataclasses.replace(EXACT, bin=Bin(wall_height=0.0))
+    cell = SimCell(config, one_box(), count=1, seed=0)
+    assert cell.remaining() == 1
+    planner = Planner(HeightHeuristic(config.gripper.primitive_widths), config.gripper, cell.bin)
+    image = planner.orthographic(cell.observe())
+    outside = ~planner.interior
+    # Outside the table's footprint the image shows what the camera sees (the plate's rim, the
+    # ground), not unknown cells that would look like a cliff.
+    assert np.isfinite(image.height[outside]).mean() > 0.9

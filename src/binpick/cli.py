@@ -5,7 +5,7 @@ Every subcommand prints a human-readable summary, or with ``--json`` one JSON ob
 (a clear message on stderr, no traceback), 1 an unexpected failure.
 
 Subcommands: ``info``, ``demo``, ``ortho``, ``plan``, ``timing``, ``sim``, ``learn``, ``train``,
-``validate``.  See ``binpick SUBCOMMAND --help``.
+``validate``, ``bench``, ``report``.  See ``binpick SUBCOMMAND --help``.
 """
 
 from __future__ import annotations
@@ -146,9 +146,60 @@ def _cmd_learn(args: argparse.Namespace) -> int:
         learn_config = dataclasses.replace(learn_config, attempts=args.attempts)
     if args.mode is not None:
         learn_config = dataclasses.replace(learn_config, mode=args.mode)
+    if args.workers is not None:
+        learn_config = dataclasses.replace(learn_config, workers=args.workers)
     summary = learn(Path(args.out), learn_config, log=_log(args))
     _emit(args, summary, f"done: {summary['attempts']} attempts, {summary['successes']} successes; newest model "
           f"{summary['newest_checkpoint']}")
+    return 0
+
+
+def _cmd_bench(args: argparse.Namespace) -> int:
+    from .bench import SCENARIOS, BenchConfig, run_bench
+    from .gripper import Gripper
+    from .workspace import Bin
+
+    names = list(SCENARIOS) if args.scenario == ["all"] else args.scenario
+    unknown = [name for name in names if name not in SCENARIOS]
+    if unknown:
+        raise UsageError(f"unknown scenario(s) {unknown}; scenarios: {', '.join(SCENARIOS)} (or 'all')")
+    gripper = config.load(Gripper, args.gripper) if args.gripper else None
+    bin = config.load(Bin, args.bin) if args.bin else None
+    stream = sys.stderr if args.json == "-" else sys.stdout
+    log = lambda message: print(message, file=stream, flush=True)  # noqa: E731
+    results = []
+    for name in names:
+        for policy in args.policy:
+            settings = BenchConfig(name, policy, args.model, args.seed, args.attempts, args.objects, args.backend,
+                                   args.rotations)
+            result = run_bench(settings, log, gripper, bin)
+            results.append(result)
+            log(f"{name} [{policy}]: grasp rate {100 * result['grasp_rate']:.1f} +- {100 * result['standard_error']:.1f} % "
+                f"({result['successes']}/{result['attempts']}, {result['episodes_run']} episodes, "
+                f"declutter {100 * result['declutter_rate']:.1f} %; {result['seconds']:.0f} s)")
+            if args.out:
+                folder = Path(args.out)
+                folder.mkdir(parents=True, exist_ok=True)
+                (folder / f"{name}.{policy}.json").write_text(json.dumps(result, indent=2, default=str) + "\n")
+    if args.json:
+        payload = results[0] if len(results) == 1 else {"results": results}
+        text = json.dumps(payload, indent=2, default=str) + "\n"
+        if args.json == "-":
+            sys.stdout.write(text)
+        else:
+            Path(args.json).write_text(text)
+    return 0
+
+
+def _cmd_report(args: argparse.Namespace) -> int:
+    from .report import write_lateral_csv, write_report
+
+    folder = Path(args.results)
+    folder.mkdir(parents=True, exist_ok=True)
+    if args.store:
+        _log(args)(f"Fig. 6 data from {args.store} -> {write_lateral_csv(args.store, folder / 'lateral.csv')}")
+    path = write_report(folder, log=_log(args))
+    _emit(args, {"report": str(path)}, f"report: {path}")
     return 0
 
 
@@ -297,6 +348,8 @@ def build_parser() -> argparse.ArgumentParser:
     learn.add_argument("--config", help="LearnConfig JSON (schedule, network, training, objects)")
     learn.add_argument("--attempts", type=int, help="stop after this many attempts (overrides the config)")
     learn.add_argument("--mode", choices=["6dof", "planar"], help="controller mode while collecting")
+    learn.add_argument("--workers", type=int, help="collector processes (0: collect and train alternately in one "
+                       "process, reproducible; N: N collectors, training beside them); may change on resume")
     learn.add_argument("--json", action="store_true", help="print one JSON object at the end")
     learn.set_defaults(handler=_cmd_learn)
 
@@ -314,6 +367,28 @@ def build_parser() -> argparse.ArgumentParser:
     train.add_argument("--seed", type=int, default=0)
     train.add_argument("--json", action="store_true")
     train.set_defaults(handler=_cmd_train)
+
+    bench = sub.add_parser("bench", help="grasp rate of a named scenario in the simulator (paper Table I)")
+    bench.add_argument("scenario", nargs="+", help="scenario name(s), or 'all' (see binpick.bench)")
+    bench.add_argument("--policy", nargs="+", default=["model"], choices=["model", "random", "heuristic"],
+                       help="model (default), and/or the baselines random and heuristic")
+    bench.add_argument("--model", help="checkpoint folder or shipped model (default: the scenario's shipped model)")
+    bench.add_argument("--seed", type=int, default=0, help="first episode's scene seed (default 0)")
+    bench.add_argument("--attempts", type=int, default=100, help="at least this many attempts (default 100)")
+    bench.add_argument("--objects", help="object set or a folder of meshes (default: the scenario's)")
+    bench.add_argument("--gripper", help="gripper JSON replacing the scenario's")
+    bench.add_argument("--bin", help="bin JSON replacing the default bin")
+    bench.add_argument("--backend", default="auto", choices=["auto", "torch", "onnx"])
+    bench.add_argument("--rotations", type=int, help="rotations shown to the network (default: the model's)")
+    bench.add_argument("--out", help="also write one JSON per scenario and policy into this folder")
+    bench.add_argument("--json", nargs="?", const="-", help="write the JSON result to this file, or '-' for stdout")
+    bench.set_defaults(handler=_cmd_bench)
+
+    report = sub.add_parser("report", help="Markdown report with the paper's tables and figures from measured results")
+    report.add_argument("--results", default="results", help="results folder to read and write (default: results)")
+    report.add_argument("--store", help="a 6-DoF run's attempts.sqlite: (re)compute the Fig. 6 data from it")
+    report.add_argument("--json", action="store_true")
+    report.set_defaults(handler=_cmd_report)
 
     validate = sub.add_parser("validate", help="check an attempt store (integrity, schema, images)")
     validate.add_argument("store")

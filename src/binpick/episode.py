@@ -5,6 +5,12 @@ until n have been removed, or until the attempt cap is reached (default ``max(2 
 policy that keeps failing must not run forever), or until the policy has nothing to propose.
 Objects that fall out of the bin are counted as ``lost``, not hidden.  Attempts whose physics went
 unstable are recorded but count neither as attempts nor as results (the scene was rebuilt).
+The clutter protocol common in the grasping literature (e.g. VGN's) also ends a round after a
+number of consecutive failures (``max_consecutive_failures``).
+
+:class:`PlannerPolicy` is the evaluation policy of the paper (Sec. IV-B): the planner's best grasp,
+and after a failed attempt one of its five best, so that a deterministic policy does not repeat the
+same failure.
 """
 
 from __future__ import annotations
@@ -15,7 +21,7 @@ from typing import Callable
 from .cell import Cell, GraspCommand, GraspOutcome
 from .frame import RGBDFrame
 
-__all__ = ["EpisodeResult", "run_episode", "default_attempt_cap"]
+__all__ = ["EpisodeResult", "run_episode", "default_attempt_cap", "PlannerPolicy"]
 
 Policy = Callable[[RGBDFrame, list], GraspCommand | None]
 """policy(frame, history) -> the next grasp, or None when it has nothing to propose; ``history``
@@ -46,12 +52,42 @@ class EpisodeResult:
     def grasp_rate(self) -> float:
         return self.successes / self.attempts if self.attempts else float("nan")
 
+    @property
+    def declutter_rate(self) -> float:
+        """Share of the scene's objects removed by grasps."""
+        return self.successes / self.objects if self.objects else float("nan")
+
     def to_dict(self) -> dict:
-        return {**asdict(self), "grasp_rate": self.grasp_rate}
+        return {**asdict(self), "grasp_rate": self.grasp_rate, "declutter_rate": self.declutter_rate}
+
+
+class PlannerPolicy:
+    """A :data:`Policy` from a :class:`binpick.planner.Planner` (see the module docstring).
+
+    ``selection``: ``greedy`` (after a failure ``top_k``), or any other method of
+    :mod:`binpick.model.selection` used for every attempt (``uniform``: the random baseline).
+    ``last`` is the latest :class:`binpick.planner.PlanResult`; ``plan_ms`` every planning time [ms].
+    """
+
+    def __init__(self, planner, rng, selection: str = "greedy"):
+        self.planner, self.rng, self.selection = planner, rng, selection
+        self.last = None
+        self.plan_ms: list[float] = []
+
+    def __call__(self, frame: RGBDFrame, history: list) -> GraspCommand | None:
+        failed = bool(history) and history[-1][1].reward == 0
+        method = ("top_k" if failed else "greedy") if self.selection == "greedy" else self.selection
+        self.last = self.planner.plan(frame, self.rng, selection=method)
+        self.plan_ms.append(self.last.timing_ms["overall"])
+        if not self.last.grasps:
+            return None
+        grasp = self.last.grasps[0]
+        return GraspCommand(grasp.T_world_grasp, grasp.width, grasp.primitive)
 
 
 def run_episode(cell: Cell, policy: Policy, n: int, m: int, seed: int, max_attempts: int | None = None,
-                on_attempt: Callable[[EpisodeResult, GraspOutcome], None] | None = None) -> EpisodeResult:
+                on_attempt: Callable[[EpisodeResult, GraspOutcome], None] | None = None,
+                max_consecutive_failures: int | None = None) -> EpisodeResult:
     """Run one "n out of m" episode on ``cell`` (reset with ``seed`` and ``m`` objects)."""
     if not 0 < n <= m:
         raise ValueError(f"need 0 < n <= m, got n={n}, m={m}")
@@ -62,12 +98,16 @@ def run_episode(cell: Cell, policy: Policy, n: int, m: int, seed: int, max_attem
         present = cell.reset(seed)
     result = EpisodeResult(seed, n, m if present is None else present)
     history: list = []
+    failures_in_a_row = 0
     while True:
         if result.successes >= n:
             result.stopped_because = "target reached"
             break
         if result.attempts >= cap:
             result.stopped_because = "attempt cap"
+            break
+        if max_consecutive_failures is not None and failures_in_a_row >= max_consecutive_failures:
+            result.stopped_because = f"{failures_in_a_row} failures in a row"
             break
         frame = cell.observe()
         command = policy(frame, history)
@@ -81,6 +121,7 @@ def run_episode(cell: Cell, policy: Policy, n: int, m: int, seed: int, max_attem
         else:
             result.attempts += 1
             result.successes += outcome.reward
+            failures_in_a_row = 0 if outcome.reward else failures_in_a_row + 1
         result.rows.append({"reward": outcome.reward, "final_width": outcome.final_width, "object": outcome.object_id,
                             "collisions": list(outcome.collisions), "unstable": outcome.unstable,
                             "primitive": command.primitive, "duration_s": outcome.duration})

@@ -103,11 +103,13 @@ class OrthoSpec:
     ) -> "OrthoSpec":
         """An image on the bin's floor covering its inner footprint plus ``margin`` [m] all round.
 
-        The default height range runs from 1 cm below the floor to 15 cm above the rim.
+        The default height range runs from 1 cm below the floor to 15 cm above the rim; for a bin
+        without walls (a region of a table) from 5 cm below, so the image also shows a table or
+        ground that lies a little lower around the region.
         """
         size = (bin.inner_size[0] + 2 * margin, bin.inner_size[1] + 2 * margin)
         if height_range is None:
-            height_range = (-0.01, bin.wall_height + 0.15)
+            height_range = (-0.01 if bin.wall_height > 0 else -0.05, bin.wall_height + 0.15)
         return cls(size, pixels_per_metre, height_range, bin.T_world_bin)
 
     def pixel_to_plane(self, row, col) -> tuple[np.ndarray, np.ndarray]:

@@ -148,10 +148,16 @@ class Planner:
         return int(math.ceil(2 * half_diagonal * self.spec.pixels_per_metre)) + self.model.card.window_size
 
     def orthographic(self, frame: RGBDFrame) -> OrthoImage:
-        """The frame as an orthographic image of the bin, everything outside painted as rim."""
+        """The frame as an orthographic image of the bin, everything outside painted as rim.
+
+        A bin without walls is a region of a table: outside it the image keeps what the camera
+        sees, so the table goes on instead of ending in a cliff of unknown cells (which the network
+        would read as an edge worth grasping).
+        """
         image = render_depth(frame.depth, frame.camera, self.spec, frame.color)
-        fill = self.bin.wall_height if self.bin.wall_height > 0 else np.nan
-        return image.masked(self.interior, fill_height=fill)
+        if self.bin.wall_height <= 0:
+            return image
+        return image.masked(self.interior, fill_height=self.bin.wall_height)
 
     def plan(self, frame: RGBDFrame, rng: np.random.Generator | None = None, selection: str | None = None) -> PlanResult:
         """Ranked collision-free 6-DoF grasps for ``frame`` (see the module docstring)."""

@@ -59,6 +59,32 @@ class Bin:
         """(2,) float64 half of the inner size [m]."""
         return 0.5 * np.asarray(self.inner_size)
 
+    def facing_camera(self, T_world_cam: np.ndarray, clearance: float = 0.005) -> "Bin":
+        """A wall-less bin with this one's footprint on a plane square to the camera's optical axis.
+
+        The paper aligns its task space with the image frame: with a tilted camera, planar grasps
+        then approach along the optical axis, and only the lateral controller can bring them square
+        to the real floor (its camera-orientation experiment).  The plane's z axis points to the
+        camera, its x axis is this bin's x projected onto the plane, and it passes ``clearance`` [m]
+        below the lowest corner of the inner floor, so the whole floor lies above it.  No walls:
+        the real ones are not square to this plane.
+        """
+        T_world_cam = as_transform(T_world_cam, "T_world_cam")
+        z_axis = -T_world_cam[:3, 2]
+        x_axis = self.T_world_bin[:3, 0] - np.dot(self.T_world_bin[:3, 0], z_axis) * z_axis
+        if np.linalg.norm(x_axis) < 1e-6:
+            raise ValueError("the camera looks along the bin's x axis: no plane square to it can be oriented")
+        x_axis /= np.linalg.norm(x_axis)
+        rotation = np.column_stack([x_axis, np.cross(z_axis, x_axis), z_axis])
+        hx, hy = self.half_extents
+        corners = transform_points(self.T_world_bin, np.array([[sx * hx, sy * hy, 0.0] for sx in (-1, 1) for sy in (-1, 1)]))
+        centre = self.T_world_bin[:3, 3]
+        depth = float(np.min((corners - centre) @ z_axis))
+        transform = np.eye(4)
+        transform[:3, :3] = rotation
+        transform[:3, 3] = centre + (depth - clearance) * z_axis
+        return Bin(self.inner_size, 0.0, 0.0, transform)
+
     def contains(self, points_world: np.ndarray, margin: float = 0.0) -> np.ndarray:
         """Bool (N,): which points (N, 3) [m, world] lie above the inner floor footprint.
 

@@ -217,10 +217,12 @@ class AttemptStore:
     def __len__(self) -> int:
         return int(self.connection.execute("SELECT COUNT(*) FROM attempts").fetchone()[0])
 
-    def attempts(self, start: int = 0, with_crops: bool = True) -> list[Attempt]:
-        """All attempts with id > ``start``, oldest first."""
+    def attempts(self, start: int = 0, with_crops: bool = True, end: int | None = None) -> list[Attempt]:
+        """Attempts with ``start < id <= end`` (``end`` None: all after ``start``), oldest first."""
         names = [name for name, _ in _COLUMNS]
-        rows = self.connection.execute(f"SELECT id, {', '.join(names)} FROM attempts WHERE id > ? ORDER BY id", (start,))
+        end = -1 if end is None else end
+        rows = self.connection.execute(f"SELECT id, {', '.join(names)} FROM attempts WHERE id > ? AND (? < 0 OR id <= ?)"
+                                       " ORDER BY id", (start, end, end))
         result = []
         for row in rows:
             record = dict(zip(["id", *names], row))

@@ -10,13 +10,26 @@ A run folder holds::
 Each attempt: observe the pick bin, plan with the current network and the schedule's selection
 method (uniformly random grasps before the first model), execute the first accepted grasp, store
 it with the orthographic crop around it.  Every ``retrain_every`` attempts the network is retrained
-on all attempts so far (warm-started from the last one) and the collector switches to it.  An empty
-bin, or too many attempts on one scene, starts a new scene (the bins are refilled).  Interrupting
-the process loses at most the attempt in flight; the same command continues where it stopped.
+on all attempts so far (warm-started from the last checkpoint) and the collectors switch to it.  An
+empty bin, or too many attempts on one scene, starts a new scene (the bins are refilled).
+Interrupting the process loses at most the attempts in flight; the same command continues where it
+stopped.
 
-Simplification (noted in the issue): collection and training alternate in one process here; the
-paper trains in parallel with the robot.  Scene seeds are 10,000,000 + episode, disjoint from the
-benchmark seeds (below 1,000,000).
+Two ways to run, the same results format:
+
+* ``workers = 0``: this process alternates between collecting and training; the run is
+  reproducible from its seed (tests, small runs).
+* ``workers = N >= 1``: N collector processes play scenes and send each attempt to this process,
+  the only writer to the store.  Retraining runs in its own process, on the attempts stored when
+  it starts, while the collectors go on (as the paper's robot did); a collector switches to a new
+  checkpoint before its next attempt once the checkpoint is complete on disk (checkpoints are
+  written to a temporary folder and renamed).  When retraining takes longer than
+  ``retrain_every`` attempts, the next one starts as soon as it ends, so checkpoints may be further
+  apart than ``retrain_every``.  The order of attempts depends on process timing, so such a run is
+  not bit-for-bit reproducible.
+
+Scene seeds are 10,000,000 + 100,000 * seed + episode, disjoint from the benchmark seeds (below
+1,000,000).
 """
 
 from __future__ import annotations
@@ -24,7 +37,12 @@ from __future__ import annotations
 import csv
 import json
 import math
+import multiprocessing
+import os
+import queue
+import shutil
 import time
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -33,7 +51,7 @@ import numpy as np
 from .. import config as config_io
 from ..cell import GraspCommand
 from ..data.store import Attempt, AttemptStore
-from ..model.checkpoint import ModelCard, load_checkpoint, save_checkpoint
+from ..model.checkpoint import ModelCard, load_checkpoint, read_card, save_checkpoint
 from ..model.inputs import InputConfig
 from ..model.architecture import NetworkConfig, architecture
 from ..planner import Planner, PlannerConfig
@@ -70,6 +88,15 @@ class LearnConfig:
     """A scene is replaced after objects * this + 3 attempts (or when the bin is empty)."""
     seed: int = 0
     noise: bool = True
+    workers: int = 0
+    """Collector processes; 0 collects and trains alternately in this process (see the module docstring)."""
+    training_threads: int = 0
+    """Torch threads of a retraining beside collectors (0: one per core not used by a collector, at least 1)."""
+
+
+_EXECUTION_SETTINGS = ("attempts", "workers", "training_threads")
+"""Settings a resumed run may change: they say how long and on what, not what is learned."""
+
 
 
 class _ConstantModel:
@@ -83,127 +110,292 @@ class _ConstantModel:
         return np.full((batch.shape[0], self.card.network.primitives, size, size), 0.5, dtype=np.float32)
 
 
-def _newest_checkpoint(folder: Path) -> Path | None:
-    candidates = sorted(p for p in (folder / "checkpoints").glob("[0-9]" * 6) if (p / "model.json").is_file())
+def newest_checkpoint(run: Path) -> Path | None:
+    """The complete checkpoint folder of ``run`` trained on the most attempts (None before the first)."""
+    candidates = sorted(p for p in (Path(run) / "checkpoints").glob("[0-9]" * 6) if (p / "model.json").is_file())
     return candidates[-1] if candidates else None
 
 
-def _make_cell(config: LearnConfig):
+def _gripper(config: LearnConfig):
     from ..gripper import Gripper
-    from ..sim.scene import DepthNoise, SimConfig
-    from ..sim.world import SimCell
 
-    gripper = Gripper().with_short_fingers() if config.short_fingers else Gripper()
-    sim_config = SimConfig(gripper=gripper, noise=DepthNoise(enabled=config.noise))
-    cell = SimCell(sim_config, config.object_set, count=0, seed=TRAINING_SEED_OFFSET)
-    return cell, gripper
+    return Gripper().with_short_fingers() if config.short_fingers else Gripper()
+
+
+def _initial_card(config: LearnConfig, out: Path) -> ModelCard:
+    return ModelCard(config.network, config.inputs, 320.0, config.network.receptive_field, config.rotations,
+                     _gripper(config).primitive_widths, config.mode,
+                     {"command": f"binpick learn --out {out}", "object_set": config.object_set})
+
+
+class _Collector:
+    """One simulated cell with its planner: plays training scenes and yields their attempts."""
+
+    def __init__(self, config: LearnConfig, out: Path):
+        from ..sim.scene import DepthNoise, SimConfig
+        from ..sim.world import SimCell
+
+        self.config = config
+        self.out = out
+        gripper = _gripper(config)
+        self.cell = SimCell(SimConfig(gripper=gripper, noise=DepthNoise(enabled=config.noise)), config.object_set,
+                            count=0, seed=TRAINING_SEED_OFFSET)
+        self.version = 0
+        """Attempts the checkpoint in use was trained on; 0 before the first (uniform random grasps)."""
+        self.planner = Planner(_ConstantModel(_initial_card(config, out)), gripper, self.cell.bin,
+                               PlannerConfig(mode=config.mode, grasps=1, max_candidates=150))
+
+    def refresh_model(self) -> None:
+        """Switch to the newest complete checkpoint of the run, if it is not the one in use."""
+        from ..model.backend import RewardModel, TorchBackend
+
+        newest = newest_checkpoint(self.out)
+        if newest is not None and int(newest.name) != self.version:
+            network, card = load_checkpoint(newest)
+            self.planner.model = RewardModel(TorchBackend(network, "cpu"), card)
+            self.version = int(newest.name)
+
+    def play_scene(self, episode: int, count: int) -> Iterator[Attempt]:
+        """Fill the bin for ``episode`` and yield its attempts until it is empty or its attempt limit is reached.
+
+        ``count`` is the number of attempts stored before this scene; the schedule's exploration
+        method and temperature follow it as the scene's attempts are yielded.
+        """
+        config, schedule = self.config, self.config.schedule
+        objects = schedule.objects(count)
+        limit = int(objects * config.attempts_per_object) + 3
+        self.cell.reset(TRAINING_SEED_OFFSET + config.seed * 100_000 + episode, objects)
+        step = 0
+        while step < limit and self.cell.remaining() > 0:
+            self.refresh_model()
+            rng = np.random.default_rng([config.seed, count, episode])
+            method, params = schedule.selection(count) if self.version else ("uniform", {})
+            self.planner.config = replace(self.planner.config, selection=method, **params)
+            result = self.planner.plan(self.cell.observe(), rng)
+            step += 1
+            if not result.grasps:
+                return  # nothing graspable: next scene
+            grasp = result.grasps[0]
+            outcome = self.cell.execute(GraspCommand(grasp.T_world_grasp, grasp.width, grasp.primitive))
+            if outcome.unstable:
+                continue  # the scene was rebuilt; nothing to learn from this attempt
+            pose, spec = grasp.pose_plane, result.image.spec
+            crop_height = crop_window(result.image.height, spec, pose.x, pose.y, pose.a, config.crop_size)
+            crop_color = None if result.image.color is None else crop_window(
+                result.image.color, spec, pose.x, pose.y, pose.a, config.crop_size, fill=0)
+            yield Attempt(
+                scene_id=f"{config.seed}-{episode}", scene_seed=self.cell.state.seed, episode=episode, step=step,
+                x=pose.x, y=pose.y, a=pose.a, primitive=grasp.primitive, z=pose.z, b=pose.b, c=pose.c,
+                method=method, method_params=params, estimated_reward=grasp.reward, reward=outcome.reward,
+                final_width=outcome.final_width, controller={},
+                timings={**result.timing_ms, "execute_ms": 1e3 * outcome.duration},
+                collisions=list(outcome.collisions), mode=config.mode, object_count=objects,
+                model_version=self.version, crop_height=crop_height, crop_color=crop_color)
+            count += 1
+
+
+def _collector_process(config: LearnConfig, out: Path, tasks, results) -> None:
+    """A collector worker: plays the scenes it is sent ((episode, count) or None to stop)."""
+    import torch
+
+    torch.set_num_threads(1)
+    parent = multiprocessing.parent_process()
+    collector = _Collector(config, out)
+    while True:
+        try:
+            task = tasks.get(timeout=1.0)
+        except queue.Empty:
+            if parent is not None and not parent.is_alive():
+                return  # the writer is gone (killed): stop rather than collect into nothing
+            continue
+        if task is None:
+            return
+        episode, count = task
+        for attempt in collector.play_scene(episode, count):
+            results.put(("attempt", attempt))
+            if parent is not None and not parent.is_alive():
+                return
+        results.put(("scene_done", episode))
+
+
+def retrain(out: Path, config: LearnConfig, attempts: int, threads: int = 0, log=None) -> Path:
+    """Train on the first ``attempts`` stored attempts, warm-started from the newest checkpoint.
+
+    Writes ``checkpoints/{attempts:06d}`` (via a temporary folder, renamed when complete) with the
+    training report in its card's provenance; returns the folder.
+    """
+    import torch
+
+    if threads:
+        torch.set_num_threads(threads)
+    previous = newest_checkpoint(out)
+    network, card = load_checkpoint(previous) if previous is not None else (None, _initial_card(config, out))
+    with AttemptStore(out / "attempts.sqlite", readonly=True) as store:
+        stored = store.attempts(end=attempts)
+    windows = windows_from_attempts(stored, card.window_size, config.inputs)
+    network, report = train_network(windows, config.network, replace(config.train, seed=config.train.seed + attempts),
+                                    network, log=log)
+    folder = out / "checkpoints" / f"{attempts:06d}"
+    partial = out / "checkpoints" / f".partial-{attempts:06d}-{os.getpid()}"
+    shutil.rmtree(partial, ignore_errors=True)
+    save_checkpoint(partial, network, replace(card, provenance={**card.provenance, "attempts": attempts, "train": report}))
+    shutil.rmtree(folder, ignore_errors=True)
+    os.replace(partial, folder)
+    return folder
+
+
+def _retrain_process(out: Path, config: LearnConfig, attempts: int, threads: int) -> None:
+    retrain(out, config, attempts, threads)
+
+
+class _Run:
+    """The writer's side of a run: the store, progress lines and the learning curve."""
+
+    def __init__(self, out: Path, config: LearnConfig, log: Callable[[str], None], progress_every: int):
+        self.out, self.config, self.log, self.progress_every = out, config, log, progress_every
+        self.store = AttemptStore(out / "attempts.sqlite", create=True)
+        self.started = time.perf_counter()
+        self.started_count = len(self.store)
+        self.recent: list[int] = []
+
+    def record(self, attempt: Attempt) -> int:
+        """Store one attempt and print a progress line when due; returns the stored count."""
+        self.store.add(attempt)
+        self.recent = (self.recent + [attempt.reward])[-100:]
+        done = len(self.store)
+        if done % self.progress_every == 0 or done == self.config.attempts:
+            rate = (done - self.started_count) / max(time.perf_counter() - self.started, 1e-9)
+            eta = (self.config.attempts - done) / max(rate, 1e-9)
+            params = attempt.method_params
+            temperature = f" T={params['temperature']:.3f}" if "temperature" in params else ""
+            self.log(f"[{done:6d}/{self.config.attempts}] {100 * done / self.config.attempts:3.0f}%  "
+                     f"{self.config.schedule.phase(done)}{temperature}  objects {attempt.object_count}  "
+                     f"grasp rate (last {len(self.recent)}) {100 * np.mean(self.recent):5.1f}%  "
+                     f"model {attempt.model_version}  {3600 * rate:.0f} attempts/h  ETA {eta / 60:.1f} min")
+        return done
+
+    def add_curve_row(self, checkpoint: Path) -> None:
+        """Append the learning-curve row of a finished retraining (curve.csv)."""
+        card = read_card(checkpoint)
+        attempts, report = int(card.provenance["attempts"]), card.provenance["train"]
+        rewards = [a.reward for a in self.store.attempts(0, False, end=attempts)]
+        since = rewards[-self.config.schedule.retrain_every:]
+        row = {"attempts": attempts, "phase": self.config.schedule.phase(attempts),
+               "grasp_rate_last_100": float(np.mean(rewards[-100:])) if rewards else math.nan,
+               "grasp_rate_since_last_model": float(np.mean(since)) if since else math.nan,
+               "validation_bce": report["validation_bce"], "validation_auc": report["validation_auc"],
+               "train_windows": report["train_windows"], "train_seconds": report["seconds"],
+               "wall_seconds": time.perf_counter() - self.started}
+        path = self.out / "curve.csv"
+        new_file = not path.exists()
+        with open(path, "a", newline="") as handle:
+            writer = csv.DictWriter(handle, fieldnames=list(row))
+            if new_file:
+                writer.writeheader()
+            writer.writerow(row)
+        self.log(f"model {attempts:06d}: validation BCE {report['validation_bce']:.4f}, "
+                 f"AUC {report['validation_auc']:.3f}, trained {report['seconds']:.0f} s")
+
+    def next_episode(self) -> int:
+        episode = int(self.store.get_meta("episode", 0)) + 1
+        self.store.set_meta("episode", episode)
+        return episode
+
+
+def _check_resume(config_path: Path, config: LearnConfig) -> None:
+    """A resumed run must ask for the same settings (except how long and on how many processes)."""
+    if not config_path.exists():
+        return
+    previous = {k: v for k, v in json.loads(config_path.read_text()).items() if k not in _EXECUTION_SETTINGS}
+    requested = {k: v for k, v in config_io.to_dict(config).items() if k not in _EXECUTION_SETTINGS}
+    if previous != requested:
+        different = sorted(k for k in set(previous) | set(requested) if previous.get(k) != requested.get(k))
+        raise ValueError(f"{config_path}: this run was started with another configuration (differs in "
+                         f"{different}); use a new --out folder or the same settings")
 
 
 def learn(out: str | Path, config: LearnConfig, log=print, progress_every: int = 25) -> dict:
     """Run or resume a learning run in ``out`` (see the module docstring); returns a summary."""
-    import torch
-
-    from ..model.backend import RewardModel, TorchBackend
-
+    if config.workers < 0:
+        raise ValueError("workers must be >= 0")
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    config_path = out / "config.json"
-    if config_path.exists():
-        # A resumed run must ask for the same settings; only the target may grow (train longer).
-        previous = {k: v for k, v in json.loads(config_path.read_text()).items() if k != "attempts"}
-        requested = {k: v for k, v in config_io.to_dict(config).items() if k != "attempts"}
-        if previous != requested:
-            different = sorted(k for k in set(previous) | set(requested) if previous.get(k) != requested.get(k))
-            raise ValueError(f"{config_path}: this run was started with another configuration (differs in "
-                             f"{different}); use a new --out folder or the same settings")
-    config_io.save(config, config_path)
-    torch.set_num_threads(max(1, torch.get_num_threads()))
-    store = AttemptStore(out / "attempts.sqlite", create=True)
-    cell, gripper = _make_cell(config)
-    card = ModelCard(config.network, config.inputs, 320.0, config.network.receptive_field, config.rotations,
-                     gripper.primitive_widths, config.mode,
-                     {"command": f"binpick learn --out {out}", "object_set": config.object_set})
-    network = None
-    newest = _newest_checkpoint(out)
-    model = _ConstantModel(card)
-    if newest is not None:
-        network, card = load_checkpoint(newest)
-        model = RewardModel(TorchBackend(network, "cpu"), card)
-        log(f"resuming from {newest} with {len(store)} attempts in the store")
-    planner = Planner(model, gripper, cell.bin, PlannerConfig(mode=config.mode, grasps=1, max_candidates=150))
-    schedule = config.schedule
-    episode = int(store.get_meta("episode", 0))
-    scene_attempts = config.attempts + 1  # forces a new scene first
-    started = time.perf_counter()
-    started_count = len(store)
-    recent: list[int] = []
-    curve_path = out / "curve.csv"
-    while len(store) < config.attempts:
-        count = len(store)
-        objects = schedule.objects(count)
-        limit = int(objects * config.attempts_per_object) + 3
-        if cell.remaining() == 0 or scene_attempts >= limit:
-            episode += 1
-            cell.reset(TRAINING_SEED_OFFSET + config.seed * 100_000 + episode, objects)
-            store.set_meta("episode", episode)
-            scene_attempts = 0
-            continue
-        rng = np.random.default_rng([config.seed, count, episode])
-        method, params = schedule.selection(count) if network is not None else ("uniform", {})
-        planner.config = replace(planner.config, selection=method, **params)
-        frame = cell.observe()
-        result = planner.plan(frame, rng)
-        scene_attempts += 1
-        if not result.grasps:
-            scene_attempts = limit  # nothing graspable: next scene
-            continue
-        grasp = result.grasps[0]
-        outcome = cell.execute(GraspCommand(grasp.T_world_grasp, grasp.width, grasp.primitive))
-        if outcome.unstable:
-            continue
-        pose = grasp.pose_plane
-        spec = result.image.spec
-        crop_height = crop_window(result.image.height, spec, pose.x, pose.y, pose.a, config.crop_size)
-        crop_color = None if result.image.color is None else crop_window(result.image.color, spec, pose.x, pose.y,
-                                                                           pose.a, config.crop_size, fill=0)
-        store.add(Attempt(
-            scene_id=f"{config.seed}-{episode}", scene_seed=cell.state.seed, episode=episode, step=scene_attempts,
-            x=pose.x, y=pose.y, a=pose.a, primitive=grasp.primitive, z=pose.z, b=pose.b, c=pose.c,
-            method=method, method_params=params, estimated_reward=grasp.reward, reward=outcome.reward,
-            final_width=outcome.final_width, controller={}, timings={**result.timing_ms, "execute_ms": 1e3 * outcome.duration},
-            collisions=list(outcome.collisions), mode=config.mode, object_count=objects,
-            model_version=int(newest.name) if newest is not None else 0,
-            crop_height=crop_height, crop_color=crop_color))
-        recent = (recent + [outcome.reward])[-100:]
-        done = len(store)
-        if done % progress_every == 0 or done == config.attempts:
-            rate = (done - started_count) / max(time.perf_counter() - started, 1e-9)
-            eta = (config.attempts - done) / max(rate, 1e-9)
-            temperature = f" T={params['temperature']:.3f}" if "temperature" in params else ""
-            log(f"[{done:6d}/{config.attempts}] {100 * done / config.attempts:3.0f}%  {schedule.phase(done)}{temperature}"
-                f"  objects {objects}  grasp rate (last {len(recent)}) {100 * np.mean(recent):5.1f}%"
-                f"  {3600 * rate:.0f} attempts/h  ETA {eta / 60:.1f} min")
-        if schedule.retrain_due(done) or done == config.attempts:
-            windows = windows_from_attempts(store.attempts(), card.window_size, config.inputs)
-            network, report = train_network(windows, config.network, replace(config.train, seed=config.train.seed + done),
-                                            network, log=log)
-            newest = out / "checkpoints" / f"{done:06d}"
-            save_checkpoint(newest, network, replace(card, provenance={**card.provenance, "attempts": done,
-                                                                        "train": report}))
-            planner.model = RewardModel(TorchBackend(network, "cpu"), card)
-            row = {"attempts": done, "phase": schedule.phase(done),
-                   "grasp_rate_last_100": float(np.mean(recent)) if recent else math.nan,
-                   "grasp_rate_since_last_model": float(np.mean([a.reward for a in store.attempts(done - schedule.retrain_every, False)]))
-                   if done >= schedule.retrain_every else math.nan,
-                   "validation_bce": report["validation_bce"], "validation_auc": report["validation_auc"],
-                   "train_windows": report["train_windows"],
-                   "train_seconds": report["seconds"], "wall_seconds": time.perf_counter() - started}
-            new_file = not curve_path.exists()
-            with open(curve_path, "a", newline="") as handle:
-                writer = csv.DictWriter(handle, fieldnames=list(row))
-                if new_file:
-                    writer.writeheader()
-                writer.writerow(row)
-    summary = {**store.summary(), "run": str(out), "newest_checkpoint": str(newest) if newest else None}
-    store.close()
-    return summary
+    _check_resume(out / "config.json", config)
+    config_io.save(config, out / "config.json")
+    run = _Run(out, config, log, progress_every)
+    try:
+        if len(run.store) and newest_checkpoint(out) is not None:
+            log(f"resuming from {newest_checkpoint(out)} with {len(run.store)} attempts in the store")
+        if config.workers == 0:
+            _learn_alternating(run)
+        else:
+            _learn_parallel(run)
+        newest = newest_checkpoint(out)
+        if len(run.store) and (newest is None or int(newest.name) < len(run.store)):
+            run.add_curve_row(retrain(out, config, len(run.store), log=log))  # the final model sees every attempt
+        newest = newest_checkpoint(out)
+        return {**run.store.summary(), "run": str(out), "newest_checkpoint": str(newest) if newest else None}
+    finally:
+        run.store.close()
+
+
+def _learn_alternating(run: _Run) -> None:
+    config, schedule = run.config, run.config.schedule
+    collector = _Collector(config, run.out)
+    while len(run.store) < config.attempts:
+        for attempt in collector.play_scene(run.next_episode(), len(run.store)):
+            done = run.record(attempt)
+            if schedule.retrain_due(done) and done < config.attempts:
+                run.add_curve_row(retrain(run.out, config, done, log=run.log))
+            if done >= config.attempts:
+                break
+
+
+def _learn_parallel(run: _Run) -> None:
+    config, schedule = run.config, run.config.schedule
+    context = multiprocessing.get_context("spawn")  # fork would copy torch's and MuJoCo's threads and GL state
+    tasks, results = context.Queue(), context.Queue()
+    threads = config.training_threads or max(1, (os.cpu_count() or 1) - config.workers)
+    workers = [context.Process(target=_collector_process, args=(config, run.out, tasks, results), daemon=True,
+                               name=f"binpick-collector-{i}") for i in range(config.workers)]
+    for worker in workers:
+        worker.start()
+    for _ in workers:
+        tasks.put((run.next_episode(), len(run.store)))
+    trainer = None
+    last_trained = int(newest_checkpoint(run.out).name) if newest_checkpoint(run.out) is not None else 0
+    try:
+        while len(run.store) < config.attempts:
+            if trainer is not None and not trainer.is_alive():
+                if trainer.exitcode != 0:
+                    raise RuntimeError(f"retraining failed (exit code {trainer.exitcode}); see the messages above")
+                run.add_curve_row(newest_checkpoint(run.out))
+                trainer = None
+            done = len(run.store)
+            if trainer is None and done - last_trained >= schedule.retrain_every and done < config.attempts:
+                trainer = context.Process(target=_retrain_process, args=(run.out, config, done, threads), daemon=True,
+                                          name="binpick-trainer")
+                trainer.start()
+                last_trained = done
+            try:
+                kind, payload = results.get(timeout=1.0)
+            except queue.Empty:
+                dead = [w.name for w in workers if not w.is_alive()]
+                if dead:
+                    raise RuntimeError(f"collector process(es) {dead} stopped unexpectedly; see the messages above")
+                continue
+            if kind == "attempt":
+                run.record(payload)
+            else:
+                tasks.put((run.next_episode(), len(run.store)))
+        if trainer is not None:
+            trainer.join()
+            if trainer.exitcode == 0:
+                run.add_curve_row(newest_checkpoint(run.out))
+    finally:
+        for worker in workers:
+            worker.terminate()
+        for worker in workers:
+            worker.join(timeout=5)
+        if trainer is not None and trainer.is_alive():
+            trainer.terminate()

@@ -12,14 +12,19 @@ from __future__ import annotations
 
 from pathlib import Path
 
-__all__ = ["SHIPPED", "DEFAULT_MODEL", "model_path"]
+__all__ = ["SHIPPED", "DEFAULT_MODEL", "DEFAULT_FOR_KIND", "model_path"]
 
-SHIPPED = ("sim-6dof-v2",)
+SHIPPED = ("sim-6dof-v2", "sim-planar-v1")
 DEFAULT_MODEL = "sim-6dof-v2"
+DEFAULT_FOR_KIND = {"6dof": "sim-6dof-v2", "planar": "sim-planar-v1"}
+"""The shipped model trained in each controller mode (the benchmarks' defaults)."""
 
 
 def model_path(name: str) -> Path:
     """Folder of a shipped model; raises ValueError for an unknown name."""
     if name not in SHIPPED:
         raise ValueError(f"no shipped model {name!r}; shipped: {list(SHIPPED)}")
-    return Path(__file__).resolve().parent / name
+    folder = Path(__file__).resolve().parent / name
+    if not (folder / "model.json").is_file():
+        raise FileNotFoundError(f"the shipped model {name!r} is missing from this installation ({folder})")
+    return folder

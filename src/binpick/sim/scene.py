@@ -121,7 +121,7 @@ def _bin_geoms(prefix: str, centre: np.ndarray, bin: Bin, floor: float, rgba: st
              f'size="{_vec((lx / 2 + t, ly / 2 + t, floor / 2))}" rgba="{rgba}"/>']
     walls = [((cx + lx / 2 + t / 2, cy), (t / 2, ly / 2 + t)), ((cx - lx / 2 - t / 2, cy), (t / 2, ly / 2 + t)),
              ((cx, cy + ly / 2 + t / 2), (lx / 2, t / 2)), ((cx, cy - ly / 2 - t / 2), (lx / 2, t / 2))]
-    for i, ((x, y), (sx, sy)) in enumerate(walls):
+    for i, ((x, y), (sx, sy)) in enumerate(walls if h > 0 else []):  # no walls: a plate (the clutter protocol's table)
         geoms.append(f'<geom name="{prefix}_wall{i}" type="box" pos="{_vec((x, y, cz + h / 2))}" '
                      f'size="{_vec((sx, sy, h / 2))}" rgba="{rgba}"/>')
     return geoms

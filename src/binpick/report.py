@@ -1,0 +1,271 @@
+"""``binpick report``: the paper's tables and figures from measured results, side by side with the paper.
+
+Everything is read from a results folder (small files, kept in the repository)::
+
+    bench/SCENARIO.POLICY.json   binpick bench all --policy model random heuristic --out results/bench
+    timing.json                  binpick timing --json > results/timing.json
+    lateral.csv                  Fig. 6 data, from a run's store: binpick report --store runs/.../attempts.sqlite
+    aux_tasks.csv                Fig. 7 data: python benchmarks/aux_tasks.py --store ... --out results/aux_tasks.csv
+
+and the learning curves of the shipped models.  It writes ``REPORT.md`` and PNG plots into the same
+folder.  A missing input leaves its section saying how to produce it, never an invented number.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+from .bench import SCENARIOS
+
+__all__ = ["lateral_histogram", "write_lateral_csv", "write_report", "PAPER_TIMING_MS"]
+
+PAPER_TIMING_MS = {"6dof": (15.3, 33.0, 48.3), "planar": (9.8, 32.8, 42.6)}
+"""The paper's Table II for its method (processing, inference, overall [ms], GPU)."""
+
+_ANGLE_EDGES = np.linspace(-0.6, 0.6, 25)  # [rad] 0.05 rad bins over the controller's range (max_lateral 0.5)
+
+
+def lateral_histogram(b: np.ndarray, c: np.ndarray, reward: np.ndarray, edges: np.ndarray = _ANGLE_EDGES) -> list[dict]:
+    """Fig. 6: per angle bin, how many attempts had that b (c) and their grasp success.
+
+    ``b``, ``c``: (N,) float [rad] lateral angles of the executed grasps; ``reward``: (N,) 0/1.
+    Angles outside ``edges`` are counted in the outermost bins.
+    """
+    b, c, reward = np.asarray(b, float), np.asarray(c, float), np.asarray(reward, float)
+    rows = []
+    clipped = {name: np.clip(values, edges[0], edges[-1] - 1e-9) for name, values in (("b", b), ("c", c))}
+    for low, high in zip(edges[:-1], edges[1:]):
+        row = {"angle_low": float(low), "angle_high": float(high)}
+        for name, values in clipped.items():
+            inside = (values >= low) & (values < high)
+            row[f"count_{name}"] = int(inside.sum())
+            row[f"success_{name}"] = float(reward[inside].mean()) if inside.any() else math.nan
+        rows.append(row)
+    return rows
+
+
+def write_lateral_csv(store_path: str | Path, out: str | Path) -> Path:
+    """Fig. 6 data from a 6-DoF run's attempt store (every attempt of the run)."""
+    from .data.store import AttemptStore
+
+    with AttemptStore(store_path, readonly=True) as store:
+        attempts = [a for a in store.attempts(with_crops=False) if a.mode == "6dof"]
+    rows = lateral_histogram([a.b for a in attempts], [a.c for a in attempts], [a.reward for a in attempts])
+    out = Path(out)
+    with open(out, "w", newline="") as handle:
+        writer = csv.DictWriter(handle, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
+    return out
+
+
+def _percent(rate, error=None) -> str:
+    if rate is None or (isinstance(rate, float) and math.isnan(rate)):
+        return "--"
+    return f"{100 * rate:.1f} ± {100 * error:.1f} %" if error is not None else f"{100 * rate:.1f} %"
+
+
+def _read_csv(path: Path) -> list[dict]:
+    with open(path, newline="") as handle:
+        return [{k: float(v) if _is_number(v) else v for k, v in row.items()} for row in csv.DictReader(handle)]
+
+
+def _is_number(text: str) -> bool:
+    try:
+        float(text)
+        return True
+    except (TypeError, ValueError):
+        return False
+
+
+def _table_one(results: dict) -> list[str]:
+    lines = ["| scenario | what | ours (model) | attempts | random | heuristic | paper (real robot) |",
+             "|---|---|---|---|---|---|---|"]
+    for name, scenario in SCENARIOS.items():
+        model = results.get((name, "model"))
+        cells = [name, scenario.description]
+        cells.append(_percent(model["grasp_rate"], model["standard_error"]) if model else "not run")
+        cells.append(str(model["attempts"]) if model else "--")
+        for policy in ("random", "heuristic"):
+            row = results.get((name, policy))
+            cells.append(_percent(row["grasp_rate"], row["standard_error"]) if row else "--")
+        paper = scenario.paper_rate
+        cells.append(f"{100 * paper:.1f} % ({scenario.paper_attempts})" if paper is not None else "--")
+        lines.append("| " + " | ".join(cells) + " |")
+    clutter = results.get(("clutter", "model"))
+    if clutter:
+        lines.append("")
+        lines.append(f"Clutter protocol (model): grasp success {_percent(clutter['grasp_rate'], clutter['standard_error'])}, "
+                     f"declutter rate {_percent(clutter['declutter_rate'])} over {clutter['episodes_run']} rounds.")
+    return lines
+
+
+def _table_two(timing: dict) -> list[str]:
+    lines = ["| configuration | processing [ms] | inference [ms] | adaption [ms] | overall [ms] | paper overall [ms] |",
+             "|---|---|---|---|---|---|"]
+    for key, row in timing["configurations"].items():
+        mode = key.split("/")[-1]
+
+        def cell(part):
+            q1, q3 = row[part]["iqr"]
+            return f"{row[part]['median']:.1f} ({q1:.1f}–{q3:.1f})"
+
+        paper = PAPER_TIMING_MS.get(mode)
+        lines.append(f"| {key} ({row['architecture']}, {row['rotations']} rotations, {row['backend']}) | "
+                     f"{cell('processing')} | {cell('inference')} | {cell('adaption')} | {cell('overall')} | "
+                     f"{paper[2] if paper else '--'} |")
+    return lines
+
+
+def _plot_lateral(rows: list[dict], path: Path) -> None:
+    import matplotlib.pyplot as plt
+
+    centres = np.array([(r["angle_low"] + r["angle_high"]) / 2 for r in rows])
+    width = rows[0]["angle_high"] - rows[0]["angle_low"]
+    figure, (top, bottom) = plt.subplots(2, 1, figsize=(6, 5), sharex=True)
+    for offset, name, colour in ((-width / 4, "b", "tab:red"), (width / 4, "c", "tab:blue")):
+        top.bar(centres + offset, [r[f"count_{name}"] for r in rows], width / 2, color=colour, label=name)
+        bottom.plot(centres, [100 * r[f"success_{name}"] for r in rows], "o-", color=colour, label=name)
+    top.set_ylabel("attempts")
+    top.set_yscale("log")
+    top.legend()
+    bottom.set_ylabel("grasp success [%]")
+    bottom.set_xlabel("lateral angle [rad]")
+    bottom.set_ylim(0, 100)
+    figure.suptitle("Fig. 6: lateral angles over the training attempts")
+    figure.tight_layout()
+    figure.savefig(path, dpi=100)
+    plt.close(figure)
+
+
+def _plot_aux(rows: list[dict], path: Path) -> None:
+    import matplotlib.pyplot as plt
+
+    figure, axis = plt.subplots(figsize=(6, 3.5))
+    for variant in sorted({r["variant"] for r in rows}):
+        points = sorted((r["attempts"], r["validation_bce"]) for r in rows if r["variant"] == variant)
+        axis.plot([p[0] for p in points], [p[1] for p in points], "o-", label=variant)
+    axis.set_xscale("log")
+    axis.set_xlabel("training attempts")
+    axis.set_ylabel("validation BCE")
+    axis.legend()
+    axis.set_title("Fig. 7: auxiliary tasks")
+    figure.tight_layout()
+    figure.savefig(path, dpi=100)
+    plt.close(figure)
+
+
+def _plot_curves(curves: dict[str, list[dict]], path: Path) -> None:
+    import matplotlib.pyplot as plt
+
+    figure, (rate, bce) = plt.subplots(2, 1, figsize=(6, 5), sharex=True)
+    for name, rows in curves.items():
+        attempts = [r["attempts"] for r in rows]
+        rate.plot(attempts, [100 * r["grasp_rate_since_last_model"] for r in rows], label=name)
+        bce.plot(attempts, [r["validation_bce"] for r in rows], label=name)
+    rate.set_ylabel("training grasp rate [%]")
+    rate.legend()
+    bce.set_ylabel("validation BCE")
+    bce.set_xlabel("attempts")
+    figure.suptitle("Learning curves of the shipped models")
+    figure.tight_layout()
+    figure.savefig(path, dpi=100)
+    plt.close(figure)
+
+
+def write_report(folder: str | Path, log=print) -> Path:
+    """Write ``REPORT.md`` (and PNG plots where matplotlib is installed) into ``folder``."""
+    import importlib.util
+
+    from .models import SHIPPED
+
+    folder = Path(folder)
+    plots = importlib.util.find_spec("matplotlib") is not None
+    if plots:
+        import matplotlib
+
+        matplotlib.use("Agg")
+    lines = ["# binpick: the paper's experiments in simulation", "",
+             "Generated by `binpick report` from the files in this folder; every number was measured by the "
+             "command named in its section. The paper's figures are from a real robot (Table I) and a GPU "
+             "(Table II); ours from the MuJoCo cell and this machine's CPU.", ""]
+
+    results = {}
+    for path in sorted((folder / "bench").glob("*.json")):
+        result = json.loads(path.read_text())
+        results[(result["scenario"], result["policy"])] = result
+    lines += ["## Table I: grasp rate", "",
+              "`binpick bench all --policy model random heuristic --out results/bench` (benchmark seeds from 0; "
+              "± is the binomial standard error).", ""]
+    lines += _table_one(results) if results else ["No results yet: run the command above."]
+    models_used = sorted({r["model"] for (_, policy), r in results.items() if policy == "model"})
+    if models_used:
+        lines += ["", "Models: " + ", ".join(f"`{m}`" for m in models_used) + "."]
+
+    lines += ["", "## Table II: planning time", "", "`binpick timing --json > results/timing.json`", ""]
+    timing_path = folder / "timing.json"
+    if timing_path.is_file():
+        timing = json.loads(timing_path.read_text())
+        lines += [f"Median (interquartile range) over {timing['repeats']} plans of one frame ({timing['frame']}).", ""]
+        lines += _table_two(timing)
+    else:
+        lines.append("Not measured yet: run the command above.")
+
+    lines += ["", "## Fig. 6: lateral angles during training", ""]
+    lateral_path = folder / "lateral.csv"
+    if lateral_path.is_file():
+        rows = _read_csv(lateral_path)
+        total = sum(r["count_b"] for r in rows)
+        near_planar = sum(r["count_b"] for r in rows if abs((r["angle_low"] + r["angle_high"]) / 2) < 0.1)
+        lines.append(f"{int(total)} training attempts; {100 * near_planar / max(total, 1):.0f} % have |b| < 0.1 rad.")
+        if plots:
+            _plot_lateral(rows, folder / "fig6_lateral.png")
+            lines += ["", "![Fig. 6](fig6_lateral.png)"]
+    else:
+        lines.append("No data yet: `binpick report --store runs/6dof-v2/attempts.sqlite`.")
+
+    lines += ["", "## Fig. 7: auxiliary tasks", ""]
+    aux_path = folder / "aux_tasks.csv"
+    if aux_path.is_file():
+        rows = _read_csv(aux_path)
+        lines += ["| variant | " + " | ".join(f"{int(n)} attempts" for n in sorted({r['attempts'] for r in rows})) + " |",
+                  "|---|" + "---|" * len({r["attempts"] for r in rows})]
+        for variant in sorted({r["variant"] for r in rows}):
+            values = {r["attempts"]: r["validation_bce"] for r in rows if r["variant"] == variant}
+            lines.append(f"| {variant} | " + " | ".join(f"{values[n]:.4f}" if n in values else "--"
+                                                       for n in sorted({r['attempts'] for r in rows})) + " |")
+        if plots:
+            _plot_aux(rows, folder / "fig7_aux_tasks.png")
+            lines += ["", "![Fig. 7](fig7_aux_tasks.png)"]
+    else:
+        lines.append("No data yet: `python benchmarks/aux_tasks.py`.")
+
+    lines += ["", "## Learning curves", ""]
+    from .models import model_path
+
+    curves = {}
+    for name in SHIPPED:
+        try:
+            curves[name] = _read_csv(model_path(name) / "curve.csv")
+        except (FileNotFoundError, ValueError):
+            continue
+    for name, rows in curves.items():
+        last = rows[-1]
+        lines.append(f"- `{name}`: {int(last['attempts'])} attempts; training grasp rate over the last "
+                     f"{int(rows[-1]['attempts'] - rows[-2]['attempts']) if len(rows) > 1 else int(last['attempts'])} "
+                     f"attempts {100 * last['grasp_rate_since_last_model']:.1f} %, validation BCE "
+                     f"{last['validation_bce']:.3f}.")
+    if plots and curves:
+        _plot_curves(curves, folder / "learning_curves.png")
+        lines += ["", "![learning curves](learning_curves.png)"]
+    if not plots:
+        lines += ["", "(No plots: matplotlib is not installed; `pip install 'binpick[report]'`.)"]
+    path = folder / "REPORT.md"
+    path.write_text("\n".join(lines) + "\n")
+    log(f"wrote {path}")
+    return path

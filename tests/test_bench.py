@@ -1,0 +1,82 @@
+"""binpick bench / report at toy size: the real CLI, the real simulator, few attempts."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from binpick.geometry import transform_points
+from binpick.workspace import Bin
+
+
+def test_bin_facing_camera_puts_the_whole_floor_above_a_plane_square_to_the_camera():
+    from binpick.camera import look_at
+
+    bin = Bin()
+    T_world_cam = look_at((0.0, -0.45 * np.sin(0.4), 0.45 * np.cos(0.4)), (0.0, 0.0, 0.0), image_up_world=(0.0, 1.0, 0.0))
+    facing = bin.facing_camera(T_world_cam, clearance=0.005)
+    R = facing.T_world_bin[:3, :3]
+    np.testing.assert_allclose(R.T @ R, np.eye(3), atol=1e-12)
+    np.testing.assert_allclose(R[:, 2], -T_world_cam[:3, 2], atol=1e-12)  # plane normal towards the camera
+    assert facing.wall_height == 0.0 and facing.inner_size == bin.inner_size
+    hx, hy = bin.half_extents
+    corners = np.array([[sx * hx, sy * hy, 0.0] for sx in (-1, 1) for sy in (-1, 1)])
+    heights = transform_points(np.linalg.inv(facing.T_world_bin), corners)[:, 2]
+    assert heights.min() == pytest.approx(0.005, abs=1e-9)
+    # Tilted by 0.4 rad about x: the floor rises across the image's y by tan(0.4) per metre.
+    assert heights.max() - heights.min() == pytest.approx(2 * hy * np.sin(0.4), abs=1e-9)
+    with pytest.raises(ValueError, match="looks along"):
+        bin.facing_camera(look_at((0.5, 0.0, 0.0), (0.0, 0.0, 0.0), image_up_world=(0.0, 0.0, 1.0)))
+
+
+def test_lateral_histogram_by_hand():
+    from binpick.report import lateral_histogram
+
+    rows = lateral_histogram(np.array([0.0, 0.01, 0.3, 2.0]), np.array([0.0, 0.0, 0.0, -0.02]), np.array([1, 0, 1, 1]),
+                             edges=np.array([-0.5, 0.0, 0.25, 0.5]))
+    assert [r["count_b"] for r in rows] == [0, 2, 2]  # 2.0 rad is counted in the last bin
+    assert [r["count_c"] for r in rows] == [1, 3, 0]
+    assert rows[1]["success_b"] == 0.5 and rows[2]["success_b"] == 1.0 and np.isnan(rows[2]["success_c"])
+
+
+def _bench(*args, timeout=600):
+    return subprocess.run([sys.executable, "-m", "binpick", "bench", *args], capture_output=True, text=True,
+                          timeout=timeout)
+
+
+def test_bench_runs_a_scenario_and_report_puts_it_in_table_one(tmp_path):
+    pytest.importorskip("mujoco")
+    out = tmp_path / "results"
+    done = _bench("1-of-1", "--policy", "heuristic", "random", "--attempts", "3", "--out", str(out / "bench"),
+                  "--json", "-")
+    assert done.returncode == 0, done.stderr
+    payload = json.loads(done.stdout)
+    assert [r["policy"] for r in payload["results"]] == ["heuristic", "random"]
+    for result in payload["results"]:
+        assert result["attempts"] >= 3 and result["attempts"] == sum(e["attempts"] for e in result["episodes"])
+        assert result["successes"] == sum(e["successes"] for e in result["episodes"])
+        assert result["grasp_rate"] == pytest.approx(result["successes"] / result["attempts"])
+        p = result["grasp_rate"]
+        assert result["standard_error"] == pytest.approx(np.sqrt(p * (1 - p) / result["attempts"]))
+        assert result["paper"]["grasp_rate"] == 1.0
+        assert result["config"]["sim"]["gripper"]["finger_length"] > 0  # the resolved defaults are written out
+        assert [e["seed"] for e in result["episodes"]] == list(range(len(result["episodes"])))
+    assert sorted(p.name for p in (out / "bench").iterdir()) == ["1-of-1.heuristic.json", "1-of-1.random.json"]
+    report = subprocess.run([sys.executable, "-m", "binpick", "report", "--results", str(out)],
+                            capture_output=True, text=True, timeout=300)
+    assert report.returncode == 0, report.stderr
+    text = (out / "REPORT.md").read_text()
+    heuristic = payload["results"][0]
+    row = next(line for line in text.splitlines() if line.startswith("| 1-of-1 |"))
+    assert f"{100 * heuristic['grasp_rate']:.1f} ± {100 * heuristic['standard_error']:.1f} %" in row
+    assert "not run" in row  # no model row was measured: said so, not invented
+    assert "Not measured yet" in text  # no timing.json
+
+
+def test_bench_refuses_bad_input_with_a_message():
+    unknown = _bench("7-of-3")
+    assert unknown.returncode == 2 and "unknown scenario" in unknown.stderr
+    training_seed = _bench("1-of-1", "--policy", "heuristic", "--seed", "10000000")
+    assert training_seed.returncode == 2 and "benchmark seeds" in training_seed.stderr
