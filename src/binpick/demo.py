@@ -114,9 +114,8 @@ class SimDemoConfig:
 
 def run_sim_demo(out: Path, settings: SimDemoConfig = SimDemoConfig(), log=print) -> dict:
     """The shipped model picks ``target`` of ``objects`` in the simulator (see the module docstring)."""
-    from .cell import GraspCommand
     from .draw import plan_picture
-    from .episode import run_episode
+    from .episode import PlannerPolicy, run_episode
     from .gripper import Gripper
     from .model.backend import load_model
     from .models import SHIPPED, model_path
@@ -131,31 +130,26 @@ def run_sim_demo(out: Path, settings: SimDemoConfig = SimDemoConfig(), log=print
     model = load_model(model_path(settings.model) if settings.model in SHIPPED else settings.model)
     cell = SimCell(SimConfig(gripper=gripper), "train", count=settings.objects, seed=settings.seed)
     planner = Planner(model, gripper, cell.bin, PlannerConfig(grasps=1))
-    rng = np.random.default_rng(settings.seed)
+    policy = PlannerPolicy(planner, np.random.default_rng(settings.seed))
     pictures: dict = {}
 
-    def policy(frame, history):
-        failed = bool(history) and history[-1][1].reward == 0
-        result = planner.plan(frame, rng, selection="top_k" if failed else "greedy")
-        if not pictures:
-            pictures["rgb"] = write_png(out / "rgb.png", frame.color)
-            pictures["plan"] = write_png(out / "plan.png", plan_picture(result))
-        if not result.grasps:
-            return None
-        grasp = result.grasps[0]
-        policy.last = (grasp, result.timing_ms["overall"])
-        return GraspCommand(grasp.T_world_grasp, grasp.width, grasp.primitive)
-
     def progress(episode, outcome):
-        grasp, plan_ms = policy.last
+        result = policy.last
+        if not pictures:  # the first plan: what the camera saw and what the planner made of it
+            pictures["rgb"] = write_png(out / "rgb.png", policy.last_frame.color)
+            pictures["plan"] = write_png(out / "plan.png", plan_picture(result))
+        grasp = result.grasps[0]
         pose = grasp.pose_plane
         log(f"attempt {episode.attempts:2d}: {'picked ' + outcome.object_id if outcome.reward else 'missed':28s} "
-            f"b={pose.b:+.2f} c={pose.c:+.2f} rad, primitive {grasp.primitive}, plan {plan_ms:.0f} ms | "
+            f"b={pose.b:+.2f} c={pose.c:+.2f} rad, primitive {grasp.primitive}, plan {result.timing_ms['overall']:.0f} ms | "
             f"{episode.successes}/{settings.target} picked, grasp rate {100 * episode.grasp_rate:.0f}%")
 
     log(f"{settings.target} out of {settings.objects} objects with model '{settings.model}' "
         f"(camera: {cell.camera.backend}, planner backend: {type(model.backend).__name__})")
     result = run_episode(cell, policy, settings.target, settings.objects, settings.seed, on_attempt=progress)
+    if not pictures and policy.last is not None:  # nothing was attempted: still show what the planner saw
+        pictures["rgb"] = write_png(out / "rgb.png", policy.last_frame.color)
+        pictures["plan"] = write_png(out / "plan.png", plan_picture(policy.last))
     summary = {"out": str(out), **result.to_dict(), "files": {k: str(v) for k, v in pictures.items()},
                "seconds": time.perf_counter() - started, "model": settings.model}
     summary.pop("rows")

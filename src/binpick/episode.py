@@ -66,18 +66,20 @@ class PlannerPolicy:
 
     ``selection``: ``greedy`` (after a failure ``top_k``), or any other method of
     :mod:`binpick.model.selection` used for every attempt (``uniform``: the random baseline).
-    ``last`` is the latest :class:`binpick.planner.PlanResult`; ``plan_ms`` every planning time [ms].
+    ``last`` is the latest :class:`binpick.planner.PlanResult` and ``last_frame`` the frame it was
+    planned on; ``plan_ms`` every planning time [ms].
     """
 
     def __init__(self, planner, rng, selection: str = "greedy"):
         self.planner, self.rng, self.selection = planner, rng, selection
         self.last = None
+        self.last_frame: RGBDFrame | None = None
         self.plan_ms: list[float] = []
 
     def __call__(self, frame: RGBDFrame, history: list) -> GraspCommand | None:
         failed = bool(history) and history[-1][1].reward == 0
         method = ("top_k" if failed else "greedy") if self.selection == "greedy" else self.selection
-        self.last = self.planner.plan(frame, self.rng, selection=method)
+        self.last, self.last_frame = self.planner.plan(frame, self.rng, selection=method), frame
         self.plan_ms.append(self.last.timing_ms["overall"])
         if not self.last.grasps:
             return None

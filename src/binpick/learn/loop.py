@@ -35,6 +35,7 @@ Scene seeds are 10,000,000 + 100,000 * seed + episode, disjoint from the benchma
 from __future__ import annotations
 
 import csv
+import importlib.util
 import json
 import math
 import multiprocessing
@@ -42,6 +43,7 @@ import os
 import queue
 import shutil
 import time
+import warnings
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -51,7 +53,7 @@ import numpy as np
 from .. import config as config_io
 from ..cell import GraspCommand
 from ..data.store import Attempt, AttemptStore
-from ..model.checkpoint import ModelCard, load_checkpoint, read_card, save_checkpoint
+from ..model.checkpoint import ONNX_FILE, ModelCard, load_checkpoint, read_card, save_checkpoint
 from ..model.inputs import InputConfig
 from ..model.architecture import NetworkConfig, architecture
 from ..planner import Planner, PlannerConfig
@@ -131,12 +133,14 @@ def _initial_card(config: LearnConfig, out: Path) -> ModelCard:
 class _Collector:
     """One simulated cell with its planner: plays training scenes and yields their attempts."""
 
-    def __init__(self, config: LearnConfig, out: Path):
+    def __init__(self, config: LearnConfig, out: Path, threads: int | None = None):
         from ..sim.scene import DepthNoise, SimConfig
         from ..sim.world import SimCell
 
         self.config = config
         self.out = out
+        self.threads = threads
+        """Inference threads (None: the runtime's default)."""
         gripper = _gripper(config)
         self.cell = SimCell(SimConfig(gripper=gripper, noise=DepthNoise(enabled=config.noise)), config.object_set,
                             count=0, seed=TRAINING_SEED_OFFSET)
@@ -146,14 +150,22 @@ class _Collector:
                                PlannerConfig(mode=config.mode, grasps=1, max_candidates=150))
 
     def refresh_model(self) -> None:
-        """Switch to the newest complete checkpoint of the run, if it is not the one in use."""
-        from ..model.backend import RewardModel, TorchBackend
+        """Switch to the newest complete checkpoint of the run, if it is not the one in use.
+
+        ONNX Runtime when the checkpoint has ``model.onnx`` (measured: inference was 268 ms of a
+        300 ms plan with torch on one thread beside the simulator), else torch.
+        """
+        from ..model.backend import OnnxBackend, RewardModel, TorchBackend
 
         newest = newest_checkpoint(self.out)
-        if newest is not None and int(newest.name) != self.version:
+        if newest is None or int(newest.name) == self.version:
+            return
+        if (newest / ONNX_FILE).is_file() and importlib.util.find_spec("onnxruntime"):
+            self.planner.model = RewardModel(OnnxBackend(newest / ONNX_FILE, threads=self.threads), read_card(newest))
+        else:
             network, card = load_checkpoint(newest)
             self.planner.model = RewardModel(TorchBackend(network, "cpu"), card)
-            self.version = int(newest.name)
+        self.version = int(newest.name)
 
     def play_scene(self, episode: int, count: int) -> Iterator[Attempt]:
         """Fill the bin for ``episode`` and yield its attempts until it is empty or its attempt limit is reached.
@@ -200,7 +212,7 @@ def _collector_process(config: LearnConfig, out: Path, tasks, results) -> None:
 
     torch.set_num_threads(1)
     parent = multiprocessing.parent_process()
-    collector = _Collector(config, out)
+    collector = _Collector(config, out, threads=1)
     while True:
         try:
             task = tasks.get(timeout=1.0)
@@ -238,7 +250,14 @@ def retrain(out: Path, config: LearnConfig, attempts: int, threads: int = 0, log
     folder = out / "checkpoints" / f"{attempts:06d}"
     partial = out / "checkpoints" / f".partial-{attempts:06d}-{os.getpid()}"
     shutil.rmtree(partial, ignore_errors=True)
-    save_checkpoint(partial, network, replace(card, provenance={**card.provenance, "attempts": attempts, "train": report}))
+    card = replace(card, provenance={**card.provenance, "attempts": attempts, "train": report})
+    save_checkpoint(partial, network, card)
+    if importlib.util.find_spec("onnxruntime") and importlib.util.find_spec("onnx"):
+        from ..model.backend import export_onnx
+
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # torch's TorchScript-based exporter announces its deprecation
+            export_onnx(network, card, partial / ONNX_FILE)
     shutil.rmtree(folder, ignore_errors=True)
     os.replace(partial, folder)
     return folder
