@@ -80,3 +80,11 @@ def test_bench_refuses_bad_input_with_a_message():
     assert unknown.returncode == 2 and "unknown scenario" in unknown.stderr
     training_seed = _bench("1-of-1", "--policy", "heuristic", "--seed", "10000000")
     assert training_seed.returncode == 2 and "benchmark seeds" in training_seed.stderr
+
+
+def test_table_one_counts_the_episodes_that_reached_their_target():
+    from binpick.report import _episodes_done
+
+    episodes = [{"stopped_because": reason} for reason in ("target reached", "attempt cap", "target reached",
+                                                           "no grasp proposed")]
+    assert _episodes_done({"episodes": episodes}) == "2/4"

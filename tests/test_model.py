@@ -11,6 +11,7 @@ from binpick.model.checkpoint import CheckpointMismatch, ModelCard, check_compat
 from binpick.model.inputs import InputConfig, network_input  # noqa: E402
 from binpick.model.loss import class_weights, grasp_loss  # noqa: E402
 from binpick.model.network import GraspNetwork, LayerSpec, architecture  # noqa: E402
+from binpick.models import SHIPPED  # noqa: E402
 from binpick.model.selection import non_maximum_suppression, select  # noqa: E402
 from binpick.window import PlanarGrid, default_angles  # noqa: E402
 
@@ -160,3 +161,21 @@ def test_onnx_equals_torch(tmp_path):
     b = load_model(tmp_path, "onnx").outputs(batch)
     assert a.shape == b.shape == (3, 4, 33, 33)
     assert np.abs(a - b).max() < 1e-4
+
+
+@pytest.mark.parametrize("name", SHIPPED)
+def test_every_shipped_model_is_installed_with_its_run_config_and_learning_curve(name):
+    import csv
+    import json
+
+    from binpick.models import DEFAULT_FOR_KIND, model_path
+
+    folder = model_path(name)
+    network, card = load_checkpoint(folder)
+    learn = json.loads((folder / "learn_config.json").read_text())
+    kind = next(kind for kind, shipped in DEFAULT_FOR_KIND.items() if shipped == name)
+    assert learn["mode"] == kind  # trained in the controller mode it is the default for
+    with open(folder / "curve.csv", newline="") as handle:
+        curve = list(csv.DictReader(handle))
+    assert int(curve[-1]["attempts"]) == card.provenance["attempts"]  # the weights are the curve's last point
+    assert (folder / "model.onnx").is_file()

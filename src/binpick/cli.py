@@ -133,7 +133,10 @@ def _cmd_plan(args: argparse.Namespace) -> int:
 def _cmd_timing(args: argparse.Namespace) -> int:
     from .timing import run_timing
 
-    report = run_timing(args.repeats, args.backend, args.model, log=_log(args))
+    from .models import SHIPPED, model_path
+
+    folder = str(model_path(args.model)) if args.model in SHIPPED else args.model
+    report = run_timing(args.repeats, args.backend, folder, log=_log(args))
     _emit(args, report, "medians over %d plans per configuration (ms)" % args.repeats)
     return 0
 
@@ -326,8 +329,8 @@ def build_parser() -> argparse.ArgumentParser:
     plan = sub.add_parser("plan", help="plan 6-DoF grasps for an RGBD frame on disk")
     _add_frame_arguments(plan)
     plan.add_argument("--gripper", help="gripper JSON (see binpick.gripper.Gripper)")
-    plan.add_argument("--model", default="sim-6dof-v2",
-                      help="checkpoint folder, a shipped model (default: sim-6dof-v2), or 'heuristic' (model-free baseline)")
+    plan.add_argument("--model", default="sim-6dof-v3",
+                      help="checkpoint folder, a shipped model (default: sim-6dof-v3), or 'heuristic' (model-free baseline)")
     plan.add_argument("--backend", default="auto", choices=["auto", "torch", "onnx"])
     plan.add_argument("--mode", default="6dof", choices=["6dof", "planar"])
     plan.add_argument("--selection", default="greedy", choices=["greedy", "top_k", "boltzmann", "epsilon_greedy", "uniform"])
@@ -339,7 +342,7 @@ def build_parser() -> argparse.ArgumentParser:
     timing = sub.add_parser("timing", help="processing / inference / overall planning time (paper Table II)")
     timing.add_argument("--repeats", type=int, default=20)
     timing.add_argument("--backend", default="auto", choices=["auto", "torch", "onnx"])
-    timing.add_argument("--model", help="a trained checkpoint folder for the default configuration")
+    timing.add_argument("--model", help="a trained checkpoint folder or shipped model for the default configuration")
     timing.add_argument("--json", action="store_true", help="print one JSON object")
     timing.set_defaults(handler=_cmd_timing)
 

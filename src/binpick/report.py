@@ -83,14 +83,22 @@ def _is_number(text: str) -> bool:
         return False
 
 
+def _episodes_done(result: dict) -> str:
+    """How many episodes reached their target n (the rest hit the attempt cap or ran out of grasps)."""
+    episodes = result["episodes"]
+    done = sum(e["stopped_because"] == "target reached" for e in episodes)
+    return f"{done}/{len(episodes)}"
+
+
 def _table_one(results: dict) -> list[str]:
-    lines = ["| scenario | what | ours (model) | attempts | random | heuristic | paper (real robot) |",
-             "|---|---|---|---|---|---|---|"]
+    lines = ["| scenario | what | ours (model) | attempts | episodes done | random | heuristic | paper (real robot) |",
+             "|---|---|---|---|---|---|---|---|"]
     for name, scenario in SCENARIOS.items():
         model = results.get((name, "model"))
         cells = [name, scenario.description]
         cells.append(_percent(model["grasp_rate"], model["standard_error"]) if model else "not run")
         cells.append(str(model["attempts"]) if model else "--")
+        cells.append(_episodes_done(model) if model else "--")
         for policy in ("random", "heuristic"):
             row = results.get((name, policy))
             cells.append(_percent(row["grasp_rate"], row["standard_error"]) if row else "--")
@@ -201,7 +209,9 @@ def write_report(folder: str | Path, log=print) -> Path:
         results[(result["scenario"], result["policy"])] = result
     lines += ["## Table I: grasp rate", "",
               "`binpick bench all --policy model random heuristic --out results/bench` (benchmark seeds from 0; "
-              "± is the binomial standard error).", ""]
+              "± is the binomial standard error; *episodes done*: episodes that reached their target of n picks "
+              "before the attempt cap max(2n, n + 10) or running out of grasps — a few objects that are never "
+              "picked fill the cap with failures and weigh heavily in the grasp rate of the 1-object rows).", ""]
     lines += _table_one(results) if results else ["No results yet: run the command above."]
     models_used = sorted({r["model"] for (_, policy), r in results.items() if policy == "model"})
     if models_used:

@@ -1,11 +1,18 @@
 """Trained models shipped with binpick, each a checkpoint folder with its run's config and curve.
 
-``sim-6dof-v2``: the ``fast`` network (stride 2, receptive field 32 px, RGBD) trained from scratch
-in the simulator (6-DoF mode, train objects, normal fingers) by ``binpick learn --out runs/6dof-v2
---attempts 3000`` (13.4 min on 2 CPU cores), resumed with ``--attempts 9000`` (about 60 min more,
-partly sharing the cores with other work); these are the weights after 9,000 attempts.
-``learn_config.json`` is the run's resolved configuration and ``curve.csv`` its learning curve.
-Measured: see the README.
+Both are the ``fast`` network (stride 2, receptive field 32 px, RGBD) trained from scratch in the
+simulator (train objects, normal fingers) by the self-supervised loop, 9,000 attempts each, with
+one collector process and retraining beside it:
+
+``sim-6dof-v3``
+    6-DoF mode: ``binpick learn --out runs/6dof-v3 --config learn_config.json --attempts 9000
+    --workers 1`` (the default settings with seed 1).
+``sim-planar-v1``
+    Planar mode: ``binpick learn --out runs/planar-v1 --mode planar --attempts 9000 --workers 1``.
+
+The two ran side by side on the 2-core development machine (about 40 minutes each).  In each folder
+``learn_config.json`` is the run's resolved configuration and ``curve.csv`` its learning curve; the
+weights are those of the curve's last row.  Measured: see the README and ``results/REPORT.md``.
 """
 
 from __future__ import annotations
@@ -14,9 +21,9 @@ from pathlib import Path
 
 __all__ = ["SHIPPED", "DEFAULT_MODEL", "DEFAULT_FOR_KIND", "model_path"]
 
-SHIPPED = ("sim-6dof-v2", "sim-planar-v1")
-DEFAULT_MODEL = "sim-6dof-v2"
-DEFAULT_FOR_KIND = {"6dof": "sim-6dof-v2", "planar": "sim-planar-v1"}
+SHIPPED = ("sim-6dof-v3", "sim-planar-v1")
+DEFAULT_MODEL = "sim-6dof-v3"
+DEFAULT_FOR_KIND = {"6dof": "sim-6dof-v3", "planar": "sim-planar-v1"}
 """The shipped model trained in each controller mode (the benchmarks' defaults)."""
 
 
