@@ -1,6 +1,6 @@
 """Fig. 7 of the paper: validation BCE of the grasp reward with auxiliary regression tasks, by training-set size.
 
-Run:  python benchmarks/aux_tasks.py --store runs/6dof-v2/attempts.sqlite --out results/aux_tasks.csv
+Run:  python benchmarks/aux_tasks.py --store runs/6dof/attempts.sqlite --out results/aux_tasks.csv
       [--sizes 1000 3000 9000] [--steps 1500]
 
 Variants: no auxiliary head, the final gripper width, the controller's lateral angles (b, c), both

@@ -88,3 +88,19 @@ def test_table_one_counts_the_episodes_that_reached_their_target():
     episodes = [{"stopped_because": reason} for reason in ("target reached", "attempt cap", "target reached",
                                                            "no grasp proposed")]
     assert _episodes_done({"episodes": episodes}) == "2/4"
+
+
+def test_report_states_the_share_of_near_planar_and_limit_angles(tmp_path):
+    import csv
+
+    from binpick.report import lateral_histogram, write_report
+
+    # 4 attempts: b = 0 (planar), 0.5 (at the limit) and twice 0.2; c planar in all but one.
+    rows = lateral_histogram(np.array([0.0, 0.5, 0.2, 0.2]), np.array([0.0, 0.0, 0.0, -0.3]), np.array([1, 0, 1, 0]))
+    with open(tmp_path / "lateral.csv", "w", newline="") as handle:
+        writer = csv.DictWriter(handle, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
+    text = write_report(tmp_path, log=lambda *_: None).read_text()
+    assert ("4 training attempts. Near planar (|angle| < 0.1 rad): b 25 %, c 75 %; "
+            "at the controller's limit (|angle| > 0.45 rad): b 25 %, c 0 %.") in text

@@ -230,14 +230,19 @@ def write_report(folder: str | Path, log=print) -> Path:
     lateral_path = folder / "lateral.csv"
     if lateral_path.is_file():
         rows = _read_csv(lateral_path)
-        total = sum(r["count_b"] for r in rows)
-        near_planar = sum(r["count_b"] for r in rows if abs((r["angle_low"] + r["angle_high"]) / 2) < 0.1)
-        lines.append(f"{int(total)} training attempts; {100 * near_planar / max(total, 1):.0f} % have |b| < 0.1 rad.")
+        total = max(sum(r["count_b"] for r in rows), 1)
+
+        def share(angle: str, keep) -> float:
+            return 100 * sum(r[f"count_{angle}"] for r in rows if keep(0.5 * (r["angle_low"] + r["angle_high"]))) / total
+
+        lines.append(f"{int(total)} training attempts. Near planar (|angle| < 0.1 rad): b {share('b', lambda m: abs(m) < 0.1):.0f} %, "
+                     f"c {share('c', lambda m: abs(m) < 0.1):.0f} %; at the controller's limit (|angle| > 0.45 rad): "
+                     f"b {share('b', lambda m: abs(m) > 0.45):.0f} %, c {share('c', lambda m: abs(m) > 0.45):.0f} %.")
         if plots:
             _plot_lateral(rows, folder / "fig6_lateral.png")
             lines += ["", "![Fig. 6](fig6_lateral.png)"]
     else:
-        lines.append("No data yet: `binpick report --store runs/6dof-v2/attempts.sqlite`.")
+        lines.append("No data yet: `binpick report --store runs/6dof/attempts.sqlite`.")
 
     lines += ["", "## Fig. 7: auxiliary tasks", ""]
     aux_path = folder / "aux_tasks.csv"
