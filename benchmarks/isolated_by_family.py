@@ -1,6 +1,6 @@
 """Which object families a model fails on: one isolated object per scene, grasp rate per family.
 
-Run:  python benchmarks/isolated_by_family.py [--model sim-6dof-v3] [--mode 6dof] [--scenes 60] [--objects train]
+Run:  python benchmarks/isolated_by_family.py [--model sim-6dof-v3] [--mode 6dof|planar] [--scenes 60] [--objects train]
       [--first-seed 5000000] [--json out.json]
 
 Scenes come from development seeds (default 5,000,000 on): neither benchmark seeds (below 1,000,000)
@@ -33,7 +33,7 @@ from binpick.sim.world import SimCell  # noqa: E402
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--model", default="sim-6dof-v3", help="checkpoint folder or shipped model")
-    parser.add_argument("--mode", default="6dof", choices=["6dof", "planar"], help="controller mode")
+    parser.add_argument("--mode", choices=["6dof", "planar"], help="controller mode (default: the one the model was trained for)")
     parser.add_argument("--scenes", type=int, default=60)
     parser.add_argument("--objects", default="train", help="object set or mesh folder")
     parser.add_argument("--first-seed", type=int, default=5_000_000)
@@ -45,7 +45,7 @@ def main() -> None:
     gripper = Gripper()
     model = load_model(model_path(args.model) if args.model in SHIPPED else args.model)
     cell = SimCell(SimConfig(gripper=gripper), args.objects, count=1, seed=args.first_seed)
-    planner = Planner(model, gripper, cell.bin, PlannerConfig(mode=args.mode, grasps=1))
+    planner = Planner(model, gripper, cell.bin, PlannerConfig(mode=args.mode or model.card.trained_for, grasps=1))
     families = defaultdict(lambda: {"scenes": 0, "picked": 0, "attempts": 0})
     for seed in range(args.first_seed, args.first_seed + args.scenes):
         result = run_episode(cell, PlannerPolicy(planner, np.random.default_rng(seed), "greedy"), 1, 1, seed)

@@ -75,6 +75,9 @@ def test_toy_learn_run_end_to_end_and_resume(tmp_path):
     rows = list(csv.DictReader(open(run / "curve.csv")))
     assert [int(r["attempts"]) for r in rows] == [6, 12]
     assert "grasp rate" in first.stdout and "%" in first.stdout  # the progress line
+    card = json.loads((run / "checkpoints" / "000012" / "model.json").read_text())
+    resolved = json.loads((run / "config.json").read_text())
+    assert card["provenance"]["controller"] == resolved["lateral"]  # the controller it learned with
     # Other settings are another configuration: refused, nothing changed.
     clash = subprocess.run(command + ["--mode", "planar"], capture_output=True, text=True, timeout=600)
     assert clash.returncode == 2 and "another configuration" in clash.stderr and "mode" in clash.stderr

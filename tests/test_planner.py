@@ -93,3 +93,26 @@ def test_planner_runs_a_tiny_network_and_refuses_a_mismatched_one(cluttered):
         Planner(other, GRIPPER, cluttered.bin)
     with pytest.raises(ValueError, match="colour"):
         Planner(model, GRIPPER, cluttered.bin).plan(RGBDFrame(frame_of(cluttered).depth, frame_of(cluttered).camera))
+
+
+def test_planner_warns_when_planning_with_other_controller_settings_than_trained():
+    import dataclasses
+    import warnings
+
+    from binpick import config
+    from binpick.lateral import LateralConfig
+    from binpick.model.checkpoint import ModelCard
+    from binpick.model.network import architecture
+
+    class Model:  # the planner reads only the card here
+        def __init__(self, provenance):
+            self.card = ModelCard(architecture("fast"), rotations=6, provenance=provenance)
+
+    trained = json.loads(json.dumps(config.to_dict(LateralConfig())))
+    deeper = PlannerConfig(lateral=dataclasses.replace(LateralConfig(), grasp_depth=0.03))
+    with pytest.warns(UserWarning, match=r"grasp_depth 0.02 \(trained\) vs 0.03 \(now\)"):
+        Planner(Model({"controller": trained}), GRIPPER, Bin(), deeper)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        Planner(Model({"controller": trained}), GRIPPER, Bin())  # the same settings
+        Planner(Model({}), GRIPPER, Bin(), deeper)  # a card that does not say: not checked

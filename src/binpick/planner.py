@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import math
 import time
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -116,6 +117,28 @@ class PlanResult:
         return {"grasps": [g.to_dict() for g in self.grasps], "rejections": self.rejections, "timing_ms": self.timing_ms}
 
 
+def _warn_if_other_controller(card, lateral: LateralConfig) -> None:
+    """Warn when the model was trained with other controller settings than those it plans with.
+
+    The controller is part of the primitive (paper Sec. III-C): the network learned the reward of
+    grasps adapted by the settings in its card's ``provenance["controller"]``.  Cards without it
+    (models trained by hand) are not checked.
+    """
+    trained = card.provenance.get("controller") if isinstance(card.provenance, dict) else None
+    if not trained:
+        return
+    import json
+
+    from . import config as config_io
+
+    planning = json.loads(json.dumps(config_io.to_dict(lateral)))  # as a card read from JSON has it
+    differing = sorted(k for k in set(trained) | set(planning) if trained.get(k) != planning.get(k))
+    if differing:
+        warnings.warn("the model was trained with other controller settings: "
+                      + ", ".join(f"{k} {trained.get(k)} (trained) vs {planning.get(k)} (now)" for k in differing),
+                      stacklevel=3)
+
+
 class Planner:
     """Plans grasps for one gripper, bin and reward model (see the module docstring)."""
 
@@ -126,6 +149,7 @@ class Planner:
         self.config = config or PlannerConfig()
         card = model.card
         check_compatible(card, card.pixels_per_metre, gripper.primitive_widths, where="the model")
+        _warn_if_other_controller(card, self.config.lateral)
         self.controller = LateralController(gripper, self.config.lateral)
         self.spec = OrthoSpec.for_bin(bin, card.pixels_per_metre, self.config.margin)
         self.interior = self.spec.bin_interior(bin)

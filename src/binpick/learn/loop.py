@@ -53,6 +53,7 @@ import numpy as np
 from .. import config as config_io
 from ..cell import GraspCommand
 from ..data.store import Attempt, AttemptStore
+from ..lateral import LateralConfig
 from ..model.checkpoint import ONNX_FILE, ModelCard, load_checkpoint, read_card, save_checkpoint
 from ..model.inputs import InputConfig
 from ..model.architecture import NetworkConfig, architecture
@@ -79,6 +80,10 @@ class LearnConfig:
     rotations: int = 12
     mode: str = "6dof"
     """Controller mode during collection: ``6dof`` (the paper) or ``planar`` (the planar baseline)."""
+    lateral: LateralConfig = field(default_factory=LateralConfig)
+    """Controller settings during collection.  The controller is part of the primitive, so the model
+    learns for these; they are written into every checkpoint's provenance (``controller``) and the
+    planner warns when it plans with other ones."""
     train: TrainConfig = field(default_factory=lambda: TrainConfig(learning_rate=1e-3, steps=600))
     """Faster than the paper's Adam 1e-4 for short runs: on the first 989 attempts of a run, 300 steps
     at 1e-4 gave a validation AUC of 0.45 (chance), 600 steps at 1e-3 gave 0.78."""
@@ -127,7 +132,8 @@ def _gripper(config: LearnConfig):
 def _initial_card(config: LearnConfig, out: Path) -> ModelCard:
     return ModelCard(config.network, config.inputs, 320.0, config.network.receptive_field, config.rotations,
                      _gripper(config).primitive_widths, config.mode,
-                     {"command": f"binpick learn --out {out}", "object_set": config.object_set})
+                     {"command": f"binpick learn --out {out}", "object_set": config.object_set,
+                      "controller": config_io.to_dict(config.lateral)})
 
 
 class _Collector:
@@ -147,7 +153,8 @@ class _Collector:
         self.version = 0
         """Attempts the checkpoint in use was trained on; 0 before the first (uniform random grasps)."""
         self.planner = Planner(_ConstantModel(_initial_card(config, out)), gripper, self.cell.bin,
-                               PlannerConfig(mode=config.mode, grasps=1, max_candidates=150))
+                               PlannerConfig(mode=config.mode, grasps=1, max_candidates=150,
+                                             lateral=config.lateral))
 
     def refresh_model(self) -> None:
         """Switch to the newest complete checkpoint of the run, if it is not the one in use.
