@@ -73,7 +73,7 @@ def test_one_optimiser_step_lowers_the_loss_on_a_tiny_batch():
     before.backward()
     optimiser.step()
     after, parts = grasp_loss(network(x), primitive, reward, 4, weights, lateral, width)
-    assert float(after) < float(before)
+    assert after.detach().item() < before.detach().item()
     assert set(parts) == {"bce", "lateral_mse", "width_mse"}
 
 
