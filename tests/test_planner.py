@@ -116,3 +116,7 @@ def test_planner_warns_when_planning_with_other_controller_settings_than_trained
         warnings.simplefilter("error")
         Planner(Model({"controller": trained}), GRIPPER, Bin())  # the same settings
         Planner(Model({}), GRIPPER, Bin(), deeper)  # a card that does not say: not checked
+    # Without settings of its own the planner takes the card's (a model trained with a deeper grasp).
+    trained_deeper = {**trained, "grasp_depth": 0.03}
+    assert Planner(Model({"controller": trained_deeper}), GRIPPER, Bin()).config.lateral.grasp_depth == 0.03
+    assert Planner(Model({}), GRIPPER, Bin()).config.lateral == LateralConfig()

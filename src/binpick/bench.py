@@ -223,7 +223,7 @@ def run_bench(config: BenchConfig, log=print, gripper=None, bin=None) -> dict:
         "paper": {"grasp_rate": scenario.paper_rate, "attempts": scenario.paper_attempts},
         "episodes": episodes,
         "config": {"bench": config_io.to_dict(config), "scenario": config_io.to_dict(scenario),
-                   "planner": config_io.to_dict(planner_config), "sim": config_io.to_dict(sim_config),
+                   "planner": config_io.to_dict(planner.config), "sim": config_io.to_dict(sim_config),
                    "model_card": config_io.to_dict(card) if card is not None and config.policy == "model" else None,
                    "binpick": __version__, "python": platform.python_version()},
     }

@@ -17,7 +17,7 @@ from __future__ import annotations
 import math
 import time
 import warnings
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -60,7 +60,9 @@ class PlannerConfig:
     """Candidates are centred on something at least this high above the floor [m] (None: anywhere
     over the bin, as in the paper).  Training and inference use the same rule: the network never
     learns about grasps centred on the bare floor, so it must not be asked about them."""
-    lateral: LateralConfig = field(default_factory=LateralConfig)
+    lateral: LateralConfig | None = None
+    """Controller settings; None: those the model was trained with (its card's
+    ``provenance["controller"]``), or the defaults for a card that does not say."""
 
     def __post_init__(self) -> None:
         ControllerMode(self.mode)
@@ -117,6 +119,16 @@ class PlanResult:
         return {"grasps": [g.to_dict() for g in self.grasps], "rejections": self.rejections, "timing_ms": self.timing_ms}
 
 
+def _trained_controller(card) -> LateralConfig | None:
+    """The controller settings the model was trained with, if its card says."""
+    trained = card.provenance.get("controller") if isinstance(card.provenance, dict) else None
+    if not trained:
+        return None
+    from . import config as config_io
+
+    return config_io.from_dict(LateralConfig, trained, "the model card's provenance.controller")
+
+
 def _warn_if_other_controller(card, lateral: LateralConfig) -> None:
     """Warn when the model was trained with other controller settings than those it plans with.
 
@@ -146,10 +158,15 @@ class Planner:
         self.model = model
         self.gripper = gripper
         self.bin = bin
-        self.config = config or PlannerConfig()
+        config = config or PlannerConfig()
         card = model.card
         check_compatible(card, card.pixels_per_metre, gripper.primitive_widths, where="the model")
-        _warn_if_other_controller(card, self.config.lateral)
+        if config.lateral is None:
+            config = replace(config, lateral=_trained_controller(card) or LateralConfig())
+        else:
+            _warn_if_other_controller(card, config.lateral)
+        self.config = config
+        """The resolved settings (``lateral`` filled in)."""
         self.controller = LateralController(gripper, self.config.lateral)
         self.spec = OrthoSpec.for_bin(bin, card.pixels_per_metre, self.config.margin)
         self.interior = self.spec.bin_interior(bin)
