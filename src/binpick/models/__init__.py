@@ -1,18 +1,20 @@
 """Trained models shipped with binpick, each a checkpoint folder with its run's config and curve.
 
 Both are the ``fast`` network (stride 2, receptive field 32 px, RGBD) trained from scratch in the
-simulator (train objects, normal fingers) by the self-supervised loop, 9,000 attempts each, with
-one collector process and retraining beside it:
+simulator (train objects, normal fingers) by the self-supervised loop, 9,000 attempts each:
 
-``sim-6dof-v3``
-    6-DoF mode: ``binpick learn --out runs/6dof-v3 --config learn_config.json --attempts 9000
-    --workers 1`` (the default settings with seed 1).
+``sim-6dof-v4``
+    6-DoF mode, with the controller's fingertips 3 cm below the surface (``grasp_depth`` 0.03; the
+    default is 2 cm): ``binpick learn --out runs/6dof-z3 --config learn_config.json --attempts 9000
+    --workers 2`` (seed 1; 19 minutes on 2 CPU cores).  The planner uses the controller settings in
+    the card's ``provenance.controller`` unless given its own.
 ``sim-planar-v1``
-    Planar mode: ``binpick learn --out runs/planar-v1 --mode planar --attempts 9000 --workers 1``.
+    Planar mode: ``binpick learn --out runs/planar-v1 --mode planar --attempts 9000 --workers 1``
+    (about 40 minutes, sharing the 2 cores with another run).
 
-The two ran side by side on the 2-core development machine (about 40 minutes each).  In each folder
-``learn_config.json`` is the run's resolved configuration and ``curve.csv`` its learning curve; the
-weights are those of the curve's last row.  Measured: see the README and ``results/REPORT.md``.
+In each folder ``learn_config.json`` is the run's resolved configuration and ``curve.csv`` its
+learning curve; the weights are those of the curve's last row.  Measured: see the README and
+``results/REPORT.md``.
 """
 
 from __future__ import annotations
@@ -21,9 +23,9 @@ from pathlib import Path
 
 __all__ = ["SHIPPED", "DEFAULT_MODEL", "DEFAULT_FOR_KIND", "model_path"]
 
-SHIPPED = ("sim-6dof-v3", "sim-planar-v1")
-DEFAULT_MODEL = "sim-6dof-v3"
-DEFAULT_FOR_KIND = {"6dof": "sim-6dof-v3", "planar": "sim-planar-v1"}
+SHIPPED = ("sim-6dof-v4", "sim-planar-v1")
+DEFAULT_MODEL = "sim-6dof-v4"
+DEFAULT_FOR_KIND = {"6dof": "sim-6dof-v4", "planar": "sim-planar-v1"}
 """The shipped model trained in each controller mode (the benchmarks' defaults)."""
 
 
