@@ -14,6 +14,7 @@ returns an empty list and the rejection counts, never a traceback.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 import warnings
@@ -136,19 +137,14 @@ def _warn_if_other_controller(card, lateral: LateralConfig) -> None:
     grasps adapted by the settings in its card's ``provenance["controller"]``.  Cards without it
     (models trained by hand) are not checked.
     """
-    trained = card.provenance.get("controller") if isinstance(card.provenance, dict) else None
-    if not trained:
+    trained = _trained_controller(card)
+    if trained is None or trained == lateral:
         return
-    import json
-
-    from . import config as config_io
-
-    planning = json.loads(json.dumps(config_io.to_dict(lateral)))  # as a card read from JSON has it
-    differing = sorted(k for k in set(trained) | set(planning) if trained.get(k) != planning.get(k))
-    if differing:
-        warnings.warn("the model was trained with other controller settings: "
-                      + ", ".join(f"{k} {trained.get(k)} (trained) vs {planning.get(k)} (now)" for k in differing),
-                      stacklevel=3)
+    differing = [f.name for f in dataclasses.fields(LateralConfig)
+                 if getattr(trained, f.name) != getattr(lateral, f.name)]
+    warnings.warn("the model was trained with other controller settings: "
+                  + ", ".join(f"{k} {getattr(trained, k)} (trained) vs {getattr(lateral, k)} (now)" for k in differing),
+                  stacklevel=3)
 
 
 class Planner:

@@ -82,8 +82,8 @@ class LearnConfig:
     """Controller mode during collection: ``6dof`` (the paper) or ``planar`` (the planar baseline)."""
     lateral: LateralConfig = field(default_factory=LateralConfig)
     """Controller settings during collection.  The controller is part of the primitive, so the model
-    learns for these; they are written into every checkpoint's provenance (``controller``) and the
-    planner warns when it plans with other ones."""
+    learns for these; they are written into every checkpoint's provenance (``controller``), where
+    the planner takes them from (and warns when given other ones)."""
     train: TrainConfig = field(default_factory=lambda: TrainConfig(learning_rate=1e-3, steps=600))
     """Faster than the paper's Adam 1e-4 for short runs: on the first 989 attempts of a run, 300 steps
     at 1e-4 gave a validation AUC of 0.45 (chance), 600 steps at 1e-3 gave 0.78."""
