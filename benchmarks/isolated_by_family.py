@@ -24,7 +24,7 @@ import numpy as np  # noqa: E402
 from binpick.episode import PlannerPolicy, run_episode  # noqa: E402
 from binpick.gripper import Gripper  # noqa: E402
 from binpick.model.backend import load_model  # noqa: E402
-from binpick.models import SHIPPED, model_path  # noqa: E402
+from binpick.models import model_folder  # noqa: E402
 from binpick.planner import Planner, PlannerConfig  # noqa: E402
 from binpick.sim.scene import SimConfig  # noqa: E402
 from binpick.sim.world import SimCell  # noqa: E402
@@ -43,7 +43,7 @@ def main() -> None:
         parser.error("--first-seed below 1,000,000 would use benchmark scenes")
 
     gripper = Gripper()
-    model = load_model(model_path(args.model) if args.model in SHIPPED else args.model)
+    model = load_model(model_folder(args.model))
     cell = SimCell(SimConfig(gripper=gripper), args.objects, count=1, seed=args.first_seed)
     planner = Planner(model, gripper, cell.bin, PlannerConfig(mode=args.mode or model.card.trained_for, grasps=1))
     families = defaultdict(lambda: {"scenes": 0, "picked": 0, "attempts": 0})

@@ -42,7 +42,6 @@ import math
 import platform
 import time
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
@@ -150,10 +149,10 @@ def _reward_model(config: BenchConfig, scenario: Scenario, gripper):
         return HeightHeuristic(gripper.primitive_widths, finger_thickness=gripper.finger_thickness,
                                finger_width=gripper.finger_width), config.policy
     from .model.backend import load_model
-    from .models import DEFAULT_FOR_KIND, SHIPPED, model_path
+    from .models import DEFAULT_FOR_KIND, model_folder
 
     name = config.model or DEFAULT_FOR_KIND[scenario.model_kind]
-    model = load_model(model_path(name) if name in SHIPPED else Path(name), config.backend)
+    model = load_model(model_folder(name), config.backend)
     if config.rotations is not None:
         model.card = dataclasses.replace(model.card, rotations=config.rotations)
     return model, name

@@ -96,9 +96,9 @@ def _load_model(name: str, backend: str, gripper):
     import importlib.util
 
     from .model.backend import load_model
-    from .models import SHIPPED, model_path
+    from .models import model_folder
 
-    folder = model_path(name) if name in SHIPPED else Path(name)
+    folder = model_folder(name)
     if importlib.util.find_spec("onnxruntime") is None and importlib.util.find_spec("torch") is None:
         raise UsageError("running a trained model needs ONNX Runtime or torch: pip install 'binpick[onnx]'")
     return load_model(folder, backend)
@@ -133,9 +133,9 @@ def _cmd_plan(args: argparse.Namespace) -> int:
 def _cmd_timing(args: argparse.Namespace) -> int:
     from .timing import run_timing
 
-    from .models import SHIPPED, model_path
+    from .models import model_folder
 
-    folder = str(model_path(args.model)) if args.model in SHIPPED else args.model
+    folder = str(model_folder(args.model)) if args.model else None
     report = run_timing(args.repeats, args.backend, folder, log=_log(args))
     _emit(args, report, "medians over %d plans per configuration (ms)" % args.repeats)
     return 0

@@ -118,7 +118,7 @@ def run_sim_demo(out: Path, settings: SimDemoConfig = SimDemoConfig(), log=print
     from .episode import PlannerPolicy, run_episode
     from .gripper import Gripper
     from .model.backend import load_model
-    from .models import SHIPPED, model_path
+    from .models import model_folder
     from .planner import Planner, PlannerConfig
     from .sim.scene import SimConfig
     from .sim.world import SimCell
@@ -127,7 +127,7 @@ def run_sim_demo(out: Path, settings: SimDemoConfig = SimDemoConfig(), log=print
     out.mkdir(parents=True, exist_ok=True)
     started = time.perf_counter()
     gripper = Gripper()
-    model = load_model(model_path(settings.model) if settings.model in SHIPPED else settings.model)
+    model = load_model(model_folder(settings.model))
     cell = SimCell(SimConfig(gripper=gripper), "train", count=settings.objects, seed=settings.seed)
     planner = Planner(model, gripper, cell.bin, PlannerConfig(grasps=1))
     policy = PlannerPolicy(planner, np.random.default_rng(settings.seed))

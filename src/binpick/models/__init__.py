@@ -21,7 +21,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-__all__ = ["SHIPPED", "DEFAULT_MODEL", "DEFAULT_FOR_KIND", "model_path"]
+__all__ = ["SHIPPED", "DEFAULT_MODEL", "DEFAULT_FOR_KIND", "model_path", "model_folder"]
 
 SHIPPED = ("sim-6dof-v4", "sim-planar-v1")
 DEFAULT_MODEL = "sim-6dof-v4"
@@ -37,3 +37,8 @@ def model_path(name: str) -> Path:
     if not (folder / "model.json").is_file():
         raise FileNotFoundError(f"the shipped model {name!r} is missing from this installation ({folder})")
     return folder
+
+
+def model_folder(name_or_folder: str | Path) -> Path:
+    """A shipped model's folder for its name (see :func:`model_path`), else the given checkpoint folder."""
+    return model_path(name_or_folder) if name_or_folder in SHIPPED else Path(name_or_folder)
