@@ -15,7 +15,11 @@ SPEC = OrthoSpec((0.5, 0.5), P, (-0.05, 0.5))  # 160 x 160 cells; (0, 0) is a ce
 ROWS, COLS = SPEC.shape
 X, Y = SPEC.pixel_to_plane(*np.meshgrid(np.arange(ROWS), np.arange(COLS), indexing="ij"))
 CELL = 1.0 / P
-CFG = LateralConfig()
+CFG = LateralConfig(min_grasp_depth=0.0)
+"""Most tests pin angles on planes and random surfaces, where the fingers land on the surface itself
+(``too_shallow``, which returns before the angles are computed); the depth check has its own tests,
+with :data:`DEPTH_CHECKED`."""
+DEPTH_CHECKED = LateralConfig()
 GRIPPER = Gripper()
 SHORT = GRIPPER.with_short_fingers()
 
@@ -151,6 +155,49 @@ def test_box_between_the_jaws_keeps_c_near_zero():
     assert math.isclose(result.z, 0.04 - CFG.grasp_depth, abs_tol=1e-6)
     # Both jaw sides are depth steps: nothing visible, so gamma is the mean gradient (0 here).
     assert result.gamma_l < -CFG.step_slope and result.gamma_r > CFG.step_slope
+
+
+def _box_with_neighbour_under_a_pad(neighbour_height: float) -> np.ndarray:
+    """A 4 cm box between the jaws of primitive 2 (5.5 cm) and a neighbour under the right finger pad."""
+    height = np.zeros_like(X)
+    height[(np.abs(X) <= 0.015) & (np.abs(Y) <= 0.03)] = 0.04
+    height[(X >= 0.029) & (X <= 0.06) & (np.abs(Y) <= 0.03)] = neighbour_height
+    return height
+
+
+@pytest.mark.parametrize("neighbour", [0.035, 0.04, 0.05])
+def test_finger_landing_near_the_grasp_points_height_is_rejected_as_too_shallow(neighbour):
+    result = LateralController(GRIPPER, DEPTH_CHECKED).adapt(image(_box_with_neighbour_under_a_pad(neighbour)), 0.0, 0.0, 0.0, 2)
+    assert result.rejection is Rejection.TOO_SHALLOW
+    assert math.isclose(result.stop_height, neighbour + DEPTH_CHECKED.floor_clearance, abs_tol=1e-6)
+    assert result.surface_height - result.stop_height < DEPTH_CHECKED.min_grasp_depth
+    # Off, the same grasp is accepted (the jaws would close over the box's top).
+    off = LateralController(GRIPPER, CFG).adapt(
+        image(_box_with_neighbour_under_a_pad(neighbour)), 0.0, 0.0, 0.0, 2)
+    assert off.rejection is not Rejection.TOO_SHALLOW
+
+
+def test_finger_landing_well_below_the_grasp_point_is_accepted():
+    # The neighbour raises the stop (1 cm + clearance above the floor) but the fingertips still end
+    # 4 cm - 1.3 cm below the box's top.
+    result = LateralController(GRIPPER, DEPTH_CHECKED).adapt(image(_box_with_neighbour_under_a_pad(0.01)), 0.0, 0.0, 0.0, 2)
+    assert result.accepted
+    assert result.surface_height - result.stop_height > DEPTH_CHECKED.min_grasp_depth
+
+
+def test_flat_object_kept_shallow_by_the_floor_is_not_rejected_as_too_shallow():
+    # A 5 mm plate: the floor keeps the TCP at the clearance, 2 mm below the plate's top; a 0.5 mm
+    # bump under a pad raises the stop by 0.5 mm, which leaves more than half the depth the floor allows.
+    height = np.zeros_like(X)
+    height[(np.abs(X) <= 0.015) & (np.abs(Y) <= 0.03)] = 0.005
+    assert LateralController(GRIPPER, DEPTH_CHECKED).adapt(image(height), 0.0, 0.0, 0.0, 2).accepted
+    height[(X >= 0.029) & (X <= 0.06) & (np.abs(Y) <= 0.03)] = 0.0005
+    result = LateralController(GRIPPER, DEPTH_CHECKED).adapt(image(height), 0.0, 0.0, 0.0, 2)
+    assert result.stop_height > result.z
+    assert result.accepted
+    # A 3 mm bump leaves no depth at all: rejected.
+    height[(X >= 0.029) & (X <= 0.06) & (np.abs(Y) <= 0.03)] = 0.003
+    assert LateralController(GRIPPER, DEPTH_CHECKED).adapt(image(height), 0.0, 0.0, 0.0, 2).rejection is Rejection.TOO_SHALLOW
 
 
 def _wall(distance: float, height: float = 0.08, side: float = 1.0, axis: str = "y") -> np.ndarray:
@@ -322,7 +369,7 @@ def test_grasp_near_the_bin_edge_is_rejected_as_outside_bin():
 
 
 def test_angles_are_clipped_to_the_maximum_lateral_angle():
-    result = LateralController(GRIPPER, LateralConfig(max_lateral_angle=0.1)).adapt(
+    result = LateralController(GRIPPER, LateralConfig(max_lateral_angle=0.1, min_grasp_depth=0.0)).adapt(
         image(0.1 - math.tan(0.3) * X), 0.0, 0.0, 0.0, 1)
     assert math.isclose(result.gamma, 0.3, abs_tol=1e-5)
     assert result.c <= 0.1 + 1e-12

@@ -1,6 +1,7 @@
 """The planner facade end to end on synthetic frames, with the model-free baseline and a tiny network."""
 
 import json
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -57,6 +58,23 @@ def test_a_box_alone_is_grasped_with_the_jaws_beside_it_not_on_it():
         for side in (-1, 1):  # both jaws come down beside it
             local_jaw = rotation.T @ (np.array([pose.x, pose.y]) + side * 0.5 * grasp.width * jaw - centre)
             assert (np.abs(local_jaw) > half - 1e-3).any()
+
+
+def test_a_box_too_wide_for_the_jaws_gives_fallback_grasps_marked_too_shallow():
+    # A slab filling the bin's floor but for 5 mm along each wall: a finger lands on it wherever the
+    # jaws straddle a point on it (the gap by the walls is too narrow for a finger).
+    scene = SyntheticScene(Bin(), (Box((0.0, 0.0, 0.02), (0.135, 0.085, 0.02)),))
+    model = HeightHeuristic(GRIPPER.primitive_widths)
+    result = Planner(model, GRIPPER, scene.bin).plan(frame_of(scene))
+    assert result.grasps and all(g.relaxed == "too_shallow" for g in result.grasps)
+    assert result.rejections["too_shallow"] >= len(result.grasps)
+    assert [g.rank for g in result.grasps] == list(range(len(result.grasps)))
+    assert json.loads(json.dumps(result.to_dict()))["grasps"][0]["relaxed"] == "too_shallow"
+    # With the check off the same frame gives grasps that passed every check.
+    planner = Planner(model, GRIPPER, scene.bin)
+    off = Planner(model, GRIPPER, scene.bin, PlannerConfig(lateral=replace(planner.config.lateral, min_grasp_depth=0.0)))
+    result = off.plan(frame_of(scene))
+    assert result.grasps and all(g.relaxed is None for g in result.grasps) and "too_shallow" not in result.rejections
 
 
 def test_planar_mode_keeps_b_and_c_zero(cluttered):

@@ -111,7 +111,9 @@ Checks (rejection reasons, :class:`Rejection`)
 ``too_little_depth`` (known fraction of the window below ``min_known_fraction``, or nothing known at
 the centre), ``no_collision_free_b`` / ``no_collision_free_c`` (empty interval after clipping),
 ``outside_bin`` (a fingertip would leave the bin's inner footprint), ``out_of_reach`` (the TCP
-would sit above ``max_tcp_height``).
+would sit above ``max_tcp_height``), ``too_shallow`` (a finger lands on something so high that the
+fingertips stop less than ``min_grasp_depth`` below the grasp point's surface: not in the paper, whose
+network has to learn it; in simulated clutter it was the cause of nearly all failed grasps).
 """
 
 from __future__ import annotations
@@ -135,6 +137,10 @@ from .workspace import Bin
 __all__ = ["LateralConfig", "LateralController", "Adaptation", "Rejection", "ControllerMode", "first_contact_angle"]
 
 
+_RIM_TOLERANCE = 0.005
+"""Pad cells within this of the bin's wall height [m] count as rim, not as objects (depth check)."""
+
+
 class ControllerMode(str, enum.Enum):
     """How the lateral degrees of freedom are set (the planner's mode, not a fork of the code)."""
 
@@ -153,6 +159,7 @@ class Rejection(str, enum.Enum):
     NO_COLLISION_FREE_C = "no_collision_free_c"
     OUTSIDE_BIN = "outside_bin"
     OUT_OF_REACH = "out_of_reach"
+    TOO_SHALLOW = "too_shallow"
 
 
 @dataclass(frozen=True)
@@ -183,6 +190,10 @@ class LateralConfig:
     height of single objects gave 42 of 80 oracle grasps, 6-12 mm lower 54 of 80)."""
     floor_clearance: float = 0.003
     """Lowest TCP height above the image plane (the bin floor) [m]."""
+    min_grasp_depth: float = 0.005
+    """Reject a grasp when a finger lands on something so high that the fingertips stop less than
+    this far below the surface at the grasp point [m] (or less than half the commanded depth, when
+    the floor limits it); 0 turns the check off.  Such jaws close over the object's top."""
     max_tcp_height: float = 0.30
     """Highest TCP height above the image plane that the robot reaches [m]."""
     collision_margin: float = 0.003
@@ -202,8 +213,9 @@ class LateralConfig:
         for name in ("gaussian_width_factor", "gradient_window", "c_strip_half_width", "centre_radius"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be positive")
-        if self.certainty < 0 or self.grasp_depth < 0 or self.floor_clearance < 0 or self.collision_margin < 0:
-            raise ValueError("certainty, grasp_depth, floor_clearance and collision_margin must not be negative")
+        if min(self.certainty, self.grasp_depth, self.floor_clearance, self.collision_margin, self.min_grasp_depth) < 0:
+            raise ValueError("certainty, grasp_depth, floor_clearance, collision_margin and min_grasp_depth "
+                             "must not be negative")
 
 
 @dataclass(frozen=True)
@@ -345,13 +357,13 @@ def first_contact_angle(x_near, x_far, r_z, near: float, far: float, half: float
 
 
 def _window_statistics_py(window, spacing, centre_radius, pad_inner, pad_outer, pad_half_y, sigma, strip_half,
-                          span):
+                          span, rim):
     """One pass over the gradient window s' (rows along -y, columns along x; NaN unknown).
 
     Returns (known fraction, median height in the centre disc (NaN if none), highest height under
-    the finger pads (-inf if none), Gaussian-weighted mean d s/d y (NaN if none), max over x < 0
-    and min over x > 0 of the strip's row-averaged d s/d x (NaN if none), mean d s/d x over the
-    strip (NaN if none)).  Gradients are central differences, NaN where a neighbour is unknown.
+    the finger pads (-inf if none), the same over pad cells lower than ``rim`` (-inf if none),
+    Gaussian-weighted mean d s/d y (NaN if none), max over x < 0 and min over x > 0 of the strip's
+    row-averaged d s/d x (NaN if none), mean d s/d x over the strip (NaN if none)).  Gradients are central differences, NaN where a neighbour is unknown.
     """
     rows, cols = window.shape
     half_r = (rows - 1) // 2
@@ -360,6 +372,7 @@ def _window_statistics_py(window, spacing, centre_radius, pad_inner, pad_outer, 
     centre_values = np.empty(rows * cols)
     centre_count = 0
     pad_top = -np.inf
+    pad_top_below_rim = -np.inf
     weighted = 0.0
     weights = 0.0
     strip_sum = 0.0
@@ -378,8 +391,11 @@ def _window_statistics_py(window, spacing, centre_radius, pad_inner, pad_outer, 
                 if math.hypot(xj, yi) <= centre_radius:
                     centre_values[centre_count] = h
                     centre_count += 1
-                if pad_inner <= abs(xj) <= pad_outer and abs(yi) <= pad_half_y and h > pad_top:
-                    pad_top = h
+                if pad_inner <= abs(xj) <= pad_outer and abs(yi) <= pad_half_y:
+                    if h > pad_top:
+                        pad_top = h
+                    if h < rim and h > pad_top_below_rim:
+                        pad_top_below_rim = h
             if 0 < i < rows - 1:
                 gy = (window[i - 1, j] - window[i + 1, j]) / (2.0 * spacing)
                 if gy == gy:
@@ -401,7 +417,7 @@ def _window_statistics_py(window, spacing, centre_radius, pad_inner, pad_outer, 
                 right_min = mean
     surface = np.median(centre_values[:centre_count]) if centre_count > 0 else np.nan
     slope_y = weighted / weights if weights > 0 else np.nan
-    return (known / (rows * cols), surface, pad_top, slope_y,
+    return (known / (rows * cols), surface, pad_top, pad_top_below_rim, slope_y,
             left_max if left_max > -np.inf else np.nan, right_min if right_min < np.inf else np.nan,
             strip_sum / strip_count if strip_count > 0 else np.nan)
 
@@ -445,10 +461,13 @@ class LateralController:
         primitive: int,
         mode: ControllerMode | str = ControllerMode.SIX_DOF,
         bin: Bin | None = None,
+        check_depth: bool = True,
     ) -> Adaptation:
         """z, b, c for the planar grasp (x, y, a) [m, m, rad] in the image's plane frame.
 
-        ``bin`` (optional) enables the ``outside_bin`` check.  Never raises for bad depth: a
+        ``bin`` (optional) enables the ``outside_bin`` check; ``check_depth=False`` skips the
+        ``too_shallow`` check (which otherwise comes first and returns before b and c are
+        computed: it is cheap, the collision intervals are not).  Never raises for bad depth: a
         window that cannot be adapted comes back with ``rejection`` set.
         """
         mode = ControllerMode(mode)
@@ -462,10 +481,14 @@ class LateralController:
         window = crop_window(image.height, image.spec, x, y, a, sizes["gradient"]).astype(np.float64)
         window[~np.isfinite(window)] = np.nan  # +-inf from a bad sensor is as unknown as NaN
         pad_inner = 0.5 * width
-        known_fraction, surface, pad_top, slope_y, left_max, right_min, slope_x = _window_statistics(
+        # The planner paints the bin's outside as rim (wall height); a finger beside a wall can
+        # overlap that paint by a cell without touching the wall.  Walls are the collision model's
+        # business, so the depth check below looks only at what is lower than the rim.
+        rim = bin.wall_height - _RIM_TOLERANCE if bin is not None and bin.wall_height > 0 else math.inf
+        known_fraction, surface, pad_top, pad_top_below_rim, slope_y, left_max, right_min, slope_x = _window_statistics(
             window, spacing, max(cfg.centre_radius, spacing), pad_inner, pad_inner + gripper.finger_thickness,
             0.5 * gripper.finger_width, cfg.gaussian_width_factor * gripper.finger_width, cfg.c_strip_half_width,
-            pad_inner + gripper.finger_thickness)
+            pad_inner + gripper.finger_thickness, rim)
         nan = float("nan")
         if known_fraction < cfg.min_known_fraction or not math.isfinite(surface):
             return Adaptation(nan, 0.0, 0.0, nan, nan, (nan, nan), (nan, nan), nan, nan, nan, surface_height=nan,
@@ -474,7 +497,17 @@ class LateralController:
         # Where the approach stops if a finger lands on something first (step 5 of the primitive):
         # just above the highest known cell under the two finger pads.  Collisions are tested from there.
         test_height = max(z, pad_top + cfg.floor_clearance)
-
+        # A finger landing on something about as high as the grasp point leaves the jaws closing
+        # over the object's top (or on a face too wide to grasp).  In simulated clutter
+        # (sim-6dof-v4, 20-of-30 development scenes, benchmarks/failure_modes.py) most failed grasps
+        # were of this kind.  Only a raised stop counts: a flat object that the floor keeps shallow
+        # is not rejected.
+        landing = pad_top_below_rim + cfg.floor_clearance
+        if (check_depth and cfg.min_grasp_depth > 0 and landing > z
+                and surface - landing < min(cfg.min_grasp_depth, 0.5 * (surface - z))):
+            return Adaptation(z, 0.0, 0.0, nan, nan, (nan, nan), (nan, nan), nan, nan, nan, surface_height=surface,
+                              known_fraction=known_fraction, stop_height=test_height, rejection=Rejection.TOO_SHALLOW,
+                              collision_free=False)
         # --- beta: Gaussian-weighted mean slope across the jaws.
         beta = math.atan(slope_y) if math.isfinite(slope_y) else 0.0
 
@@ -529,7 +562,7 @@ class LateralController:
                 rejection = Rejection.NO_COLLISION_FREE_B if not b_lo <= 0.0 <= b_hi else Rejection.NO_COLLISION_FREE_C
         if rejection is None and z > cfg.max_tcp_height:
             rejection = Rejection.OUT_OF_REACH
-        if rejection is None and bin is not None and not self._inside_bin(image, bin, x, y, a, width):
+        if rejection is None and bin is not None and not self.fingers_inside_bin(image.spec, bin, x, y, a, width):
             rejection = Rejection.OUTSIDE_BIN
         return Adaptation(z, b, c, rejection=rejection, collision_free=collision_free, **fields)
 
@@ -582,12 +615,21 @@ class LateralController:
             return alpha_plus - math.pi / 2, math.pi / 2 - alpha_minus
         return alpha_minus - math.pi / 2, math.pi / 2 - alpha_plus  # c leans towards +x
 
-    def _inside_bin(self, image: OrthoImage, bin: Bin, x: float, y: float, a: float, width: float) -> bool:
+    def fingers_inside_bin(self, spec, bin: Bin, x, y, a, width: float) -> np.ndarray:
+        """Whether both fingertips of grasps (x, y, a) [m, m, rad] in ``spec``'s plane frame, at
+        opening ``width`` [m], lie inside the bin's inner footprint (the ``outside_bin`` check).
+
+        ``x``, ``y``, ``a``: arrays of one shape (or scalars); returns a bool array of that shape.
+        Vectorised so that the planner can mask a whole grid of candidates at once.
+        """
+        x, y, a = np.broadcast_arrays(np.asarray(x, float), np.asarray(y, float), np.asarray(a, float))
         reach = 0.5 * width + self.gripper.finger_thickness
         half_w = 0.5 * self.gripper.finger_width
-        ca, sa = math.cos(a), math.sin(a)
-        corners = []
+        ca, sa = np.cos(a), np.sin(a)
+        inside = np.ones(x.shape, dtype=bool)
         for along in (-reach, reach):
             for across in (-half_w, half_w):
-                corners.append((x + ca * along - sa * across, y + sa * along + ca * across, 0.0))
-        return bool(bin.contains(image.spec.plane_to_world(np.array(corners))).all())
+                corners = np.stack([x + ca * along - sa * across, y + sa * along + ca * across, np.zeros_like(x)], -1)
+                inside &= bin.contains(spec.plane_to_world(corners.reshape(-1, 3))).reshape(x.shape)
+        return inside
+

@@ -7,6 +7,11 @@ This is the library's front door (paper Sec. III-B to III-D)::
           -> candidates in selection order -> C_bc: z, b, c and the checks (rejection sampling)
           -> the first ``grasps`` accepted, with their poses in the world and camera frames.
 
+When no candidate passes every check but some were rejected only as ``too_shallow`` (a finger lands
+on something before the fingertips are deep enough; see :mod:`binpick.lateral`), the best of those
+are returned instead, marked ``relaxed = "too_shallow"``: a poor grasp is still a grasp, and an
+empty bin of hard leftovers must not stop the robot.
+
 Modes (a setting, not a fork): ``6dof`` (the paper's method; with a planar-trained network this is
 the paper's "Planar + Model"), ``planar`` (b = c = 0).  A frame in which nothing can be grasped
 returns an empty list and the rejection counts, never a traceback.
@@ -25,7 +30,7 @@ import numpy as np
 from .frame import RGBDFrame
 from .geometry import Pose, invert_transform
 from .gripper import Gripper
-from .lateral import ControllerMode, LateralConfig, LateralController
+from .lateral import ControllerMode, LateralConfig, LateralController, Rejection
 from .model.checkpoint import check_compatible
 from .model.inputs import network_input
 from .model.selection import near_any, select
@@ -34,6 +39,11 @@ from .window import PlanarGrid, default_angles, rotate_stack
 from .workspace import Bin
 
 __all__ = ["PlannerConfig", "Planner", "PlannedGrasp", "PlanResult"]
+
+
+_FALLBACK_CANDIDATES = 4
+"""Per grasp asked for, how many too-shallow candidates are kept for the fallback (some of them
+fail the collision checks when adapted again)."""
 
 
 @dataclass(frozen=True)
@@ -49,7 +59,7 @@ class PlannerConfig:
     top_k: int = 5
     grasps: int = 5
     """How many accepted grasps to return (ranked)."""
-    max_candidates: int = 300
+    max_candidates: int = 2000
     """How many candidates the controller may examine before giving up."""
     nms_radius: float = 0.01
     """Returned grasps are at least this far apart [m] (0 disables)."""
@@ -92,10 +102,14 @@ class PlannedGrasp:
     T_cam_grasp: np.ndarray
     index: tuple[int, int, int, int]
     """(rotation, primitive, row, column) of the network output."""
+    relaxed: str | None = None
+    """None: the grasp passed every check; ``"too_shallow"``: it did not (a fallback, see the module
+    docstring)."""
 
     def to_dict(self) -> dict:
         return {
             "rank": self.rank, "reward": self.reward, "primitive": self.primitive, "width": self.width,
+            "relaxed": self.relaxed,
             "pose_plane": self.pose_plane.to_dict(), "pose_world": self.pose_world.to_dict(),
             "pose_camera": self.pose_camera.to_dict(), "T_world_grasp": self.T_world_grasp.tolist(),
             "T_cam_grasp": self.T_cam_grasp.tolist(), "index": list(self.index),
@@ -172,10 +186,15 @@ class Planner:
         self.grid = PlanarGrid(default_angles(card.rotations), size, card.network.receptive_field, card.pixels_per_metre,
                                stride)
         k, i, j = np.indices(self.grid.shape)
-        x, y, _ = self.grid.pose(k, i, j)
+        x, y, a = self.grid.pose(k, i, j)
         points = self.spec.plane_to_world(np.stack([x, y, np.zeros_like(x)], axis=-1).reshape(-1, 3))
         # Candidate centres must lie over the bin's floor (rewards elsewhere are never chosen).
         self.allowed = bin.contains(points, margin=0.005).reshape(self.grid.shape)
+        # ... and both fingertips inside the bin, per primitive (the controller's ``outside_bin``
+        # check for the whole grid at once: near the walls most top-rated candidates fail it).
+        self.fingers_inside = np.stack([self.controller.fingers_inside_bin(self.spec, bin, x, y, a, width)
+                                        for width in gripper.primitive_widths], axis=1)
+        """(rotations, primitives, rows, columns) bool."""
         rows, cols = self.spec.plane_to_pixel(x, y)
         self._centre_pixel = (np.clip(np.rint(rows).astype(int), 0, self.spec.shape[0] - 1),
                               np.clip(np.rint(cols).astype(int), 0, self.spec.shape[1] - 1))
@@ -218,15 +237,27 @@ class Planner:
         if cfg.min_centre_height is not None:
             with np.errstate(invalid="ignore"):
                 allowed = allowed & (image.height[self._centre_pixel] >= cfg.min_centre_height)
-        mask = np.broadcast_to(allowed[:, None], rewards.shape)
+        mask = allowed[:, None] & self.fingers_inside
         order = select(rewards, selection or cfg.selection, rng, mask, count=cfg.max_candidates,
                        temperature=cfg.temperature, epsilon=cfg.epsilon, k=cfg.top_k)
         if order.size == 0:
             rejections["no_candidate_over_the_bin"] = 1
         k, m, i, j = np.unravel_index(order, rewards.shape)
         x, y, a = self.grid.pose(k, i, j)
-        kept_xy: list[tuple[float, float]] = []
         T_cam_plane = invert_transform(frame.camera.T_world_cam) @ self.spec.T_world_plane
+
+        def planned(n: int, result, relaxed: str | None = None) -> PlannedGrasp:
+            pose_plane = Pose(float(x[n]), float(y[n]), result.z, float(a[n]), result.b, result.c)
+            T_plane = pose_plane.to_matrix()
+            T_world = self.spec.T_world_plane @ T_plane
+            T_cam = T_cam_plane @ T_plane
+            return PlannedGrasp(0, float(rewards[k[n], m[n], i[n], j[n]]), int(m[n]), self.gripper.width(int(m[n])),
+                                pose_plane, Pose.from_matrix(T_world), Pose.from_matrix(T_cam), T_world, T_cam,
+                                (int(k[n]), int(m[n]), int(i[n]), int(j[n])), relaxed)
+
+        kept_xy: list[tuple[float, float]] = []
+        shallow: list[int] = []  # candidates rejected only as too shallow: the fallback, kept apart by nms_radius
+        shallow_xy: list[tuple[float, float]] = []
         for n in range(len(order)):
             if cfg.nms_radius > 0 and near_any((x[n], y[n]), kept_xy, cfg.nms_radius):
                 rejections["near_a_better_grasp"] = rejections.get("near_a_better_grasp", 0) + 1
@@ -234,17 +265,23 @@ class Planner:
             result = self.controller.adapt(image, float(x[n]), float(y[n]), float(a[n]), int(m[n]), cfg.mode, self.bin)
             if not result.accepted:
                 rejections[result.rejection.value] = rejections.get(result.rejection.value, 0) + 1
+                if (result.rejection is Rejection.TOO_SHALLOW and len(shallow) < _FALLBACK_CANDIDATES * cfg.grasps
+                        and not (cfg.nms_radius > 0 and near_any((x[n], y[n]), shallow_xy, cfg.nms_radius))):
+                    shallow.append(n)
+                    shallow_xy.append((float(x[n]), float(y[n])))
                 continue
-            pose_plane = Pose(float(x[n]), float(y[n]), result.z, float(a[n]), result.b, result.c)
-            T_plane = pose_plane.to_matrix()
-            T_world = self.spec.T_world_plane @ T_plane
-            T_cam = T_cam_plane @ T_plane
-            grasps.append(PlannedGrasp(len(grasps), float(rewards[k[n], m[n], i[n], j[n]]), int(m[n]),
-                                       self.gripper.width(int(m[n])), pose_plane, Pose.from_matrix(T_world),
-                                       Pose.from_matrix(T_cam), T_world, T_cam, (int(k[n]), int(m[n]), int(i[n]), int(j[n]))))
+            grasps.append(planned(n, result))
             kept_xy.append((float(x[n]), float(y[n])))
             if len(grasps) >= cfg.grasps:
                 break
+        for n in shallow if not grasps else ():  # adapted again without the depth check, for b and c
+            result = self.controller.adapt(image, float(x[n]), float(y[n]), float(a[n]), int(m[n]), cfg.mode, self.bin,
+                                           check_depth=False)
+            if result.accepted:
+                grasps.append(planned(n, result, Rejection.TOO_SHALLOW.value))
+                if len(grasps) >= cfg.grasps:
+                    break
+        grasps = [replace(grasp, rank=rank) for rank, grasp in enumerate(grasps)]
         adapted = time.perf_counter()
         timing = {"processing": 1e3 * (processed - started), "inference": 1e3 * (inferred - processed),
                   "adaption": 1e3 * (adapted - inferred), "overall": 1e3 * (adapted - started)}
