@@ -190,10 +190,13 @@ class LateralConfig:
     height of single objects gave 42 of 80 oracle grasps, 6-12 mm lower 54 of 80)."""
     floor_clearance: float = 0.003
     """Lowest TCP height above the image plane (the bin floor) [m]."""
-    min_grasp_depth: float = 0.005
+    min_grasp_depth: float = 0.01
     """Reject a grasp when a finger lands on something so high that the fingertips stop less than
     this far below the surface at the grasp point [m] (or less than half the commanded depth, when
-    the floor limits it); 0 turns the check off.  Such jaws close over the object's top."""
+    the floor limits it); 0 turns the check off.  Such jaws close over the object's top.  Chosen on
+    development scenes (20 of 30, sim-6dof-v4, benchmarks/failure_modes.py): grasp rate 55 % with
+    the check off, 68 % at 5 mm, 75 % at 10 mm, worse at 15 mm (the last objects get stuck).  Not
+    in the paper; cards of models trained before it existed do not record it and plan with it."""
     max_tcp_height: float = 0.30
     """Highest TCP height above the image plane that the robot reaches [m]."""
     collision_margin: float = 0.003
