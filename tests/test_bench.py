@@ -87,7 +87,8 @@ def test_table_one_counts_the_episodes_that_reached_their_target():
 
     episodes = [{"stopped_because": reason} for reason in ("target reached", "attempt cap", "target reached",
                                                            "no grasp proposed")]
-    assert _episodes_done({"episodes": episodes}) == "2/4"
+    assert _episodes_done({"episodes": episodes}) == "2/4 (1 without a grasp)"
+    assert _episodes_done({"episodes": episodes[:3]}) == "2/3"
 
 
 def test_report_states_the_share_of_near_planar_and_limit_angles(tmp_path):

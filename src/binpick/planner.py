@@ -60,7 +60,8 @@ class PlannerConfig:
     grasps: int = 5
     """How many accepted grasps to return (ranked)."""
     max_candidates: int = 2000
-    """How many candidates the controller may examine before giving up."""
+    """How many candidates the controller may examine before giving up.  In dense clutter most of
+    the top-rated ones are rejected (mostly ``too_shallow``); 300 left scenes without a grasp."""
     nms_radius: float = 0.01
     """Returned grasps are at least this far apart [m] (0 disables)."""
     margin: float = 0.02

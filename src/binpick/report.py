@@ -84,10 +84,13 @@ def _is_number(text: str) -> bool:
 
 
 def _episodes_done(result: dict) -> str:
-    """How many episodes reached their target n (the rest hit the attempt cap or ran out of grasps)."""
+    """How many episodes reached their target n (the rest hit the attempt cap or ran out of grasps),
+    and how many ended because the planner proposed nothing: their remaining objects count no
+    attempts, so many of them flatter the grasp rate."""
     episodes = result["episodes"]
     done = sum(e["stopped_because"] == "target reached" for e in episodes)
-    return f"{done}/{len(episodes)}"
+    empty = sum(e["stopped_because"] == "no grasp proposed" for e in episodes)
+    return f"{done}/{len(episodes)}" + (f" ({empty} without a grasp)" if empty else "")
 
 
 def _table_one(results: dict) -> list[str]:
@@ -210,7 +213,7 @@ def write_report(folder: str | Path, log=print) -> Path:
     lines += ["## Table I: grasp rate", "",
               "`binpick bench all --policy model random heuristic --out results/bench` (benchmark seeds from 0; "
               "± is the binomial standard error; *episodes done*: episodes that reached their target of n picks "
-              "before the attempt cap max(2n, n + 10) or running out of grasps — a few objects that are never "
+              "before the attempt cap max(2n, n + 10) or running out of grasps, and how many ended because the planner proposed nothing — a few objects that are never "
               "picked fill the cap with failures and weigh heavily in the grasp rate of the 1-object rows).", ""]
     lines += _table_one(results) if results else ["No results yet: run the command above."]
     models_used = sorted({r["model"] for (_, policy), r in results.items() if policy == "model"})
