@@ -113,7 +113,7 @@ the centre), ``no_collision_free_b`` / ``no_collision_free_c`` (empty interval a
 ``outside_bin`` (a fingertip would leave the bin's inner footprint), ``out_of_reach`` (the TCP
 would sit above ``max_tcp_height``), ``too_shallow`` (a finger lands on something so high that the
 fingertips stop less than ``min_grasp_depth`` below the grasp point's surface: not in the paper, whose
-network has to learn it; in simulated clutter it was the cause of nearly all failed grasps).
+network has to learn it; in simulated clutter it caused most failed grasps).
 """
 
 from __future__ import annotations
@@ -366,7 +366,8 @@ def _window_statistics_py(window, spacing, centre_radius, pad_inner, pad_outer, 
     Returns (known fraction, median height in the centre disc (NaN if none), highest height under
     the finger pads (-inf if none), the same over pad cells lower than ``rim`` (-inf if none),
     Gaussian-weighted mean d s/d y (NaN if none), max over x < 0 and min over x > 0 of the strip's
-    row-averaged d s/d x (NaN if none), mean d s/d x over the strip (NaN if none)).  Gradients are central differences, NaN where a neighbour is unknown.
+    row-averaged d s/d x (NaN if none), mean d s/d x over the strip (NaN if none)).  Gradients are
+    central differences, NaN where a neighbour is unknown.
     """
     rows, cols = window.shape
     half_r = (rows - 1) // 2
