@@ -1,15 +1,17 @@
 """Trained models shipped with binpick, each a checkpoint folder with its run's config and curve.
 
 Both are the ``fast`` network (stride 2, receptive field 32 px, RGBD) trained from scratch in the
-simulator (train objects, normal fingers) by the self-supervised loop, 9,000 attempts each:
+simulator (train objects, normal fingers) by the self-supervised loop:
 
-``sim-6dof-v4``
-    6-DoF mode, with the controller's fingertips 3 cm below the surface (``grasp_depth`` 0.03; the
-    default is 2 cm): ``binpick learn --out runs/6dof-z3 --config learn_config.json --attempts 9000
-    --workers 2`` (seed 1; 19 minutes on 2 CPU cores).  The planner uses the controller settings in
-    the card's ``provenance.controller`` unless given its own.
+``sim-6dof-v5``
+    6-DoF mode, 18,000 attempts, with the controller's fingertips 3 cm below the surface
+    (``grasp_depth`` 0.03; the default is 2 cm) and the depth check (``min_grasp_depth`` 0.01):
+    ``binpick learn --out runs/6dof-v5 --config learn_config.json --attempts 9000 --workers 2``,
+    then the same with ``--attempts 18000`` (resumed; seed 1; 16 + 19 minutes on 2 CPU cores).  The
+    planner uses the controller settings in the card's ``provenance.controller`` unless given its
+    own.  (``sim-6dof-v5``, the same at 9,000 attempts without the depth check, is in the git history.)
 ``sim-planar-v1``
-    Planar mode: ``binpick learn --out runs/planar-v1 --mode planar --attempts 9000 --workers 1``
+    Planar mode, 9,000 attempts: ``binpick learn --out runs/planar-v1 --mode planar --attempts 9000 --workers 1``
     (about 40 minutes, sharing the 2 cores with another run).
 
 In each folder ``learn_config.json`` is the run's resolved configuration and ``curve.csv`` its
@@ -23,9 +25,9 @@ from pathlib import Path
 
 __all__ = ["SHIPPED", "DEFAULT_MODEL", "DEFAULT_FOR_KIND", "model_path", "model_folder"]
 
-SHIPPED = ("sim-6dof-v4", "sim-planar-v1")
-DEFAULT_MODEL = "sim-6dof-v4"
-DEFAULT_FOR_KIND = {"6dof": "sim-6dof-v4", "planar": "sim-planar-v1"}
+SHIPPED = ("sim-6dof-v5", "sim-planar-v1")
+DEFAULT_MODEL = "sim-6dof-v5"
+DEFAULT_FOR_KIND = {"6dof": "sim-6dof-v5", "planar": "sim-planar-v1"}
 """The shipped model trained in each controller mode (the benchmarks' defaults)."""
 
 
