@@ -81,6 +81,7 @@ def test_toy_learn_run_end_to_end_and_resume(tmp_path):
     # Other settings are another configuration: refused, nothing changed.
     clash = subprocess.run(command + ["--mode", "planar"], capture_output=True, text=True, timeout=600)
     assert clash.returncode == 2 and "another configuration" in clash.stderr and "mode" in clash.stderr
+    assert "--config" in clash.stderr and "config.json" in clash.stderr  # says how to resume it
     # Resuming: a run interrupted at 12 attempts of 12 continues from the store and the checkpoint.
     again = subprocess.run(command + ["--attempts", "12"], capture_output=True, text=True, timeout=600)
     assert again.returncode == 0

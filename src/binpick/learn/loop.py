@@ -337,7 +337,8 @@ def _check_resume(config_path: Path, config: LearnConfig) -> None:
     if previous != requested:
         different = sorted(k for k in set(previous) | set(requested) if previous.get(k) != requested.get(k))
         raise ValueError(f"{config_path}: this run was started with another configuration (differs in "
-                         f"{different}); use a new --out folder or the same settings")
+                         f"{different}); use a new --out folder or the same settings (to resume it as it was "
+                         f"started: --config {config_path})")
 
 
 def learn(out: str | Path, config: LearnConfig, log=print, progress_every: int = 25) -> dict:
