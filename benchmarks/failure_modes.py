@@ -9,9 +9,10 @@ gets one mode, checked in this order:
 ``unstable``      the physics went unstable (not counted as an attempt by ``binpick bench``);
 ``stopped high``  the approach stopped on a contact force more than 1 cm short of the planned TCP;
 ``empty close``   the fingers touched no object while closing;
-``lost in lift``  the fingers closed on an object but held nothing after the lift;
-``other``         held something that did not count (jaws closed below the minimum width, or
-                  the object was not from the pick bin).
+``lost in lift``  the fingers touched an object while closing, but after the lift the jaws were
+                  closed (at most ``SimConfig.min_hold_width`` apart);
+``other``         the jaws stayed open on something that did not count (not lifted high enough,
+                  or not from the pick bin).
 
 Per attempt it also writes the planner's estimated reward, the primitive, the lateral angles b and c
 and what the approach touched, so a mode can be related to what the model believed.
@@ -42,8 +43,9 @@ STOPPED_HIGH = 0.01
 """An approach that stops more than this short of the planned TCP [m] counts as ``stopped high``."""
 
 
-def failure_mode(outcome) -> str:
-    """The failure mode of one :class:`binpick.cell.GraspOutcome` (see the module docstring)."""
+def failure_mode(outcome, min_hold_width: float) -> str:
+    """The failure mode of one :class:`binpick.cell.GraspOutcome` (see the module docstring);
+    ``min_hold_width`` [m] is the cell's ``SimConfig.min_hold_width``."""
     if outcome.unstable:
         return "unstable"
     if outcome.reward:
@@ -52,7 +54,7 @@ def failure_mode(outcome) -> str:
         return "stopped high"
     if not outcome.details.get("touched_before_lift"):
         return "empty close"
-    if outcome.final_width > 0.0 and not outcome.object_id:
+    if outcome.final_width <= min_hold_width:  # the jaws closed: the object slipped out
         return "lost in lift"
     return "other"
 
@@ -96,7 +98,7 @@ def main() -> None:
             adaptation = planner.controller.adapt(policy.last.image, pose.x, pose.y, pose.a, grasp.primitive,
                                                   planner.config.mode, planner.bin)
             attempts.append({
-                "seed": seed, "attempt": len(result.rows), "mode": failure_mode(outcome),
+                "seed": seed, "attempt": len(result.rows), "mode": failure_mode(outcome, cell.config.min_hold_width),
                 "estimated_reward": round(float(grasp.reward), 4), "primitive": int(grasp.primitive),
                 "b": round(float(grasp.pose_plane.b), 4), "c": round(float(grasp.pose_plane.c), 4),
                 "stop_height": round(float(outcome.stop_height), 4),

@@ -252,7 +252,8 @@ class Planner:
             T_plane = pose_plane.to_matrix()
             T_world = self.spec.T_world_plane @ T_plane
             T_cam = T_cam_plane @ T_plane
-            return PlannedGrasp(0, float(rewards[k[n], m[n], i[n], j[n]]), int(m[n]), self.gripper.width(int(m[n])),
+            rank, primitive = len(grasps), int(m[n])  # appended next: the fallback only fills an empty list
+            return PlannedGrasp(rank, float(rewards[k[n], m[n], i[n], j[n]]), primitive, self.gripper.width(primitive),
                                 pose_plane, Pose.from_matrix(T_world), Pose.from_matrix(T_cam), T_world, T_cam,
                                 (int(k[n]), int(m[n]), int(i[n]), int(j[n])), relaxed)
 
@@ -282,7 +283,6 @@ class Planner:
                 grasps.append(planned(n, result, Rejection.TOO_SHALLOW.value))
                 if len(grasps) >= cfg.grasps:
                     break
-        grasps = [replace(grasp, rank=rank) for rank, grasp in enumerate(grasps)]
         adapted = time.perf_counter()
         timing = {"processing": 1e3 * (processed - started), "inference": 1e3 * (inferred - processed),
                   "adaption": 1e3 * (adapted - inferred), "overall": 1e3 * (adapted - started)}
