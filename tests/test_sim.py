@@ -122,6 +122,33 @@ def test_stroke_narrower_than_the_object_fails():
     assert "object" in outcome.collisions
 
 
+def _held(spec: ObjectSpec, centre_height: float, quat, tcp_height: float, a: float = 0.0) -> bool:
+    """Grasp ``spec``, resting at the bin centre, with the fingertips at ``tcp_height`` above the floor."""
+    cell = SimCell(EXACT, ObjectSet("one", fixed=(spec,)), count=1, seed=0)
+    cell.place_object(0, [0.0, 0.0, FLOOR + centre_height], quat)
+    return bool(cell.execute(grasp(0.0, 0.0, FLOOR + tcp_height, a=a, width=0.07)).reward)
+
+
+LYING = (math.cos(math.pi / 4), math.sin(math.pi / 4), 0.0, 0.0)  # cylinder axis along the world y axis
+
+
+@pytest.mark.parametrize("above_axis, held", [(0.0, True), (0.005, True), (0.01, True), (0.018, False)])
+def test_grip_on_a_lying_cylinder_follows_coulomb_friction(above_axis, held):
+    """Flat pads meet a lying cylinder (radius 2 cm) with their fingertip edges when the tips stay
+    above its axis; the contact normal then leans theta = asin(above_axis / r) below the horizontal
+    and the grip holds while tan(theta) < mu = 1.2 (theta < 50 deg): 0, 14.5 and 30 deg hold, 64 deg
+    does not.  Soft, pyramidal friction let even the 14.5 deg grasp creep out of the fingers."""
+    cylinder = ObjectSpec("cylinder", "cylinder", (Part("cylinder", (0.02, 0.03)),), density=500.0)
+    assert _held(cylinder, 0.02, LYING, 0.02 + above_axis) is held
+
+
+def test_thin_plate_is_held_across_its_short_side():
+    """A 9 mm plate on the floor, fingertips 3 mm above the floor: fingers that close fast slide over
+    its top edge instead of pressing against its side (SimConfig.finger_speed)."""
+    plate = ObjectSpec("plate", "flat", (Part("box", (0.033, 0.026, 0.0045)),), density=500.0)
+    assert _held(plate, 0.0045, (1.0, 0.0, 0.0, 0.0), 0.003, a=math.pi / 2)
+
+
 def test_tilted_grasp_executes_with_the_commanded_angle():
     cell = _box_cell()
     x, y, z = cell.object_position(0)

@@ -64,6 +64,9 @@ class PlannerConfig:
     the top-rated ones are rejected (mostly ``too_shallow``); 300 left scenes without a grasp."""
     nms_radius: float = 0.01
     """Returned grasps are at least this far apart [m] (0 disables)."""
+    avoid_radius: float = 0.015
+    """Candidates centred within this distance [m] of a point passed as ``plan(avoid=...)`` (where
+    grasps just failed) are skipped."""
     margin: float = 0.02
     """Border around the bin's inner floor in the orthographic image [m]."""
     image_size: int | None = None
@@ -216,8 +219,14 @@ class Planner:
             return image
         return image.masked(self.interior, fill_height=self.bin.wall_height)
 
-    def plan(self, frame: RGBDFrame, rng: np.random.Generator | None = None, selection: str | None = None) -> PlanResult:
-        """Ranked collision-free 6-DoF grasps for ``frame`` (see the module docstring)."""
+    def plan(self, frame: RGBDFrame, rng: np.random.Generator | None = None, selection: str | None = None,
+             avoid=()) -> PlanResult:
+        """Ranked collision-free 6-DoF grasps for ``frame`` (see the module docstring).
+
+        ``avoid``: points (3,) in the world frame [m], e.g. the TCPs of grasps that just failed on
+        this bin; candidates centred within ``avoid_radius`` of one (measured in the image plane)
+        are skipped, so that an unchanged scene does not get the same failed grasp again.
+        """
         cfg = self.config
         rng = rng or np.random.default_rng(0)
         card = self.model.card
@@ -257,12 +266,17 @@ class Planner:
                                 pose_plane, Pose.from_matrix(T_world), Pose.from_matrix(T_cam), T_world, T_cam,
                                 (int(k[n]), int(m[n]), int(i[n]), int(j[n])), relaxed)
 
+        T_plane_world = invert_transform(self.spec.T_world_plane)
+        avoid_xy = [tuple((T_plane_world @ np.append(np.asarray(p, dtype=float), 1.0))[:2]) for p in avoid]
         kept_xy: list[tuple[float, float]] = []
         shallow: list[int] = []  # candidates rejected only as too shallow: the fallback, kept apart by nms_radius
         shallow_xy: list[tuple[float, float]] = []
         for n in range(len(order)):
             if cfg.nms_radius > 0 and near_any((x[n], y[n]), kept_xy, cfg.nms_radius):
                 rejections["near_a_better_grasp"] = rejections.get("near_a_better_grasp", 0) + 1
+                continue
+            if avoid_xy and near_any((x[n], y[n]), avoid_xy, cfg.avoid_radius):
+                rejections["near_a_failed_grasp"] = rejections.get("near_a_failed_grasp", 0) + 1
                 continue
             result = self.controller.adapt(image, float(x[n]), float(y[n]), float(a[n]), int(m[n]), cfg.mode, self.bin)
             if not result.accepted:

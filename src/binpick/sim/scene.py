@@ -70,6 +70,12 @@ class SimConfig:
     timestep: float = 0.002
     grip_force: float = 30.0
     """Closing force of each finger [N] (force-limited position control)."""
+    finger_speed: float = 0.1
+    """Free closing speed of each finger [m/s] (real parallel grippers: about 0.02-0.15).  The finger
+    joints get damping ``grip_force / finger_speed``, so a finger that meets nothing closes at this
+    speed and one that is blocked still squeezes with ``grip_force``.  A finger that closes much
+    faster moves several millimetres per physics step and slides over the top of a thin or rounded
+    object instead of pressing against its side."""
     contact_force_stop: float = 4.0
     """Approach stops when the contact force on the gripper exceeds this [N] (the force sensor)."""
     approach_speed: float = 0.4
@@ -88,6 +94,8 @@ class SimConfig:
             raise ValueError(f"camera_backend must be auto, egl, osmesa or raycast, got {self.camera_backend!r}")
         if not 0 < self.timestep <= 0.01:
             raise ValueError("timestep must lie in (0, 0.01] s")
+        if not 0 < self.finger_speed <= 1.0:
+            raise ValueError("finger_speed must lie in (0, 1] m/s")
         if abs(self.camera_tilt) >= 1.2:
             raise ValueError("camera_tilt must be below 1.2 rad")
 
@@ -133,18 +141,19 @@ def _gripper_xml(gripper: Gripper, config: SimConfig) -> tuple[str, str]:
     half_stroke = gripper.max_stroke / 2
     palm = (gripper.palm_half_length, gripper.palm_half_depth, gripper.palm_height / 2)
     finger = (t / 2, w / 2, d_l / 2)
+    damping = config.grip_force / config.finger_speed  # [N s/m]: the free closing speed (SimConfig.finger_speed)
     body = f'''
     <body name="target" mocap="true" pos="0 0 1"/>
     <body name="hand" pos="0 0 1" gravcomp="1">
       <freejoint name="hand_free"/>
       <geom name="palm" type="box" pos="0 0 {d_l + palm[2]:.6g}" size="{_vec(palm)}" mass="0.7" rgba="0.85 0.85 0.9 1"/>
       <body name="finger_left" gravcomp="1">
-        <joint name="finger_left" type="slide" axis="-1 0 0" range="0 {half_stroke:.6g}" damping="20" armature="0.05"/>
+        <joint name="finger_left" type="slide" axis="-1 0 0" range="0 {half_stroke:.6g}" damping="{damping:.6g}" armature="0.05"/>
         <geom name="finger_left" type="box" pos="{-t / 2:.6g} 0 {d_l / 2:.6g}" size="{_vec(finger)}" mass="0.05"
               friction="1.2 0.02 0.001" condim="4" rgba="0.2 0.2 0.25 1"/>
       </body>
       <body name="finger_right" gravcomp="1">
-        <joint name="finger_right" type="slide" axis="1 0 0" range="0 {half_stroke:.6g}" damping="20" armature="0.05"/>
+        <joint name="finger_right" type="slide" axis="1 0 0" range="0 {half_stroke:.6g}" damping="{damping:.6g}" armature="0.05"/>
         <geom name="finger_right" type="box" pos="{t / 2:.6g} 0 {d_l / 2:.6g}" size="{_vec(finger)}" mass="0.05"
               friction="1.2 0.02 0.001" condim="4" rgba="0.2 0.2 0.25 1"/>
       </body>
@@ -177,7 +186,15 @@ def _object_xml(index: int, spec: ObjectSpec, pos, quat) -> tuple[str, list[str]
 
 
 def build_mjcf(config: SimConfig, objects: list[ObjectSpec], poses: list[tuple[np.ndarray, np.ndarray]]) -> str:
-    """MJCF text of the cell with ``objects`` at initial ``poses`` (position (3,), quaternion (4,))."""
+    """MJCF text of the cell with ``objects`` at initial ``poses`` (position (3,), quaternion (4,)).
+
+    Friction: elliptic cones and 4 no-slip iterations, so a grasp holds or slips where Coulomb's
+    law says (tests/test_sim.py).  MuJoCo's default soft, pyramidal friction lets an object creep
+    out of a firm grip whose contact normals lean 15 deg off the closing direction, which no
+    rubber-padded gripper would drop: lying cylinders and spheres then failed unless the fingertips
+    reached below their equator.  (``impratio`` above 1 made dropped objects explode out of the
+    bin; pyramidal cones with no-slip still let go too early.)
+    """
     bin_centre = config.T_world_bin[:3, 3]
     filing_centre = bin_centre + np.array([*config.filing_offset, 0.0])
     T_cam = camera_pose(config)
@@ -196,7 +213,7 @@ def build_mjcf(config: SimConfig, objects: list[ObjectSpec], poses: list[tuple[n
     newline = "\n    "
     return f'''<mujoco model="binpick">
   <compiler angle="radian" autolimits="true"/>
-  <option timestep="{config.timestep:.6g}" integrator="implicitfast" cone="pyramidal"
+  <option timestep="{config.timestep:.6g}" integrator="implicitfast" cone="elliptic" noslip_iterations="4"
           iterations="30" ls_iterations="10"/>
   <size memory="64M"/>
   <visual>

@@ -379,7 +379,8 @@ class SimCell:
         problem = problem or self._unstable()
         # Close with force-limited fingers, then lift straight up (world z) and hold.
         self._set_fingers(0.0)
-        self._hold(0.12)
+        # Long enough to close the pre-shaped width at finger_speed, and to build up the grip.
+        self._hold(0.5 * command.width / cfg.finger_speed + 0.06)
         _, _, between = self._gripper_contacts()
         lifted_to = stopped + np.array([0.0, 0.0, cfg.lift_height])
         self._move(stopped, lifted_to, quat, 0.5)
