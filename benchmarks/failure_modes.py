@@ -71,6 +71,8 @@ def main() -> None:
     parser.add_argument("--min-grasp-depth", type=float,
                         help="LateralConfig.min_grasp_depth [m] to plan with (default: the model's controller; 0: off)")
     parser.add_argument("--max-candidates", type=int, help="PlannerConfig.max_candidates (default: its default)")
+    parser.add_argument("--remember", type=int, default=5,
+                        help="PlannerPolicy.remember: failed grasps the policy avoids (0: none)")
     parser.add_argument("--json", help="also write every attempt to this file")
     args = parser.parse_args()
     if args.first_seed < 1_000_000:
@@ -90,7 +92,7 @@ def main() -> None:
         planner = Planner(model, gripper, cell.bin, config)
     attempts: list[dict] = []
     for seed in range(args.first_seed, args.first_seed + args.episodes):
-        policy = PlannerPolicy(planner, np.random.default_rng(seed), "greedy")
+        policy = PlannerPolicy(planner, np.random.default_rng(seed), "greedy", remember=args.remember)
 
         def record(result, outcome, seed=seed, policy=policy):
             grasp = policy.last.grasps[0]

@@ -45,6 +45,41 @@ def test_plan_returns_ranked_grasps_inside_the_bin_with_consistent_frames(clutte
     json.dumps(result.to_dict())  # the CLI's contract: plain JSON
 
 
+def test_grasps_near_points_to_avoid_are_skipped(cluttered):
+    frame = frame_of(cluttered)
+    planner = Planner(HeightHeuristic(GRIPPER.primitive_widths), GRIPPER, cluttered.bin)
+    first = planner.plan(frame).grasps
+    failed = [g.T_world_grasp[:3, 3] for g in first[:2]]
+    again = planner.plan(frame, avoid=failed)
+    assert again.grasps and again.rejections["near_a_failed_grasp"] > 0
+    radius = planner.config.avoid_radius
+    for grasp in again.grasps:  # measured in the image plane, which is level here
+        assert all(np.hypot(*(grasp.T_world_grasp[:2, 3] - point[:2])) > radius - 1e-9 for point in failed)
+    assert again.grasps[0].reward <= first[0].reward
+
+
+def test_the_episode_policy_avoids_the_failures_since_the_last_success(cluttered):
+    from binpick.cell import GraspCommand, GraspOutcome
+    from binpick.episode import PlannerPolicy
+
+    frame = frame_of(cluttered)
+    planner = Planner(HeightHeuristic(GRIPPER.primitive_widths), GRIPPER, cluttered.bin)
+    policy = PlannerPolicy(planner, np.random.default_rng(0), "greedy", remember=5)
+    outcome = lambda reward: GraspOutcome(reward=reward, final_width=0.0)  # noqa: E731
+    first = policy(frame, [])
+    history = [(first, outcome(0))]
+    second = policy(frame, history)
+    assert np.hypot(*(second.T_world_grasp[:2, 3] - first.T_world_grasp[:2, 3])) > planner.config.avoid_radius
+    history.append((second, outcome(0)))
+    third = policy(frame, history)
+    for earlier in (first, second):
+        assert np.hypot(*(third.T_world_grasp[:2, 3] - earlier.T_world_grasp[:2, 3])) > planner.config.avoid_radius
+    # after a success, the old failures no longer count: the best grasp is allowed again
+    history.append((third, outcome(1)))
+    assert np.allclose(policy(frame, history).T_world_grasp, PlannerPolicy(planner, np.random.default_rng(0))(frame, []).T_world_grasp)
+    assert isinstance(first, GraspCommand)
+
+
 def test_a_box_alone_is_grasped_with_the_jaws_beside_it_not_on_it():
     centre, half, yaw = np.array([0.02, -0.01]), np.array([0.04, 0.012]), 0.4
     scene = SyntheticScene(Bin(), (Box((*centre, 0.025), (*half, 0.025), yaw=yaw),))

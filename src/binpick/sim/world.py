@@ -385,6 +385,12 @@ class SimCell:
         lifted_to = stopped + np.array([0.0, 0.0, cfg.lift_height])
         self._move(stopped, lifted_to, quat, 0.5)
         self._hold(cfg.hold_time)
+        # Fingers that lost their object are still closing at finger_speed: let them come to rest,
+        # so that the final width says what they hold (0 for nothing), not how far they had got.
+        for _ in range(int(0.5 * cfg.gripper.max_stroke / cfg.finger_speed / 0.02) + 1):
+            if max(abs(self.data.qvel[d]) for d in self._finger_dof) < 0.002:
+                break
+            self._hold(0.02)
         problem = problem or self._unstable()
         width = self.opening()
         _, _, holding = self._gripper_contacts()
