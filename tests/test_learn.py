@@ -90,7 +90,8 @@ def test_toy_learn_run_end_to_end_and_resume(tmp_path):
     report = json.loads(validate.stdout)
     assert report["attempts"] == 12 and report["integrity"] == "ok"
     # Training longer: the same run, a larger target, continues from the store.
-    longer = subprocess.run(command + ["--attempts", "18"], capture_output=True, text=True, timeout=600)
+    # without --config: the run's own config.json
+    longer = subprocess.run(command[:-2] + ["--attempts", "18"], capture_output=True, text=True, timeout=600)
     assert longer.returncode == 0, longer.stderr
     assert [int(r["attempts"]) for r in csv.DictReader(open(run / "curve.csv"))] == [6, 12, 18]
     assert set(report["methods"]) <= {"uniform", "boltzmann", "epsilon_greedy"}

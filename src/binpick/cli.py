@@ -144,7 +144,13 @@ def _cmd_timing(args: argparse.Namespace) -> int:
 def _cmd_learn(args: argparse.Namespace) -> int:
     from .learn.loop import LearnConfig, learn
 
-    learn_config = config.load(LearnConfig, args.config) if args.config else LearnConfig()
+    saved = Path(args.out) / "config.json"
+    if args.config:
+        learn_config = config.load(LearnConfig, args.config)
+    elif saved.is_file():  # resuming: the run's own settings, unless --config names others
+        learn_config = config.load(LearnConfig, saved)
+    else:
+        learn_config = LearnConfig()
     if args.attempts is not None:
         learn_config = dataclasses.replace(learn_config, attempts=args.attempts)
     if args.mode is not None:
@@ -348,7 +354,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     learn = sub.add_parser("learn", help="start or resume a self-supervised learning run in the simulator")
     learn.add_argument("--out", required=True, help="run folder (the same command resumes an interrupted run)")
-    learn.add_argument("--config", help="LearnConfig JSON (schedule, network, training, objects)")
+    learn.add_argument("--config", help="LearnConfig JSON (schedule, network, training, objects; default: the "
+                       "run's own config.json when --out holds one, else the defaults)")
     learn.add_argument("--attempts", type=int, help="stop after this many attempts (overrides the config)")
     learn.add_argument("--mode", choices=["6dof", "planar"], help="controller mode while collecting")
     learn.add_argument("--workers", type=int, help="collector processes (0: collect and train alternately in one "

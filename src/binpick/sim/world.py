@@ -334,7 +334,11 @@ class SimCell:
                 force, kinds, _ = self._gripper_contacts()
                 touched_kinds |= kinds
                 if force > stop_force:
-                    return target, touched_kinds, step / steps
+                    # Where the hand is, not where its target has got to: the hand follows the
+                    # target through a soft weld and lags it by a few millimetres at approach
+                    # speed, so a retract measured from the target would leave the fingers pressed
+                    # onto what stopped them (and their closing stalled by its friction).
+                    return self.hand_pose()[:3, 3], touched_kinds, step / steps
         return end.copy(), touched_kinds, 1.0
 
     def _hold(self, seconds: float) -> None:
