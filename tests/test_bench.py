@@ -27,6 +27,12 @@ def test_bin_facing_camera_puts_the_whole_floor_above_a_plane_square_to_the_came
     assert heights.min() == pytest.approx(0.005, abs=1e-9)
     # Tilted by 0.4 rad about x: the floor rises across the image's y by tan(0.4) per metre.
     assert heights.max() - heights.min() == pytest.approx(2 * hy * np.sin(0.4), abs=1e-9)
+    # floor_plane: the real floor seen from the tilted plane, at every point of the floor
+    rng = np.random.default_rng(0)
+    floor_points = np.column_stack([rng.uniform(-0.3, 0.3, 20), rng.uniform(-0.3, 0.3, 20), np.zeros(20)])
+    local = transform_points(np.linalg.inv(facing.T_world_bin), floor_points)
+    np.testing.assert_allclose(facing.floor_height(local[:, 0], local[:, 1]), local[:, 2], atol=1e-12)
+    assert bin.floor_height(0.1, -0.2) == 0.0  # a bin on its own floor
     with pytest.raises(ValueError, match="looks along"):
         bin.facing_camera(look_at((0.5, 0.0, 0.0), (0.0, 0.0, 0.0), image_up_world=(0.0, 0.0, 1.0)))
 

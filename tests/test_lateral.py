@@ -200,6 +200,24 @@ def test_flat_object_kept_shallow_by_the_floor_is_not_rejected_as_too_shallow():
     assert LateralController(GRIPPER, DEPTH_CHECKED).adapt(image(height), 0.0, 0.0, 0.0, 2).rejection is Rejection.TOO_SHALLOW
 
 
+def test_flat_object_on_a_floor_tilted_against_the_image_plane_is_kept_above_the_floor():
+    """A tilted camera's plane (Bin.facing_camera): the floor rises 5 cm per 10 cm across the image
+    and lies 3 cm above the plane at the grasp.  z keeps floor_clearance above that floor (not above
+    the plane, which is below the floor), so the 5 mm plate is not too shallow."""
+    floor = 0.03 + 0.5 * X
+    height = floor.copy()
+    plate = (np.abs(X) <= 0.015) & (np.abs(Y) <= 0.03)
+    height[plate] += 0.005
+    tilted = Bin(wall_height=0.0, wall_thickness=0.0, floor_plane=(0.03, 0.5, 0.0))
+    controller = LateralController(GRIPPER, DEPTH_CHECKED)
+    result = controller.adapt(image(height), 0.0, 0.0, math.pi / 2, 2, bin=tilted)
+    assert result.z == pytest.approx(0.03 + DEPTH_CHECKED.floor_clearance)
+    assert result.rejection is not Rejection.TOO_SHALLOW
+    # Without the floor plane the TCP would go 2.5 cm below the floor and the fingers stop on it.
+    flat = controller.adapt(image(height), 0.0, 0.0, math.pi / 2, 2, bin=Bin(wall_height=0.0, wall_thickness=0.0))
+    assert flat.z < 0.03 and flat.rejection is Rejection.TOO_SHALLOW
+
+
 def _wall(distance: float, height: float = 0.08, side: float = 1.0, axis: str = "y") -> np.ndarray:
     """Floor with a plateau of ``height`` beyond ``distance`` from the grasp point on one side."""
     coordinate = Y if axis == "y" else X

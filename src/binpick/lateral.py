@@ -22,7 +22,9 @@ Height z (paper: "calculated trivially based on the center distance")
 --------------------------------------------------------------------
 z = median of the known heights within ``centre_radius`` of the grasp point, minus
 ``grasp_depth`` (the fingertips go that far below the surface they straddle), and never below
-``floor_clearance`` above the image plane.  The median ignores missing pixels and single outliers.
+``floor_clearance`` above the floor: the image plane, or, for a plane tilted against the floor (a
+tilted camera, :meth:`binpick.workspace.Bin.facing_camera`), the bin's ``floor_plane``.  The median
+ignores missing pixels and single outliers.
 
 Angle b (collision avoidance), paper symbol beta
 ------------------------------------------------
@@ -189,7 +191,7 @@ class LateralConfig:
     that the jaws span the equator of small rounded objects (in simulation, TCPs at the centre
     height of single objects gave 42 of 80 oracle grasps, 6-12 mm lower 54 of 80)."""
     floor_clearance: float = 0.003
-    """Lowest TCP height above the image plane (the bin floor) [m]."""
+    """Lowest TCP height above the bin floor (the image plane, or ``Bin.floor_plane``) [m]."""
     min_grasp_depth: float = 0.01
     """Reject a grasp when a finger lands on something so high that the fingertips stop less than
     this far below the surface at the grasp point [m] (or less than half the commanded depth, when
@@ -497,7 +499,8 @@ class LateralController:
         if known_fraction < cfg.min_known_fraction or not math.isfinite(surface):
             return Adaptation(nan, 0.0, 0.0, nan, nan, (nan, nan), (nan, nan), nan, nan, nan, surface_height=nan,
                               known_fraction=known_fraction, rejection=Rejection.TOO_LITTLE_DEPTH)
-        z = max(surface - cfg.grasp_depth, cfg.floor_clearance)
+        floor = float(bin.floor_height(x, y)) if bin is not None else 0.0  # 0 unless the plane is tilted
+        z = max(surface - cfg.grasp_depth, floor + cfg.floor_clearance)
         # Where the approach stops if a finger lands on something first (step 5 of the primitive):
         # just above the highest known cell under the two finger pads.  Collisions are tested from there.
         test_height = max(z, pad_top + cfg.floor_clearance)
@@ -507,7 +510,16 @@ class LateralController:
         # were of this kind.  Only a raised stop counts: a flat object that the floor keeps shallow
         # is not rejected.
         landing = pad_top_below_rim + cfg.floor_clearance
-        if (check_depth and cfg.min_grasp_depth > 0 and landing > z
+        raised = landing > z
+        if raised and bin is not None and (bin.floor_plane[1] or bin.floor_plane[2]):
+            # A floor tilted against the image plane rises under one pad: landing on it is not raised.
+            reach = pad_inner + gripper.finger_thickness
+            corners_u = np.array([reach, reach, -reach, -reach])
+            corners_v = np.array([gripper.finger_width, -gripper.finger_width] * 2)
+            pad_floor = float(np.max(bin.floor_height(x + corners_u * math.cos(a) - corners_v * math.sin(a),
+                                                      y + corners_u * math.sin(a) + corners_v * math.cos(a))))
+            raised = landing > pad_floor + cfg.floor_clearance + 0.001
+        if (check_depth and cfg.min_grasp_depth > 0 and raised
                 and surface - landing < min(cfg.min_grasp_depth, 0.5 * (surface - z))):
             return Adaptation(z, 0.0, 0.0, nan, nan, (nan, nan), (nan, nan), nan, nan, nan, surface_height=surface,
                               known_fraction=known_fraction, stop_height=test_height, rejection=Rejection.TOO_SHALLOW,

@@ -199,6 +199,8 @@ class Planner:
         self.fingers_inside = np.stack([self.controller.fingers_inside_bin(self.spec, bin, x, y, a, width)
                                         for width in gripper.primitive_widths], axis=1)
         """(rotations, primitives, rows, columns) bool."""
+        self._centre_floor = np.asarray(bin.floor_height(x, y), dtype=np.float32) * np.ones(x.shape, np.float32)
+        """(rotations, rows, columns) height of the floor under each candidate centre (``Bin.floor_plane``)."""
         rows, cols = self.spec.plane_to_pixel(x, y)
         self._centre_pixel = (np.clip(np.rint(rows).astype(int), 0, self.spec.shape[0] - 1),
                               np.clip(np.rint(cols).astype(int), 0, self.spec.shape[1] - 1))
@@ -246,7 +248,7 @@ class Planner:
         allowed = self.allowed
         if cfg.min_centre_height is not None:
             with np.errstate(invalid="ignore"):
-                allowed = allowed & (image.height[self._centre_pixel] >= cfg.min_centre_height)
+                allowed = allowed & (image.height[self._centre_pixel] - self._centre_floor >= cfg.min_centre_height)
         mask = allowed[:, None] & self.fingers_inside
         order = select(rewards, selection or cfg.selection, rng, mask, count=cfg.max_candidates,
                        temperature=cfg.temperature, epsilon=cfg.epsilon, k=cfg.top_k)

@@ -35,12 +35,19 @@ class Bin:
         Thickness of the walls [m]; the rim extends this far beyond ``inner_size``.
     T_world_bin
         (4, 4) float64 pose of the ``bin`` frame in the world.
+    floor_plane
+        (h0, gx, gy): where the objects really rest, as a height h0 + gx x + gy y [m] above the
+        bin frame's xy plane at (x, y) [m] in that frame.  Zero for a bin whose frame sits on its
+        own floor (the usual case); :meth:`facing_camera` sets it for a plane tilted against the
+        floor.  The lateral controller keeps the fingertips above it and the planner centres
+        candidates on things that stand out of it.
     """
 
     inner_size: tuple[float, float] = (0.28, 0.18)
     wall_height: float = 0.08
     wall_thickness: float = 0.01
     T_world_bin: np.ndarray = field(default_factory=lambda: np.eye(4), compare=False)
+    floor_plane: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
     def __post_init__(self) -> None:
         if len(self.inner_size) != 2 or min(self.inner_size) <= 0:
@@ -50,6 +57,9 @@ class Bin:
         if self.wall_height < 0 or self.wall_thickness < 0:
             raise ValueError("wall_height and wall_thickness must not be negative")
         object.__setattr__(self, "inner_size", tuple(float(v) for v in self.inner_size))
+        if len(self.floor_plane) != 3:
+            raise ValueError(f"floor_plane must be (h0, gx, gy), got {self.floor_plane}")
+        object.__setattr__(self, "floor_plane", tuple(float(v) for v in self.floor_plane))
         transform = as_transform(self.T_world_bin, "T_world_bin").copy()
         transform.setflags(write=False)
         object.__setattr__(self, "T_world_bin", transform)
@@ -59,6 +69,12 @@ class Bin:
         """(2,) float64 half of the inner size [m]."""
         return 0.5 * np.asarray(self.inner_size)
 
+    def floor_height(self, x, y):
+        """Height [m] of the floor (``floor_plane``) above the bin frame's xy plane at (x, y) [m]
+        (scalars or arrays of one shape, in the bin frame)."""
+        h0, gx, gy = self.floor_plane
+        return h0 + gx * np.asarray(x, dtype=float) + gy * np.asarray(y, dtype=float)
+
     def facing_camera(self, T_world_cam: np.ndarray, clearance: float = 0.005) -> "Bin":
         """A wall-less bin with this one's footprint on a plane square to the camera's optical axis.
 
@@ -67,7 +83,8 @@ class Bin:
         to the real floor (its camera-orientation experiment).  The plane's z axis points to the
         camera, its x axis is this bin's x projected onto the plane, and it passes ``clearance`` [m]
         below the lowest corner of the inner floor, so the whole floor lies above it.  No walls:
-        the real ones are not square to this plane.
+        the real ones are not square to this plane.  Its ``floor_plane`` is this bin's floor seen
+        from the new plane.
         """
         T_world_cam = as_transform(T_world_cam, "T_world_cam")
         z_axis = -T_world_cam[:3, 2]
@@ -83,7 +100,12 @@ class Bin:
         transform = np.eye(4)
         transform[:3, :3] = rotation
         transform[:3, 3] = centre + (depth - clearance) * z_axis
-        return Bin(self.inner_size, 0.0, 0.0, transform)
+        # The floor through ``centre`` with normal n, in the new frame: n'.(p - c') = 0 solved for z.
+        normal = transform[:3, :3].T @ self.T_world_bin[:3, 2]
+        point = transform[:3, :3].T @ (centre - transform[:3, 3])
+        gx, gy = -normal[0] / normal[2], -normal[1] / normal[2]
+        floor = (float(point[2] - gx * point[0] - gy * point[1]), float(gx), float(gy))
+        return Bin(self.inner_size, 0.0, 0.0, transform, floor)
 
     def contains(self, points_world: np.ndarray, margin: float = 0.0) -> np.ndarray:
         """Bool (N,): which points (N, 3) [m, world] lie above the inner floor footprint.
