@@ -3,13 +3,15 @@
 Both are the ``fast`` network (stride 2, receptive field 32 px, RGBD) trained from scratch in the
 simulator (train objects, normal fingers) by the self-supervised loop:
 
-``sim-6dof-v5``
-    6-DoF mode, 18,000 attempts, with the controller's fingertips 3 cm below the surface
-    (``grasp_depth`` 0.03; the default is 2 cm) and the depth check (``min_grasp_depth`` 0.01):
-    ``binpick learn --out runs/6dof-v5 --config learn_config.json --attempts 9000 --workers 2``,
-    then the same with ``--attempts 18000`` (resumed; seed 1; 16 + 19 minutes on 2 CPU cores).  The
-    planner uses the controller settings in the card's ``provenance.controller`` unless given its
-    own.  (``sim-6dof-v5``, the same at 9,000 attempts without the depth check, is in the git history.)
+``sim-6dof-v7``
+    6-DoF mode, 18,000 attempts, in the simulator with real closing speed and Coulomb friction
+    (this release), the controller's fingertips 3 cm below the surface (``grasp_depth`` 0.03; the
+    default is 2 cm) and the depth check (``min_grasp_depth`` 0.01):
+    ``binpick learn --out runs/6dof-v7 --config learn_config.json --attempts 9000 --workers 2``,
+    then ``binpick learn --out runs/6dof-v7 --attempts 18000 --workers 2`` (resumed; seed 1; about
+    25 + 28 minutes on 2 CPU cores, beside other work).  The planner uses the controller settings
+    in the card's ``provenance.controller`` unless given its own.  (``sim-6dof-v5``, trained in the
+    earlier simulator, is in the git history.)
 ``sim-planar-v1``
     Planar mode, 9,000 attempts: ``binpick learn --out runs/planar-v1 --mode planar --attempts 9000 --workers 1``
     (about 40 minutes, sharing the 2 cores with another run).
@@ -25,9 +27,9 @@ from pathlib import Path
 
 __all__ = ["SHIPPED", "DEFAULT_MODEL", "DEFAULT_FOR_KIND", "model_path", "model_folder"]
 
-SHIPPED = ("sim-6dof-v5", "sim-planar-v1")
-DEFAULT_MODEL = "sim-6dof-v5"
-DEFAULT_FOR_KIND = {"6dof": "sim-6dof-v5", "planar": "sim-planar-v1"}
+SHIPPED = ("sim-6dof-v7", "sim-planar-v1")
+DEFAULT_MODEL = "sim-6dof-v7"
+DEFAULT_FOR_KIND = {"6dof": "sim-6dof-v7", "planar": "sim-planar-v1"}
 """The shipped model trained in each controller mode (the benchmarks' defaults)."""
 
 
