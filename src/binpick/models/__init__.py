@@ -12,9 +12,11 @@ simulator (train objects, normal fingers) by the self-supervised loop:
     25 + 28 minutes on 2 CPU cores, beside other work).  The planner uses the controller settings
     in the card's ``provenance.controller`` unless given its own.  (``sim-6dof-v5``, trained in the
     earlier simulator, is in the git history.)
-``sim-planar-v1``
-    Planar mode, 9,000 attempts: ``binpick learn --out runs/planar-v1 --mode planar --attempts 9000 --workers 1``
-    (about 40 minutes, sharing the 2 cores with another run).
+``sim-planar-v2``
+    Planar mode, 9,000 attempts, the same configuration as ``sim-6dof-v7`` but ``mode`` planar and
+    seed 0: ``binpick learn --out runs/planar-v2 --config learn_config.json --attempts 9000 --workers 1``
+    (about 50 minutes on one core beside other work).  (``sim-planar-v1``, trained in the earlier
+    simulator, is in the git history.)
 
 In each folder ``learn_config.json`` is the run's resolved configuration and ``curve.csv`` its
 learning curve; the weights are those of the curve's last row.  Measured: see the README and
@@ -27,9 +29,9 @@ from pathlib import Path
 
 __all__ = ["SHIPPED", "DEFAULT_MODEL", "DEFAULT_FOR_KIND", "model_path", "model_folder"]
 
-SHIPPED = ("sim-6dof-v7", "sim-planar-v1")
+SHIPPED = ("sim-6dof-v7", "sim-planar-v2")
 DEFAULT_MODEL = "sim-6dof-v7"
-DEFAULT_FOR_KIND = {"6dof": "sim-6dof-v7", "planar": "sim-planar-v1"}
+DEFAULT_FOR_KIND = {"6dof": "sim-6dof-v7", "planar": "sim-planar-v2"}
 """The shipped model trained in each controller mode (the benchmarks' defaults)."""
 
 
