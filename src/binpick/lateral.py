@@ -141,6 +141,8 @@ __all__ = ["LateralConfig", "LateralController", "Adaptation", "Rejection", "Con
 
 _RIM_TOLERANCE = 0.005
 """Pad cells within this of the bin's wall height [m] count as rim, not as objects (depth check)."""
+_FLOOR_TOLERANCE = 0.001
+"""A pad landing within this of a tilted floor plane [m] lands on the floor (depth check)."""
 
 
 class ControllerMode(str, enum.Enum):
@@ -434,6 +436,18 @@ else:  # pragma: no cover
     _window_statistics = _window_statistics_py
 
 
+def _rectangle_corners(x, y, a, along: float, across: float) -> tuple[np.ndarray, np.ndarray]:
+    """Plane coordinates of the corners (+-along, +-across) [m], in the grasp frame (jaw axis at
+    angle a [rad]), of rectangles centred on grasps (x, y) [m]: x and y arrays (4, *shape), where
+    ``shape`` is that of x, y, a broadcast together."""
+    x, y, a = np.broadcast_arrays(np.asarray(x, float), np.asarray(y, float), np.asarray(a, float))
+    signs = (4,) + (1,) * x.ndim
+    u = np.array([along, along, -along, -along]).reshape(signs)
+    v = np.array([across, -across, across, -across]).reshape(signs)
+    ca, sa = np.cos(a), np.sin(a)
+    return x + ca * u - sa * v, y + sa * u + ca * v
+
+
 @dataclass
 class LateralController:
     """C_bc for one gripper (see the module docstring).  Cheap to build; reuse it across frames."""
@@ -513,12 +527,9 @@ class LateralController:
         raised = landing > z
         if raised and bin is not None and (bin.floor_plane[1] or bin.floor_plane[2]):
             # A floor tilted against the image plane rises under one pad: landing on it is not raised.
-            reach = pad_inner + gripper.finger_thickness
-            corners_u = np.array([reach, reach, -reach, -reach])
-            corners_v = np.array([gripper.finger_width, -gripper.finger_width] * 2)
-            pad_floor = float(np.max(bin.floor_height(x + corners_u * math.cos(a) - corners_v * math.sin(a),
-                                                      y + corners_u * math.sin(a) + corners_v * math.cos(a))))
-            raised = landing > pad_floor + cfg.floor_clearance + 0.001
+            corners = _rectangle_corners(x, y, a, pad_inner + gripper.finger_thickness, gripper.finger_width)
+            pad_floor = float(np.max(bin.floor_height(*corners)))
+            raised = landing > pad_floor + cfg.floor_clearance + _FLOOR_TOLERANCE
         if (check_depth and cfg.min_grasp_depth > 0 and raised
                 and surface - landing < min(cfg.min_grasp_depth, 0.5 * (surface - z))):
             return Adaptation(z, 0.0, 0.0, nan, nan, (nan, nan), (nan, nan), nan, nan, nan, surface_height=surface,
@@ -638,14 +649,7 @@ class LateralController:
         ``x``, ``y``, ``a``: arrays of one shape (or scalars); returns a bool array of that shape.
         Vectorised so that the planner can mask a whole grid of candidates at once.
         """
-        x, y, a = np.broadcast_arrays(np.asarray(x, float), np.asarray(y, float), np.asarray(a, float))
-        reach = 0.5 * width + self.gripper.finger_thickness
-        half_w = 0.5 * self.gripper.finger_width
-        ca, sa = np.cos(a), np.sin(a)
-        inside = np.ones(x.shape, dtype=bool)
-        for along in (-reach, reach):
-            for across in (-half_w, half_w):
-                corners = np.stack([x + ca * along - sa * across, y + sa * along + ca * across, np.zeros_like(x)], -1)
-                inside &= bin.contains(spec.plane_to_world(corners.reshape(-1, 3))).reshape(x.shape)
-        return inside
+        xs, ys = _rectangle_corners(x, y, a, 0.5 * width + self.gripper.finger_thickness, 0.5 * self.gripper.finger_width)
+        corners = np.stack([xs, ys, np.zeros_like(xs)], -1)
+        return bin.contains(spec.plane_to_world(corners.reshape(-1, 3))).reshape(xs.shape).all(axis=0)
 

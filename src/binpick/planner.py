@@ -199,7 +199,7 @@ class Planner:
         self.fingers_inside = np.stack([self.controller.fingers_inside_bin(self.spec, bin, x, y, a, width)
                                         for width in gripper.primitive_widths], axis=1)
         """(rotations, primitives, rows, columns) bool."""
-        self._centre_floor = np.asarray(bin.floor_height(x, y), dtype=np.float32) * np.ones(x.shape, np.float32)
+        self._centre_floor = bin.floor_height(x, y).astype(np.float32)
         """(rotations, rows, columns) height of the floor under each candidate centre (``Bin.floor_plane``)."""
         rows, cols = self.spec.plane_to_pixel(x, y)
         self._centre_pixel = (np.clip(np.rint(rows).astype(int), 0, self.spec.shape[0] - 1),

@@ -391,10 +391,11 @@ class SimCell:
         self._hold(cfg.hold_time)
         # Fingers that lost their object are still closing at finger_speed: let them come to rest,
         # so that the final width says what they hold (0 for nothing), not how far they had got.
-        for _ in range(int(0.5 * cfg.gripper.max_stroke / cfg.finger_speed / 0.02) + 1):
-            if max(abs(self.data.qvel[d]) for d in self._finger_dof) < 0.002:
+        step = 0.02  # [s]; at most the time to close the full stroke
+        for _ in range(int(0.5 * cfg.gripper.max_stroke / cfg.finger_speed / step) + 1):
+            if max(abs(self.data.qvel[d]) for d in self._finger_dof) < 0.002:  # [m/s]: at rest
                 break
-            self._hold(0.02)
+            self._hold(step)
         problem = problem or self._unstable()
         width = self.opening()
         _, _, holding = self._gripper_contacts()
