@@ -70,6 +70,8 @@ def main() -> None:
     parser.add_argument("--first-seed", type=int, default=5_100_000)
     parser.add_argument("--min-grasp-depth", type=float,
                         help="LateralConfig.min_grasp_depth [m] to plan with (default: the model's controller; 0: off)")
+    parser.add_argument("--lateral", action="append", default=[], metavar="KEY=VALUE",
+                        help="override one LateralConfig field (repeatable), e.g. --lateral max_lateral_angle=0.3")
     parser.add_argument("--max-candidates", type=int, help="PlannerConfig.max_candidates (default: its default)")
     parser.add_argument("--remember", type=int, default=5,
                         help="PlannerPolicy.remember: failed grasps the policy avoids (0: none)")
@@ -84,9 +86,17 @@ def main() -> None:
     config = PlannerConfig(mode=args.mode or model.card.trained_for)
     if args.max_candidates is not None:
         config = dataclasses.replace(config, max_candidates=args.max_candidates)
+    overrides = dict(item.split("=", 1) for item in args.lateral)
     if args.min_grasp_depth is not None:
+        overrides["min_grasp_depth"] = args.min_grasp_depth
+    if overrides:
         lateral = Planner(model, gripper, cell.bin, config).config.lateral
-        config = dataclasses.replace(config, lateral=dataclasses.replace(lateral, min_grasp_depth=args.min_grasp_depth))
+        try:
+            values = {key: (value in ("1", "true", "True")) if isinstance(getattr(lateral, key), bool)
+                      else type(getattr(lateral, key))(value) for key, value in overrides.items()}
+        except AttributeError as error:
+            parser.error(f"--lateral: {error}")
+        config = dataclasses.replace(config, lateral=dataclasses.replace(lateral, **values))
     with warnings.catch_warnings():  # the check only rejects candidates; no need to warn about it here
         warnings.filterwarnings("ignore", "the model was trained with other controller settings")
         planner = Planner(model, gripper, cell.bin, config)

@@ -236,6 +236,26 @@ def test_same_seed_and_actions_give_the_same_outcomes():
     assert outcomes[0] == outcomes[1]
 
 
+def test_restored_snapshot_repeats_observation_and_outcome_of_a_grasp():
+    cell = _box_cell(SimConfig())  # with camera noise: its generator is restored too
+    x, y, z = cell.object_position(0)
+    command = grasp(x, y, max(z - 0.01, FLOOR + 0.004), width=0.07)
+    snapshot = cell.snapshot()
+    runs = []
+    for _ in range(2):
+        frame = cell.observe()
+        outcome = cell.execute(command)
+        runs.append((float(np.nansum(frame.depth)), outcome.reward, round(outcome.final_width, 9), cell.remaining(),
+                     tuple(np.round(cell.object_position(0), 9))))
+        cell.restore(snapshot)
+    assert runs[0] == runs[1]
+    assert runs[0][1] == 1 and runs[0][3] == 0  # a successful grasp: the restore brought the box back
+    assert cell.remaining() == 1
+    other = SimCell(SimConfig(), "train", count=3, seed=1)
+    with pytest.raises(ValueError, match="another scene"):
+        other.restore(snapshot)
+
+
 def test_unstable_physics_is_detected_and_reset():
     cell = SimCell(EXACT, "train", count=3, seed=4)
     cell.data.qvel[cell._object_dof[0]] = np.nan

@@ -209,6 +209,12 @@ class LateralConfig:
     """Reject when fewer window cells than this have a measured height."""
     coupling_inset: float = 0.05
     """How far inside its collision-free interval c is kept while b is bounded [rad]."""
+    tilted_depth_check: bool = False
+    """Repeat the ``too_shallow`` check with the fingers tilted by the chosen b and c: tilting by c
+    lowers one finger pad by up to (d_m / 2 + finger thickness) sin c (1 cm at 7 cm and 0.3 rad), so
+    it lands first and the approach stops higher than the upright check predicts.  When the tilt
+    makes the grasp too shallow, b and c are halved, then taken as close to 0 as their intervals
+    allow, and the grasp is rejected as ``too_shallow`` if that is still too shallow."""
     reject_planar_collisions: bool = False
     """In planar mode, also reject candidates whose b = c = 0 lies outside the collision-free interval."""
 
@@ -436,6 +442,30 @@ else:  # pragma: no cover
     _window_statistics = _window_statistics_py
 
 
+def _pad_cells(window: np.ndarray, spacing: float, pad_inner: float, pad_outer: float, pad_half_y: float,
+               rim: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(u, v, h) (K,) each of the known window cells under the upright finger pads that are lower
+    than ``rim``: u along the jaws, v across them (grasp frame) [m], h their heights [m]."""
+    rows, cols = window.shape
+    u = (np.arange(cols) - (cols - 1) // 2) * spacing
+    v = -(np.arange(rows) - (rows - 1) // 2) * spacing  # rows run along -y
+    u, v = np.meshgrid(u, v)
+    with np.errstate(invalid="ignore"):
+        under = (np.abs(u) >= pad_inner) & (np.abs(u) <= pad_outer) & (np.abs(v) <= pad_half_y) & (window < rim)
+    return u[under], v[under], window[under]
+
+
+def _tilted_landing(pads: tuple[np.ndarray, np.ndarray, np.ndarray], b: float, c: float) -> float:
+    """TCP height [m] at which a finger pad, tilted by b and c, first touches one of ``pads``
+    (:func:`_pad_cells`); -inf if there are none.  With R = Rx(b) Ry(c), the pad point (u, v, 0) of
+    the gripper lies v sin b - u sin c cos b above the TCP (footprint shifts of a few millimetres
+    are ignored)."""
+    u, v, h = pads
+    if h.size == 0:
+        return -math.inf
+    return float(np.max(h - (v * math.sin(b) - u * math.sin(c) * math.cos(b))))
+
+
 def _rectangle_corners(x, y, a, along: float, across: float) -> tuple[np.ndarray, np.ndarray]:
     """Plane coordinates of the corners (+-along, +-across) [m], in the grasp frame (jaw axis at
     angle a [rad]), of rectangles centred on grasps (x, y) [m]: x and y arrays (4, *shape), where
@@ -587,6 +617,22 @@ class LateralController:
             collision_free = b_lo <= 0.0 <= b_hi and c_lo <= 0.0 <= c_hi
             if cfg.reject_planar_collisions and not collision_free:
                 rejection = Rejection.NO_COLLISION_FREE_B if not b_lo <= 0.0 <= b_hi else Rejection.NO_COLLISION_FREE_C
+        if (rejection is None and mode is ControllerMode.SIX_DOF and check_depth and cfg.min_grasp_depth > 0
+                and cfg.tilted_depth_check and (b or c)):
+            pads = _pad_cells(window, spacing, pad_inner, pad_inner + gripper.finger_thickness,
+                              0.5 * gripper.finger_width, rim)
+            required = min(cfg.min_grasp_depth, 0.5 * (surface - z))
+            for factor in (1.0, 0.5, 0.0):
+                b_try = float(np.clip(factor * b, *b_interval))
+                c_try = float(np.clip(factor * c, *c_interval))
+                stop = max(z, _tilted_landing(pads, b_try, c_try) + cfg.floor_clearance)
+                # Only what the tilt adds counts: where the upright fingers stop is checked above.
+                if stop <= test_height + 1e-9 or surface - stop >= required:
+                    break
+            else:
+                rejection = Rejection.TOO_SHALLOW
+            b, c = b_try, c_try
+            fields["stop_height"] = max(test_height, stop)
         if rejection is None and z > cfg.max_tcp_height:
             rejection = Rejection.OUT_OF_REACH
         if rejection is None and bin is not None and not self.fingers_inside_bin(image.spec, bin, x, y, a, width):

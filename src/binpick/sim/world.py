@@ -21,6 +21,7 @@ outcomes: MuJoCo is deterministic and every random draw comes from generators se
 
 from __future__ import annotations
 
+import copy
 import math
 import time
 from dataclasses import dataclass
@@ -35,7 +36,7 @@ from .camera import SimCamera
 from .objects import ObjectSet, ObjectSpec, object_set
 from .scene import OBJECT_PREFIX, SimConfig, build_mjcf
 
-__all__ = ["SimCell", "SceneState"]
+__all__ = ["SimCell", "SceneState", "Snapshot"]
 
 _SETTLE_SPEED = 0.02  # [m/s] objects slower than this (and ...
 _SETTLE_SPIN = 2.0  # [rad/s] ... turning slower than this) count as at rest
@@ -53,6 +54,20 @@ class SceneState:
     lost: int = 0
     """Objects that fell out of the pick bin (counted, not hidden)."""
     settle_steps: int = 0
+
+
+@dataclass(frozen=True)
+class Snapshot:
+    """Everything :meth:`SimCell.restore` needs to put a scene back exactly as it was."""
+
+    physics: np.ndarray
+    """MuJoCo's integration state (``mjSTATE_INTEGRATION``: time, positions, velocities, controls, warm start)."""
+    gravity_compensation: np.ndarray
+    """(bodies,) ``model.body_gravcomp``: objects parked in the filing bin float."""
+    scene: SceneState
+    noise_rng: dict
+    """The camera noise generator's state, so that the next observation repeats too."""
+    observations: int
 
 
 class SimCell:
@@ -111,6 +126,30 @@ class SimCell:
         self._remove_escaped()
         self._observations = 0
         return self.remaining()
+
+    def snapshot(self) -> Snapshot:
+        """The scene as it is now, for :meth:`restore`: to try several grasps on one and the same
+        scene (paired comparisons of planners, ``benchmarks/paired_grasps.py``)."""
+        # After mj_step the derived quantities (body poses, which the camera renders) lag the state
+        # by a step; restore() recomputes them, so do it here too, or the two observations differ.
+        mujoco.mj_forward(self.model, self.data)
+        spec = mujoco.mjtState.mjSTATE_INTEGRATION
+        physics = np.empty(mujoco.mj_stateSize(self.model, spec))
+        mujoco.mj_getState(self.model, self.data, physics, spec)
+        return Snapshot(physics, self.model.body_gravcomp.copy(), copy.deepcopy(self.state),
+                        copy.deepcopy(self._noise_rng.bit_generator.state), self._observations)
+
+    def restore(self, snapshot: Snapshot) -> None:
+        """Put the scene back as :meth:`snapshot` saw it (also after an unstable attempt rebuilt it):
+        the same commands then give the same outcomes."""
+        if snapshot.scene.objects != self.state.objects:
+            raise ValueError("the snapshot is of another scene")
+        mujoco.mj_setState(self.model, self.data, snapshot.physics, mujoco.mjtState.mjSTATE_INTEGRATION)
+        self.model.body_gravcomp[:] = snapshot.gravity_compensation
+        self.state = copy.deepcopy(snapshot.scene)
+        self._noise_rng.bit_generator.state = copy.deepcopy(snapshot.noise_rng)
+        self._observations = snapshot.observations
+        mujoco.mj_forward(self.model, self.data)
 
     def _drop_poses(self, specs: list[ObjectSpec], rng: np.random.Generator) -> list[tuple[np.ndarray, np.ndarray]]:
         """Random positions in layers above the bin, far enough apart not to start interpenetrating."""

@@ -1,0 +1,140 @@
+"""Planner variants compared grasp by grasp on the same scenes: paired, so small differences show.
+
+Run:  python benchmarks/paired_grasps.py --variant base --variant planar:mode=planar
+      --variant tilt:tilted_depth_check=1 [--model sim-6dof-v7] [--n 20] [--m 30] [--episodes 10]
+      [--first-seed 5100000] [--json out.json]
+
+Episode grasp rates of two planners differ by a few points on development scenes, about as much as
+the noise: after the first different grasp the scenes differ too.  Here the first variant (the
+driver) runs ``n of m`` episodes on development scenes (seeds 5,000,000 on).  Before each of its
+grasps the scene is saved (:meth:`binpick.sim.world.SimCell.snapshot`); every other variant plans on
+the same frame, with the same history of the episode, executes its grasp, and the scene is restored.
+So every attempt gives one outcome per variant on identical scenes, and a difference between two
+variants is judged by the attempts where exactly one of them succeeded (a sign test).
+
+A variant is ``LABEL[:KEY=VALUE,...]``: KEY is ``mode`` (6dof or planar) or a field of
+:class:`binpick.lateral.LateralConfig`; values not given are those of the model's controller.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import math
+import os
+import warnings
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import numpy as np  # noqa: E402
+
+from binpick.episode import PlannerPolicy, run_episode  # noqa: E402
+from binpick.gripper import Gripper  # noqa: E402
+from binpick.lateral import LateralConfig  # noqa: E402
+from binpick.model.backend import load_model  # noqa: E402
+from binpick.models import model_folder  # noqa: E402
+from binpick.planner import Planner, PlannerConfig  # noqa: E402
+from binpick.sim.scene import SimConfig  # noqa: E402
+from binpick.sim.world import SimCell  # noqa: E402
+
+
+def planner_variant(text: str, model, gripper: Gripper, bin) -> tuple[str, Planner]:
+    """(label, planner) from ``LABEL[:KEY=VALUE,...]`` (see the module docstring)."""
+    label, _, options = text.partition(":")
+    mode = model.card.trained_for
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", "the model was trained with other controller settings")
+        lateral = Planner(model, gripper, bin, PlannerConfig(mode=mode)).config.lateral
+        changes = {}
+        for item in filter(None, options.split(",")):
+            key, _, value = item.partition("=")
+            if key == "mode":
+                mode = value
+            elif key in {f.name for f in dataclasses.fields(LateralConfig)}:
+                default = getattr(lateral, key)
+                changes[key] = value in ("1", "true", "True") if isinstance(default, bool) else type(default)(value)
+            else:
+                raise SystemExit(f"variant {label!r}: {key!r} is neither 'mode' nor a LateralConfig field")
+        config = PlannerConfig(mode=mode, lateral=dataclasses.replace(lateral, **changes))
+        return label or "base", Planner(model, gripper, bin, config)
+
+
+def sign_test(wins: int, losses: int) -> float:
+    """Two-sided p-value of ``wins`` against ``losses`` under a fair coin (exact binomial)."""
+    n = wins + losses
+    if n == 0:
+        return 1.0
+    tail = sum(math.comb(n, k) for k in range(0, min(wins, losses) + 1)) / 2.0 ** n
+    return min(1.0, 2.0 * tail)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--model", default="sim-6dof-v7", help="checkpoint folder or shipped model")
+    parser.add_argument("--variant", action="append", required=True,
+                        help="LABEL[:KEY=VALUE,...]; the first one drives the episodes (repeat for more)")
+    parser.add_argument("--n", type=int, default=20)
+    parser.add_argument("--m", type=int, default=30)
+    parser.add_argument("--episodes", type=int, default=10)
+    parser.add_argument("--objects", default="train", help="object set or mesh folder")
+    parser.add_argument("--first-seed", type=int, default=5_100_000)
+    parser.add_argument("--remember", type=int, default=5, help="PlannerPolicy.remember (0: none)")
+    parser.add_argument("--json", help="also write every attempt's outcomes to this file")
+    args = parser.parse_args()
+    if args.first_seed < 1_000_000:
+        parser.error("--first-seed below 1,000,000 would use benchmark scenes")
+
+    gripper = Gripper()
+    model = load_model(model_folder(args.model))
+    cell = SimCell(SimConfig(gripper=gripper), args.objects, count=args.m, seed=args.first_seed)
+    variants = [planner_variant(text, model, gripper, cell.bin) for text in args.variant]
+    labels = [label for label, _ in variants]
+    if len(set(labels)) != len(labels):
+        parser.error("variant labels must differ")
+    rows: list[dict] = []  # one per driver attempt: each variant's outcome on the same scene
+
+    for seed in range(args.first_seed, args.first_seed + args.episodes):
+        policies = [PlannerPolicy(planner, np.random.default_rng(seed), "greedy", remember=args.remember)
+                    for _, planner in variants]
+
+        def driver(frame, history, policies=policies, seed=seed):
+            snapshot = cell.snapshot()
+            row = {"seed": seed, "attempt": len(history)}
+            for (label, _), policy in zip(variants[1:], policies[1:]):
+                command = policy(frame, history)
+                if command is None:
+                    row[label] = None
+                    continue
+                outcome = cell.execute(command)
+                row[label] = None if outcome.unstable else int(outcome.reward)
+                pose = policy.last.grasps[0].pose_plane
+                row[label + "_bc"] = [round(pose.b, 3), round(pose.c, 3)]
+                cell.restore(snapshot)
+            rows.append(row)
+            return policies[0](frame, history)
+
+        def record(result, outcome):
+            rows[-1][labels[0]] = None if outcome.unstable else int(outcome.reward)
+
+        result = run_episode(cell, driver, args.n, args.m, seed, on_attempt=record)
+        print(f"seed {seed}: {labels[0]} {result.successes}/{result.attempts} ({result.stopped_because})", flush=True)
+
+    complete = [r for r in rows if all(r.get(label) is not None for label in labels)]
+    print(f"\n{len(complete)} scenes on which every variant attempted a grasp (of {len(rows)})")
+    print(f"{'variant':16s} {'grasp rate':>14s} {'vs ' + labels[0]:>22s} {'sign test p':>12s}")
+    for label in labels:
+        successes = sum(r[label] for r in complete)
+        wins = sum(r[label] > r[labels[0]] for r in complete)
+        losses = sum(r[label] < r[labels[0]] for r in complete)
+        rate = f"{successes}/{len(complete)} {100 * successes / max(len(complete), 1):.1f}%"
+        print(f"{label:16s} {rate:>14s} {f'+{wins} / -{losses}':>22s} {sign_test(wins, losses):12.3f}")
+    if args.json:
+        with open(args.json, "w") as handle:
+            json.dump({"model": args.model, "variants": args.variant, "n": args.n, "m": args.m,
+                       "objects": args.objects, "first_seed": args.first_seed, "episodes": args.episodes,
+                       "rows": rows}, handle, indent=1)
+
+
+if __name__ == "__main__":
+    main()
