@@ -1,7 +1,7 @@
 """Planner variants compared grasp by grasp on the same scenes: paired, so small differences show.
 
 Run:  python benchmarks/paired_grasps.py --variant base --variant planar:mode=planar
-      --variant tilt:tilted_depth_check=1 [--model sim-6dof-v7] [--n 20] [--m 30] [--episodes 10]
+      --variant upright:b_gain=0,c_gain=0 [--model sim-6dof-v7] [--scenario 20-of-30] [--episodes 10]
       [--first-seed 5100000] [--json out.json]
 
 Episode grasp rates of two planners differ by a few points on development scenes, about as much as
@@ -29,17 +29,15 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 import numpy as np  # noqa: E402
 
+from binpick.bench import SCENARIOS, scenario_cell  # noqa: E402
 from binpick.episode import PlannerPolicy, run_episode  # noqa: E402
-from binpick.gripper import Gripper  # noqa: E402
 from binpick.lateral import LateralConfig  # noqa: E402
 from binpick.model.backend import load_model  # noqa: E402
 from binpick.models import model_folder  # noqa: E402
 from binpick.planner import Planner, PlannerConfig  # noqa: E402
-from binpick.sim.scene import SimConfig  # noqa: E402
-from binpick.sim.world import SimCell  # noqa: E402
 
 
-def planner_variant(text: str, model, gripper: Gripper, bin) -> tuple[str, Planner]:
+def planner_variant(text: str, model, gripper, bin) -> tuple[str, Planner]:
     """(label, planner) from ``LABEL[:KEY=VALUE,...]`` (see the module docstring)."""
     label, _, options = text.partition(":")
     mode = model.card.trained_for
@@ -74,10 +72,10 @@ def main() -> None:
     parser.add_argument("--model", default="sim-6dof-v7", help="checkpoint folder or shipped model")
     parser.add_argument("--variant", action="append", required=True,
                         help="LABEL[:KEY=VALUE,...]; the first one drives the episodes (repeat for more)")
-    parser.add_argument("--n", type=int, default=20)
-    parser.add_argument("--m", type=int, default=30)
+    parser.add_argument("--scenario", default="20-of-30", choices=sorted(SCENARIOS),
+                        help="the binpick bench scenario whose cell, objects, n and m to use")
     parser.add_argument("--episodes", type=int, default=10)
-    parser.add_argument("--objects", default="train", help="object set or mesh folder")
+    parser.add_argument("--objects", help="object set or mesh folder (default: the scenario's)")
     parser.add_argument("--first-seed", type=int, default=5_100_000)
     parser.add_argument("--remember", type=int, default=5, help="PlannerPolicy.remember (0: none)")
     parser.add_argument("--json", help="also write every attempt's outcomes to this file")
@@ -85,10 +83,10 @@ def main() -> None:
     if args.first_seed < 1_000_000:
         parser.error("--first-seed below 1,000,000 would use benchmark scenes")
 
-    gripper = Gripper()
+    scenario = SCENARIOS[args.scenario]
     model = load_model(model_folder(args.model))
-    cell = SimCell(SimConfig(gripper=gripper), args.objects, count=args.m, seed=args.first_seed)
-    variants = [planner_variant(text, model, gripper, cell.bin) for text in args.variant]
+    cell, planning_bin = scenario_cell(scenario, args.first_seed, args.objects)
+    variants = [planner_variant(text, model, cell.config.gripper, planning_bin) for text in args.variant]
     labels = [label for label, _ in variants]
     if len(set(labels)) != len(labels):
         parser.error("variant labels must differ")
@@ -117,7 +115,8 @@ def main() -> None:
         def record(result, outcome):
             rows[-1][labels[0]] = None if outcome.unstable else int(outcome.reward)
 
-        result = run_episode(cell, driver, args.n, args.m, seed, on_attempt=record)
+        result = run_episode(cell, driver, scenario.n, scenario.m, seed, on_attempt=record,
+                             max_consecutive_failures=scenario.max_consecutive_failures)
         print(f"seed {seed}: {labels[0]} {result.successes}/{result.attempts} ({result.stopped_because})", flush=True)
 
     complete = [r for r in rows if all(r.get(label) is not None for label in labels)]
@@ -131,8 +130,8 @@ def main() -> None:
         print(f"{label:16s} {rate:>14s} {f'+{wins} / -{losses}':>22s} {sign_test(wins, losses):12.3f}")
     if args.json:
         with open(args.json, "w") as handle:
-            json.dump({"model": args.model, "variants": args.variant, "n": args.n, "m": args.m,
-                       "objects": args.objects, "first_seed": args.first_seed, "episodes": args.episodes,
+            json.dump({"model": args.model, "variants": args.variant, "scenario": args.scenario,
+                       "objects": args.objects or scenario.objects, "first_seed": args.first_seed, "episodes": args.episodes,
                        "rows": rows}, handle, indent=1)
 
 

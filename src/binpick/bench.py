@@ -47,7 +47,7 @@ import numpy as np
 
 from . import __version__, config as config_io
 
-__all__ = ["Scenario", "SCENARIOS", "BenchConfig", "run_bench", "BENCHMARK_SEED_LIMIT"]
+__all__ = ["Scenario", "SCENARIOS", "BenchConfig", "run_bench", "scenario_cell", "BENCHMARK_SEED_LIMIT"]
 
 BENCHMARK_SEED_LIMIT = 1_000_000
 """Benchmark scene seeds stay below this; training seeds start at 10,000,000."""
@@ -158,6 +158,29 @@ def _reward_model(config: BenchConfig, scenario: Scenario, gripper):
     return model, name
 
 
+def scenario_cell(scenario: Scenario, seed: int, objects: str | None = None, gripper=None, bin=None):
+    """(the simulated cell of ``scenario`` at scene ``seed``, the bin to plan in).
+
+    ``objects`` (an object set or mesh folder), ``gripper`` and ``bin`` replace the scenario's when
+    given.  The planning bin is the cell's, or, with a tilted camera, the same bin as the camera
+    sees it (:meth:`binpick.workspace.Bin.facing_camera`).
+    """
+    from .gripper import Gripper
+    from .sim.scene import SimConfig
+    from .sim.world import SimCell
+    from .workspace import Bin
+
+    if gripper is None:
+        gripper = Gripper().with_short_fingers() if scenario.short_fingers else Gripper()
+    bin = bin or Bin()
+    if not scenario.walls:
+        bin = dataclasses.replace(bin, wall_height=0.0)
+    sim_config = SimConfig(bin=bin, gripper=gripper, camera_tilt=scenario.camera_tilt)
+    cell = SimCell(sim_config, objects or scenario.objects, count=scenario.m, seed=seed)
+    planning_bin = cell.bin.facing_camera(cell.camera.camera.T_world_cam) if scenario.camera_tilt else cell.bin
+    return cell, planning_bin
+
+
 def run_bench(config: BenchConfig, log=print, gripper=None, bin=None) -> dict:
     """Run a scenario (see the module docstring); returns the JSON-ready result.
 
@@ -165,23 +188,13 @@ def run_bench(config: BenchConfig, log=print, gripper=None, bin=None) -> dict:
     are in the result's ``config.sim``.
     """
     from .episode import PlannerPolicy, run_episode
-    from .gripper import Gripper
     from .planner import Planner, PlannerConfig
-    from .sim.scene import SimConfig
-    from .sim.world import SimCell
-    from .workspace import Bin
 
     scenario = SCENARIOS[config.scenario]
-    if gripper is None:
-        gripper = Gripper().with_short_fingers() if scenario.short_fingers else Gripper()
-    model, model_name = _reward_model(config, scenario, gripper)
-    bin = bin or Bin()
-    if not scenario.walls:
-        bin = dataclasses.replace(bin, wall_height=0.0)
-    sim_config = SimConfig(bin=bin, gripper=gripper, camera_tilt=scenario.camera_tilt)
     objects = config.objects or scenario.objects
-    cell = SimCell(sim_config, objects, count=scenario.m, seed=config.seed)
-    planning_bin = cell.bin.facing_camera(cell.camera.camera.T_world_cam) if scenario.camera_tilt else cell.bin
+    cell, planning_bin = scenario_cell(scenario, config.seed, objects, gripper, bin)
+    sim_config, gripper = cell.config, cell.config.gripper
+    model, model_name = _reward_model(config, scenario, gripper)
     planner_config = PlannerConfig(mode=scenario.mode, grasps=1)
     planner = Planner(model, gripper, planning_bin, planner_config)
     selection = "uniform" if config.policy == "random" else "greedy"

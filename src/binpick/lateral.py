@@ -209,12 +209,17 @@ class LateralConfig:
     """Reject when fewer window cells than this have a measured height."""
     coupling_inset: float = 0.05
     """How far inside its collision-free interval c is kept while b is bounded [rad]."""
-    tilted_depth_check: bool = False
-    """Repeat the ``too_shallow`` check with the fingers tilted by the chosen b and c: tilting by c
-    lowers one finger pad by up to (d_m / 2 + finger thickness) sin c (1 cm at 7 cm and 0.3 rad), so
-    it lands first and the approach stops higher than the upright check predicts.  When the tilt
-    makes the grasp too shallow, b and c are halved, then taken as close to 0 as their intervals
-    allow, and the grasp is rejected as ``too_shallow`` if that is still too shallow."""
+    slope_statistic: str = "mean"
+    """How the surface slopes behind beta and gamma_m are summarised: ``mean`` (the paper: the
+    Gaussian-weighted mean across the jaws for b, the strip mean along them for c) or ``median``
+    (the median of the same cells, unweighted): a plane gives its slope either way, but in clutter
+    the median follows the surface most cells share instead of the steps between objects."""
+    b_gain: float = 1.0
+    """The desired b is ``b_gain`` * beta before it is clipped into its collision-free interval
+    (1: the paper; 0: b only where collisions require it)."""
+    c_gain: float = 1.0
+    """The desired c is ``c_gain`` * gamma before it is clipped into its collision-free interval
+    (1: the paper; 0: c only where collisions require it)."""
     reject_planar_collisions: bool = False
     """In planar mode, also reject candidates whose b = c = 0 lies outside the collision-free interval."""
 
@@ -226,6 +231,10 @@ class LateralConfig:
         for name in ("gaussian_width_factor", "gradient_window", "c_strip_half_width", "centre_radius"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be positive")
+        if self.slope_statistic not in ("mean", "median"):
+            raise ValueError("slope_statistic must be 'mean' or 'median'")
+        if min(self.b_gain, self.c_gain) < 0:
+            raise ValueError("b_gain and c_gain must not be negative")
         if min(self.certainty, self.grasp_depth, self.floor_clearance, self.collision_margin, self.min_grasp_depth) < 0:
             raise ValueError("certainty, grasp_depth, floor_clearance, collision_margin and min_grasp_depth "
                              "must not be negative")
@@ -442,28 +451,19 @@ else:  # pragma: no cover
     _window_statistics = _window_statistics_py
 
 
-def _pad_cells(window: np.ndarray, spacing: float, pad_inner: float, pad_outer: float, pad_half_y: float,
-               rim: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(u, v, h) (K,) each of the known window cells under the upright finger pads that are lower
-    than ``rim``: u along the jaws, v across them (grasp frame) [m], h their heights [m]."""
+def _median_slopes(window: np.ndarray, spacing: float, across_half: float, strip_half: float,
+                   span: float) -> tuple[float, float]:
+    """(median d s/d y within ``across_half`` of the jaw axis, median d s/d x over the jaw strip
+    |y| <= ``strip_half``, |x| <= ``span``) of the gradient window (rows along -y, NaN unknown),
+    central differences [m/m]; NaN where no gradient is known."""
     rows, cols = window.shape
-    u = (np.arange(cols) - (cols - 1) // 2) * spacing
-    v = -(np.arange(rows) - (rows - 1) // 2) * spacing  # rows run along -y
-    u, v = np.meshgrid(u, v)
-    with np.errstate(invalid="ignore"):
-        under = (np.abs(u) >= pad_inner) & (np.abs(u) <= pad_outer) & (np.abs(v) <= pad_half_y) & (window < rim)
-    return u[under], v[under], window[under]
-
-
-def _tilted_landing(pads: tuple[np.ndarray, np.ndarray, np.ndarray], b: float, c: float) -> float:
-    """TCP height [m] at which a finger pad, tilted by b and c, first touches one of ``pads``
-    (:func:`_pad_cells`); -inf if there are none.  With R = Rx(b) Ry(c), the pad point (u, v, 0) of
-    the gripper lies v sin b - u sin c cos b above the TCP (footprint shifts of a few millimetres
-    are ignored)."""
-    u, v, h = pads
-    if h.size == 0:
-        return -math.inf
-    return float(np.max(h - (v * math.sin(b) - u * math.sin(c) * math.cos(b))))
+    x = (np.arange(cols) - (cols - 1) // 2) * spacing
+    y = -(np.arange(rows) - (rows - 1) // 2) * spacing
+    gy = (window[:-2, :] - window[2:, :]) / (2.0 * spacing)  # rows 1 .. rows-2
+    gy = gy[np.abs(y[1:-1]) <= across_half]
+    gx = (window[:, 2:] - window[:, :-2]) / (2.0 * spacing)  # columns 1 .. cols-2
+    gx = gx[np.abs(y) <= strip_half][:, np.abs(x[1:-1]) <= span + 1e-12]
+    return tuple(float(np.nanmedian(g)) if np.isfinite(g).any() else float("nan") for g in (gy, gx))
 
 
 def _rectangle_corners(x, y, a, along: float, across: float) -> tuple[np.ndarray, np.ndarray]:
@@ -565,6 +565,9 @@ class LateralController:
             return Adaptation(z, 0.0, 0.0, nan, nan, (nan, nan), (nan, nan), nan, nan, nan, surface_height=surface,
                               known_fraction=known_fraction, stop_height=test_height, rejection=Rejection.TOO_SHALLOW,
                               collision_free=False)
+        if cfg.slope_statistic == "median":
+            slope_y, slope_x = _median_slopes(window, spacing, 2.0 * cfg.gaussian_width_factor * gripper.finger_width,
+                                              cfg.c_strip_half_width, pad_inner + gripper.finger_thickness)
         # --- beta: Gaussian-weighted mean slope across the jaws.
         beta = math.atan(slope_y) if math.isfinite(slope_y) else 0.0
 
@@ -577,6 +580,7 @@ class LateralController:
         visible = max(v_l, v_r)
         gamma_side = (v_l * gamma_l + v_r * gamma_r) / (v_l + v_r) if visible > 0 else 0.0
         gamma = (gamma_m + cfg.certainty * visible * gamma_side) / (1.0 + cfg.certainty * visible)
+        wanted_b, wanted_c = cfg.b_gain * beta, cfg.c_gain * gamma
 
         # --- collision-free intervals from the maximum profiles.  The paper treats b and c
         # separately; a wall along one axis then blocks the other angle's section too.  So c is
@@ -595,9 +599,9 @@ class LateralController:
             # just touches the obstacle in the c section, and the b section's footprint model (a
             # shift by r_z tan c) is slightly more conservative, so it would still see the touch.
             inset = min(cfg.coupling_inset, 0.5 * (c_interval[1] - c_interval[0]))
-            c_first = float(np.clip(gamma, c_interval[0] + inset, c_interval[1] - inset)) if inset >= 0 else 0.0
+            c_first = float(np.clip(wanted_c, c_interval[0] + inset, c_interval[1] - inset)) if inset >= 0 else 0.0
             b_interval = self._clipped(self._interval(patch_b, spacing, test_height, primitive, c_first, True), limit)
-            b_chosen = float(np.clip(beta, *b_interval)) if b_interval[0] <= b_interval[1] else 0.0
+            b_chosen = float(np.clip(wanted_b, *b_interval)) if b_interval[0] <= b_interval[1] else 0.0
             c_interval = self._clipped(self._interval(patch_c, spacing, test_height, primitive, b_chosen, False), limit)
 
         fields = dict(beta=beta, gamma=gamma, b_interval=b_interval, c_interval=c_interval, gamma_l=gamma_l,
@@ -609,30 +613,14 @@ class LateralController:
                 rejection = Rejection.NO_COLLISION_FREE_B
             elif c_interval[0] > c_interval[1]:
                 rejection = Rejection.NO_COLLISION_FREE_C
-            b = float(np.clip(beta, *b_interval)) if rejection is None else 0.0
-            c = float(np.clip(gamma, *c_interval)) if rejection is None else 0.0
+            b = float(np.clip(wanted_b, *b_interval)) if rejection is None else 0.0
+            c = float(np.clip(wanted_c, *c_interval)) if rejection is None else 0.0
             collision_free = rejection is None
         else:
             b = c = 0.0
             collision_free = b_lo <= 0.0 <= b_hi and c_lo <= 0.0 <= c_hi
             if cfg.reject_planar_collisions and not collision_free:
                 rejection = Rejection.NO_COLLISION_FREE_B if not b_lo <= 0.0 <= b_hi else Rejection.NO_COLLISION_FREE_C
-        if (rejection is None and mode is ControllerMode.SIX_DOF and check_depth and cfg.min_grasp_depth > 0
-                and cfg.tilted_depth_check and (b or c)):
-            pads = _pad_cells(window, spacing, pad_inner, pad_inner + gripper.finger_thickness,
-                              0.5 * gripper.finger_width, rim)
-            required = min(cfg.min_grasp_depth, 0.5 * (surface - z))
-            for factor in (1.0, 0.5, 0.0):
-                b_try = float(np.clip(factor * b, *b_interval))
-                c_try = float(np.clip(factor * c, *c_interval))
-                stop = max(z, _tilted_landing(pads, b_try, c_try) + cfg.floor_clearance)
-                # Only what the tilt adds counts: where the upright fingers stop is checked above.
-                if stop <= test_height + 1e-9 or surface - stop >= required:
-                    break
-            else:
-                rejection = Rejection.TOO_SHALLOW
-            b, c = b_try, c_try
-            fields["stop_height"] = max(test_height, stop)
         if rejection is None and z > cfg.max_tcp_height:
             rejection = Rejection.OUT_OF_REACH
         if rejection is None and bin is not None and not self.fingers_inside_bin(image.spec, bin, x, y, a, width):
