@@ -144,6 +144,56 @@ def test_tilted_plane_angles_are_applied_when_collision_free():
     assert math.isclose(result.c, theta, abs_tol=1e-5)
 
 
+MEDIAN = LateralConfig(min_grasp_depth=0.0, slope_statistic="median")
+
+
+@pytest.mark.parametrize("theta", [-0.3, 0.2])
+@pytest.mark.parametrize("a", [0.0, 0.7])
+def test_median_slopes_give_a_planes_tilt_too(theta, a):
+    y_grasp = -math.sin(a) * X + math.cos(a) * Y
+    x_grasp = math.cos(a) * X + math.sin(a) * Y
+    controller = LateralController(GRIPPER, MEDIAN)
+    across = controller.adapt(image(0.1 + math.tan(theta) * y_grasp), 0.0, 0.0, a, 1)
+    along = controller.adapt(image(0.1 - math.tan(theta) * x_grasp), 0.0, 0.0, a, 1)
+    assert math.isclose(across.beta, theta, abs_tol=1e-4) and abs(across.gamma) < 1e-4
+    assert math.isclose(along.gamma_m, theta, abs_tol=1e-4) and abs(along.beta) < 1e-4
+
+
+def test_median_slopes_ignore_a_neighbours_step_that_tilts_the_mean():
+    # A flat box on the floor with a taller neighbour's edge inside the gradient window (+y side):
+    # the mean slope across the jaws leans b, the median of the cells (mostly flat) does not.
+    height = np.zeros_like(X)
+    height[(np.abs(X) <= 0.015) & (np.abs(Y) <= 0.02)] = 0.03
+    height[Y > 0.035] = 0.06
+    mean = LateralController(GRIPPER, CFG).adapt(image(height), 0.0, 0.0, 0.0, 2)
+    median = LateralController(GRIPPER, MEDIAN).adapt(image(height), 0.0, 0.0, 0.0, 2)
+    assert abs(mean.beta) > 0.1
+    assert median.beta == 0.0 and median.gamma_m == 0.0
+
+
+def test_zero_gains_tilt_only_as_far_as_collisions_require():
+    theta = 0.2  # a tilted plane: b and c would follow it ...
+    plane = image(0.1 - math.tan(theta) * X + math.tan(theta) * Y)
+    upright = LateralController(GRIPPER, LateralConfig(min_grasp_depth=0.0, b_gain=0.0, c_gain=0.0))
+    result = upright.adapt(plane, 0.0, 0.0, 0.0, 1)
+    assert math.isclose(result.beta, theta, abs_tol=1e-4) and result.accepted
+    # ... but with zero gains they are the collision-free values closest to upright: the fingers
+    # must not dig into the plane, so each leans by the least that keeps them clear of it.
+    for angle, (lo, hi) in ((result.b, result.b_interval), (result.c, result.c_interval)):
+        assert lo <= angle <= hi and math.isclose(abs(angle), min(abs(lo), abs(hi)) if lo > 0 or hi < 0 else 0.0)
+    walled = upright.adapt(image(_wall(at_cell_centre(0.0) + 6.5 * CELL)), at_cell_centre(0.0), at_cell_centre(0.0),
+                           0.0, 1)
+    short = LateralController(SHORT, LateralConfig(min_grasp_depth=0.0, b_gain=0.0, c_gain=0.0))
+    beside_wall = short.adapt(image(_wall(at_cell_centre(0.0) + 6.5 * CELL)), at_cell_centre(0.0), at_cell_centre(0.0),
+                              0.0, 1)
+    assert walled.b == 0.0  # normal fingers clear the wall upright
+    assert beside_wall.accepted and math.isclose(beside_wall.b, beside_wall.b_interval[0]) and beside_wall.b > 0
+    with pytest.raises(ValueError, match="gain"):
+        LateralConfig(b_gain=-1.0)
+    with pytest.raises(ValueError, match="slope_statistic"):
+        LateralConfig(slope_statistic="mode")
+
+
 def test_box_between_the_jaws_keeps_c_near_zero():
     height = np.zeros_like(X)
     box = (np.abs(X) <= 0.015) & (np.abs(Y) <= 0.03)

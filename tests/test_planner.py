@@ -173,3 +173,23 @@ def test_planner_warns_when_planning_with_other_controller_settings_than_trained
     trained_deeper = {**trained, "grasp_depth": 0.03}
     assert Planner(Model({"controller": trained_deeper}), GRIPPER, Bin()).config.lateral.grasp_depth == 0.03
     assert Planner(Model({}), GRIPPER, Bin()).config.lateral == LateralConfig()
+    # A card's planning_controller changes the trained settings it plans with by default; settings
+    # given explicitly still win.
+    planning = {"controller": trained_deeper, "planning_controller": {"slope_statistic": "median", "certainty": 0.0}}
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        chosen = Planner(Model(planning), GRIPPER, Bin()).config.lateral
+    assert (chosen.slope_statistic, chosen.certainty, chosen.grasp_depth) == ("median", 0.0, 0.03)
+    assert Planner(Model(planning), GRIPPER, Bin(), PlannerConfig(lateral=LateralConfig())).config.lateral == LateralConfig()
+    with pytest.raises(Exception, match="planning_controller"):
+        Planner(Model({"controller": trained, "planning_controller": {"no_such_field": 1}}), GRIPPER, Bin())
+
+
+def test_shipped_6dof_model_plans_with_its_development_chosen_controller():
+    from binpick.model.checkpoint import read_card
+    from binpick.models import model_folder
+    from binpick.planner import card_controller
+
+    card = read_card(model_folder("sim-6dof-v7"))
+    assert card_controller(card).slope_statistic == "median" and card_controller(card).certainty == 0.0
+    assert card.provenance["controller"]["certainty"] == 0.5  # what it was trained with stays on record

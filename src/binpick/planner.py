@@ -148,6 +148,20 @@ def _trained_controller(card) -> LateralConfig | None:
     return config_io.from_dict(LateralConfig, trained, "the model card's provenance.controller")
 
 
+def card_controller(card) -> LateralConfig | None:
+    """The controller settings a model plans with by default: those it was trained with, changed
+    by its card's ``provenance["planning_controller"]`` (fields chosen after training, on
+    development scenes; the card's ``planning_controller_note`` says why) where present."""
+    trained = _trained_controller(card)
+    changes = card.provenance.get("planning_controller") if isinstance(card.provenance, dict) else None
+    if not changes:
+        return trained
+    from . import config as config_io
+
+    merged = {**config_io.to_dict(trained or LateralConfig()), **changes}
+    return config_io.from_dict(LateralConfig, merged, "the model card's provenance.planning_controller")
+
+
 def _warn_if_other_controller(card, lateral: LateralConfig) -> None:
     """Warn when the model was trained with other controller settings than those it plans with.
 
@@ -176,7 +190,7 @@ class Planner:
         card = model.card
         check_compatible(card, card.pixels_per_metre, gripper.primitive_widths, where="the model")
         if config.lateral is None:
-            config = replace(config, lateral=_trained_controller(card) or LateralConfig())
+            config = replace(config, lateral=card_controller(card) or LateralConfig())
         else:
             _warn_if_other_controller(card, config.lateral)
         self.config = config
