@@ -12,8 +12,9 @@ the same frame, with the same history of the episode, executes its grasp, and th
 So every attempt gives one outcome per variant on identical scenes, and a difference between two
 variants is judged by the attempts where exactly one of them succeeded (a sign test).
 
-A variant is ``LABEL[:KEY=VALUE,...]``: KEY is ``mode`` (6dof or planar) or a field of
-:class:`binpick.lateral.LateralConfig`; values not given are those of the model's controller.
+A variant is ``LABEL[:KEY=VALUE,...]``: KEY is ``model`` (a checkpoint folder or shipped model;
+default ``--model``), ``mode`` (6dof or planar) or a field of :class:`binpick.lateral.LateralConfig`;
+values not given are those the model plans with by default (:func:`binpick.planner.card_controller`).
 """
 
 from __future__ import annotations
@@ -37,23 +38,24 @@ from binpick.models import model_folder  # noqa: E402
 from binpick.planner import Planner, PlannerConfig  # noqa: E402
 
 
-def planner_variant(text: str, model, gripper, bin) -> tuple[str, Planner]:
+def planner_variant(text: str, default_model: str, gripper, bin) -> tuple[str, Planner]:
     """(label, planner) from ``LABEL[:KEY=VALUE,...]`` (see the module docstring)."""
     label, _, options = text.partition(":")
+    items = dict(item.partition("=")[::2] for item in filter(None, options.split(",")))
+    model = load_model(model_folder(items.pop("model", default_model)))
     mode = model.card.trained_for
     with warnings.catch_warnings():
         warnings.filterwarnings("ignore", "the model was trained with other controller settings")
         lateral = Planner(model, gripper, bin, PlannerConfig(mode=mode)).config.lateral
         changes = {}
-        for item in filter(None, options.split(",")):
-            key, _, value = item.partition("=")
+        for key, value in items.items():
             if key == "mode":
                 mode = value
             elif key in {f.name for f in dataclasses.fields(LateralConfig)}:
                 default = getattr(lateral, key)
                 changes[key] = value in ("1", "true", "True") if isinstance(default, bool) else type(default)(value)
             else:
-                raise SystemExit(f"variant {label!r}: {key!r} is neither 'mode' nor a LateralConfig field")
+                raise SystemExit(f"variant {label!r}: {key!r} is not 'model', 'mode' or a LateralConfig field")
         config = PlannerConfig(mode=mode, lateral=dataclasses.replace(lateral, **changes))
         return label or "base", Planner(model, gripper, bin, config)
 
@@ -84,9 +86,8 @@ def main() -> None:
         parser.error("--first-seed below 1,000,000 would use benchmark scenes")
 
     scenario = SCENARIOS[args.scenario]
-    model = load_model(model_folder(args.model))
     cell, planning_bin = scenario_cell(scenario, args.first_seed, args.objects)
-    variants = [planner_variant(text, model, cell.config.gripper, planning_bin) for text in args.variant]
+    variants = [planner_variant(text, args.model, cell.config.gripper, planning_bin) for text in args.variant]
     labels = [label for label, _ in variants]
     if len(set(labels)) != len(labels):
         parser.error("variant labels must differ")

@@ -63,6 +63,18 @@ seen: (gamma_m + rho gamma_l) / (1 + rho), exactly the paper's second case; neit
 paper's last case.  Properties (tested): flat -> 0; a plane tilted by theta -> theta; mirroring the
 window negates gamma; the map is continuous (V gamma_side is bounded and tends to 0 with V).
 
+Options beyond the paper (``LateralConfig``; the paper's reading is the default)
+---------------------------------------------------------------------------------
+``slope_statistic="median"`` takes the median of the same gradient cells instead of the (weighted)
+mean for beta and gamma_m: a plane gives its slope either way (tested), but in clutter the mean is
+pulled by the steps between objects, which tilts the gripper where nothing is tilted.
+``b_gain`` / ``c_gain`` scale beta / gamma before clipping (0: tilt only as far as the collision
+intervals require).  On development scenes (``benchmarks/paired_grasps.py``, the same scenes for
+every variant) ``sim-6dof-v7``, trained with the paper's reading, picked more with median slopes and
+certainty 0 in every scenario tried (dense clutter, 5 of 20, short fingers, tilted camera), while
+zero gains lost the tilted-camera scene; its card plans with those settings
+(``provenance.planning_controller``, see :func:`binpick.planner.card_controller`).
+
 Collision-free interval [alpha_min, alpha_max] (paper Fig. 3a)
 ---------------------------------------------------------------
 In each section (across the jaws for b, along them for c) the gripper is the union of two
