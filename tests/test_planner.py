@@ -180,7 +180,9 @@ def test_planner_warns_when_planning_with_other_controller_settings_than_trained
         warnings.simplefilter("error")
         chosen = Planner(Model(planning), GRIPPER, Bin()).config.lateral
     assert (chosen.slope_statistic, chosen.certainty, chosen.grasp_depth) == ("median", 0.0, 0.03)
-    assert Planner(Model(planning), GRIPPER, Bin(), PlannerConfig(lateral=LateralConfig())).config.lateral == LateralConfig()
+    with pytest.warns(UserWarning, match="grasp_depth"):  # it was trained deeper than the defaults
+        explicit = Planner(Model(planning), GRIPPER, Bin(), PlannerConfig(lateral=LateralConfig()))
+    assert explicit.config.lateral == LateralConfig()
     with pytest.raises(Exception, match="planning_controller"):
         Planner(Model({"controller": trained, "planning_controller": {"no_such_field": 1}}), GRIPPER, Bin())
 
