@@ -6,7 +6,7 @@ Candidates are planar grasps at random places and angles in the orthographic ima
 20-object bin (top-down D435-like camera), with the default gripper, the bin check on, for every
 primitive.  Target (issue: adaptive primitive): at most 1 ms median per candidate on this machine;
 the paper reports 6 ms of adaption overhead.  The controller with ``slope_statistic="median"`` (what
-``sim-6dof-v7`` plans with) is timed on the same candidates, interleaved with the default.
+``sim-6dof-v8`` is trained and plans with) is timed on the same candidates, interleaved with the default.
 ``--full`` skips the ``too_shallow`` check, which rejects most random candidates before b and c
 are computed, so that every candidate takes the whole path (slopes, both collision intervals).
 """

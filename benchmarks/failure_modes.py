@@ -1,6 +1,6 @@
 """Why grasps fail: every attempt of n-of-m episodes on development scenes, sorted into failure modes.
 
-Run:  python benchmarks/failure_modes.py [--model sim-6dof-v7] [--n 20] [--m 30] [--episodes 4]
+Run:  python benchmarks/failure_modes.py [--model sim-6dof-v8] [--n 20] [--m 30] [--episodes 4]
       [--objects train] [--first-seed 5100000] [--json out.json]
 
 Scenes come from development seeds (5,000,000 on; see ``isolated_by_family.py``).  Each failed attempt
@@ -61,7 +61,7 @@ def failure_mode(outcome, min_hold_width: float) -> str:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--model", default="sim-6dof-v7", help="checkpoint folder or shipped model")
+    parser.add_argument("--model", default="sim-6dof-v8", help="checkpoint folder or shipped model")
     parser.add_argument("--mode", choices=["6dof", "planar"], help="controller mode (default: the model's)")
     parser.add_argument("--n", type=int, default=20)
     parser.add_argument("--m", type=int, default=30)

@@ -1,6 +1,6 @@
 """Which object families a model fails on: one isolated object per scene, grasp rate per family.
 
-Run:  python benchmarks/isolated_by_family.py [--model sim-6dof-v7] [--mode 6dof|planar] [--scenes 60] [--objects train]
+Run:  python benchmarks/isolated_by_family.py [--model sim-6dof-v8] [--mode 6dof|planar] [--scenes 60] [--objects train]
       [--first-seed 5000000] [--json out.json]
 
 Scenes come from development seeds (default 5,000,000 on): neither benchmark seeds (below 1,000,000)
@@ -32,7 +32,7 @@ from binpick.sim.world import SimCell  # noqa: E402
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--model", default="sim-6dof-v7", help="checkpoint folder or shipped model")
+    parser.add_argument("--model", default="sim-6dof-v8", help="checkpoint folder or shipped model")
     parser.add_argument("--mode", choices=["6dof", "planar"], help="controller mode (default: the one the model was trained for)")
     parser.add_argument("--scenes", type=int, default=60)
     parser.add_argument("--objects", default="train", help="object set or mesh folder")

@@ -1,7 +1,7 @@
 """Planner variants compared grasp by grasp on the same scenes: paired, so small differences show.
 
 Run:  python benchmarks/paired_grasps.py --variant base --variant planar:mode=planar
-      --variant upright:b_gain=0,c_gain=0 [--model sim-6dof-v7] [--scenario 20-of-30] [--episodes 10]
+      --variant upright:b_gain=0,c_gain=0 [--model sim-6dof-v8] [--scenario 20-of-30] [--episodes 10]
       [--first-seed 5100000] [--json out.json]
 
 Episode grasp rates of two planners differ by a few points on development scenes, about as much as
@@ -71,7 +71,7 @@ def sign_test(wins: int, losses: int) -> float:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--model", default="sim-6dof-v7", help="checkpoint folder or shipped model")
+    parser.add_argument("--model", default="sim-6dof-v8", help="checkpoint folder or shipped model")
     parser.add_argument("--variant", action="append", required=True,
                         help="LABEL[:KEY=VALUE,...]; the first one drives the episodes (repeat for more)")
     parser.add_argument("--scenario", default="20-of-30", choices=sorted(SCENARIOS),

@@ -74,7 +74,7 @@ def test_planning_with_the_shipped_model_needs_no_torch():
         from binpick.synthetic import SyntheticScene
         scene = SyntheticScene.random(np.random.default_rng(0), 8)
         frame = scene.render(Camera(D435_640x480, look_at((0, 0, 0.45), (0, 0, 0))))
-        model = load_model(model_path("sim-6dof-v7"))
+        model = load_model(model_path("sim-6dof-v8"))
         result = Planner(model, Gripper(), scene.bin).plan(frame)
         assert result.grasps and type(model.backend).__name__ == "OnnxBackend"
         assert "torch" not in sys.modules and "mujoco" not in sys.modules

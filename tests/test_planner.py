@@ -187,11 +187,11 @@ def test_planner_warns_when_planning_with_other_controller_settings_than_trained
         Planner(Model({"controller": trained, "planning_controller": {"no_such_field": 1}}), GRIPPER, Bin())
 
 
-def test_shipped_6dof_model_plans_with_its_development_chosen_controller():
+def test_shipped_6dof_model_plans_with_the_median_slope_controller_it_was_trained_with():
     from binpick.model.checkpoint import read_card
-    from binpick.models import model_folder
+    from binpick.models import DEFAULT_FOR_KIND, model_folder
     from binpick.planner import card_controller
 
-    card = read_card(model_folder("sim-6dof-v7"))
+    card = read_card(model_folder(DEFAULT_FOR_KIND["6dof"]))
     assert card_controller(card).slope_statistic == "median" and card_controller(card).certainty == 0.0
-    assert card.provenance["controller"]["certainty"] == 0.5  # what it was trained with stays on record
+    assert card.provenance["controller"]["slope_statistic"] == "median"  # trained with it, not changed afterwards

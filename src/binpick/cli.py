@@ -335,8 +335,8 @@ def build_parser() -> argparse.ArgumentParser:
     plan = sub.add_parser("plan", help="plan 6-DoF grasps for an RGBD frame on disk")
     _add_frame_arguments(plan)
     plan.add_argument("--gripper", help="gripper JSON (see binpick.gripper.Gripper)")
-    plan.add_argument("--model", default="sim-6dof-v7",
-                      help="checkpoint folder, a shipped model (default: sim-6dof-v7), or 'heuristic' (model-free baseline)")
+    plan.add_argument("--model", default="sim-6dof-v8",
+                      help="checkpoint folder, a shipped model (default: sim-6dof-v8), or 'heuristic' (model-free baseline)")
     plan.add_argument("--backend", default="auto", choices=["auto", "torch", "onnx"])
     plan.add_argument("--mode", default="6dof", choices=["6dof", "planar"])
     plan.add_argument("--selection", default="greedy", choices=["greedy", "top_k", "boltzmann", "epsilon_greedy", "uniform"])

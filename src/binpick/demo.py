@@ -109,7 +109,7 @@ class SimDemoConfig:
     seed: int = 0
     objects: int = 30
     target: int = 20
-    model: str = "sim-6dof-v7"
+    model: str = "sim-6dof-v8"
 
 
 def run_sim_demo(out: Path, settings: SimDemoConfig = SimDemoConfig(), log=print) -> dict:

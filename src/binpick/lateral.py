@@ -72,8 +72,9 @@ pulled by the steps between objects, which tilts the gripper where nothing is ti
 intervals require).  On development scenes (``benchmarks/paired_grasps.py``, the same scenes for
 every variant) ``sim-6dof-v7``, trained with the paper's reading, picked more with median slopes and
 certainty 0 in every scenario tried (dense clutter, 5 of 20, short fingers, tilted camera), while
-zero gains lost the tilted-camera scene; its card plans with those settings
-(``provenance.planning_controller``, see :func:`binpick.planner.card_controller`).
+zero gains lost the tilted-camera scene.  ``sim-6dof-v8`` is trained with them.  (A card can also
+name settings to plan with that differ from those trained with: ``provenance.planning_controller``,
+see :func:`binpick.planner.card_controller`.)
 
 Collision-free interval [alpha_min, alpha_max] (paper Fig. 3a)
 ---------------------------------------------------------------

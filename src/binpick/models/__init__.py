@@ -3,18 +3,20 @@
 Both are the ``fast`` network (stride 2, receptive field 32 px, RGBD) trained from scratch in the
 simulator (train objects, normal fingers) by the self-supervised loop:
 
-``sim-6dof-v7``
-    6-DoF mode, 18,000 attempts, in the simulator with real closing speed and Coulomb friction
-    (this release), the controller's fingertips 3 cm below the surface (``grasp_depth`` 0.03; the
-    default is 2 cm) and the depth check (``min_grasp_depth`` 0.01):
-    ``binpick learn --out runs/6dof-v7 --config learn_config.json --attempts 9000 --workers 2``,
-    then ``binpick learn --out runs/6dof-v7 --attempts 18000 --workers 2`` (resumed; seed 1; about
-    25 + 28 minutes on 2 CPU cores, beside other work).  The planner uses the controller settings
-    in the card's ``provenance.controller`` unless given its own.  (``sim-6dof-v5``, trained in the
-    earlier simulator, is in the git history.)
+``sim-6dof-v8``
+    6-DoF mode, 18,000 attempts, in the simulator with real closing speed and Coulomb friction,
+    the controller's fingertips 3 cm below the surface (``grasp_depth`` 0.03; the default is 2 cm),
+    the depth check (``min_grasp_depth`` 0.01), and median slopes without the lean towards the
+    jaw-side faces (``slope_statistic`` median, ``certainty`` 0; the paper's reading is the
+    default): ``binpick learn --out runs/6dof-v8 --config learn_config.json --attempts 18000
+    --workers 2`` (seed 2; about 50 minutes on 2 CPU cores, beside other work).  Chosen over
+    ``sim-6dof-v7`` (the same configuration with the paper's slopes, seed 1, in the git history)
+    on development scenes, grasp by grasp (``benchmarks/paired_grasps.py``, both planning with
+    median slopes): 276 against 260 of 309.  The planner uses the controller settings in the
+    card's ``provenance.controller`` unless given its own.
 ``sim-planar-v2``
-    Planar mode, 9,000 attempts, the same configuration as ``sim-6dof-v7`` but ``mode`` planar and
-    seed 0: ``binpick learn --out runs/planar-v2 --config learn_config.json --attempts 9000 --workers 1``
+    Planar mode, 9,000 attempts, the same configuration as ``sim-6dof-v7`` (the paper's slopes) but ``mode``
+    planar and seed 0: ``binpick learn --out runs/planar-v2 --config learn_config.json --attempts 9000 --workers 1``
     (about 50 minutes on one core beside other work).  (``sim-planar-v1``, trained in the earlier
     simulator, is in the git history.)
 
@@ -29,9 +31,9 @@ from pathlib import Path
 
 __all__ = ["SHIPPED", "DEFAULT_MODEL", "DEFAULT_FOR_KIND", "model_path", "model_folder"]
 
-SHIPPED = ("sim-6dof-v7", "sim-planar-v2")
-DEFAULT_MODEL = "sim-6dof-v7"
-DEFAULT_FOR_KIND = {"6dof": "sim-6dof-v7", "planar": "sim-planar-v2"}
+SHIPPED = ("sim-6dof-v8", "sim-planar-v2")
+DEFAULT_MODEL = "sim-6dof-v8"
+DEFAULT_FOR_KIND = {"6dof": "sim-6dof-v8", "planar": "sim-planar-v2"}
 """The shipped model trained in each controller mode (the benchmarks' defaults)."""
 
 
