@@ -225,7 +225,7 @@ class LateralConfig:
     slope_statistic: str = "mean"
     """How the surface slopes behind beta and gamma_m are summarised: ``mean`` (the paper: the
     Gaussian-weighted mean across the jaws for b, the strip mean along them for c) or ``median``
-    (the median of the same cells, unweighted): a plane gives its slope either way, but in clutter
+    (unweighted medians: of the cells within 2 sigma of the jaw axis for b, of the strip for c): a plane gives its slope either way, but in clutter
     the median follows the surface most cells share instead of the steps between objects."""
     b_gain: float = 1.0
     """The desired b is ``b_gain`` * beta before it is clipped into its collision-free interval
@@ -581,7 +581,7 @@ class LateralController:
         if cfg.slope_statistic == "median":
             slope_y, slope_x = _median_slopes(window, spacing, 2.0 * cfg.gaussian_width_factor * gripper.finger_width,
                                               cfg.c_strip_half_width, pad_inner + gripper.finger_thickness)
-        # --- beta: Gaussian-weighted mean slope across the jaws.
+        # --- beta: the slope across the jaws (Gaussian-weighted mean, or the median above).
         beta = math.atan(slope_y) if math.isfinite(slope_y) else 0.0
 
         # --- gamma: jaw-side surfaces and the mean slope along the jaws.
