@@ -4,16 +4,18 @@ Both are the ``fast`` network (stride 2, receptive field 32 px, RGBD) trained fr
 simulator (train objects, normal fingers) by the self-supervised loop:
 
 ``sim-6dof-v8``
-    6-DoF mode, 18,000 attempts, in the simulator with real closing speed and Coulomb friction,
+    6-DoF mode, 27,000 attempts, in the simulator with real closing speed and Coulomb friction,
     the controller's fingertips 3 cm below the surface (``grasp_depth`` 0.03; the default is 2 cm),
     the depth check (``min_grasp_depth`` 0.01), and median slopes without the lean towards the
     jaw-side faces (``slope_statistic`` median, ``certainty`` 0; the paper's reading is the
     default): ``binpick learn --out runs/6dof-v8 --config learn_config.json --attempts 18000
-    --workers 2`` (seed 2; about 50 minutes on 2 CPU cores, beside other work).  Chosen over
-    ``sim-6dof-v7`` (the same configuration with the paper's slopes, seed 1, in the git history)
-    on development scenes, grasp by grasp (``benchmarks/paired_grasps.py``, both planning with
-    median slopes): 276 against 260 of 309.  The planner uses the controller settings in the
-    card's ``provenance.controller`` unless given its own.
+    --workers 2`` (seed 2; 52 minutes on 2 CPU cores, beside other work), then ``binpick learn
+    --out runs/6dof-v8 --attempts 27000 --workers 2`` (resumed; 26 minutes).  At 18,000 attempts
+    it was chosen over ``sim-6dof-v7`` (the same configuration with the paper's slopes, seed 1, in
+    the git history) on development scenes, grasp by grasp (``benchmarks/paired_grasps.py``, both
+    planning with median slopes): 276 against 260 of 309; at 27,000 over its own 18,000-attempt
+    weights: 266 against 260 of 294.  The planner uses the controller settings in the card's
+    ``provenance.controller`` unless given its own.
 ``sim-planar-v2``
     Planar mode, 9,000 attempts, the same configuration as ``sim-6dof-v7`` (the paper's slopes) but ``mode``
     planar and seed 0: ``binpick learn --out runs/planar-v2 --config learn_config.json --attempts 9000 --workers 1``
