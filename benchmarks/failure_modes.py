@@ -31,6 +31,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 import numpy as np  # noqa: E402
 
+from binpick.config import ConfigError, replaced_from_text  # noqa: E402
 from binpick.episode import PlannerPolicy, run_episode  # noqa: E402
 from binpick.gripper import Gripper  # noqa: E402
 from binpick.model.backend import load_model  # noqa: E402
@@ -71,7 +72,7 @@ def main() -> None:
     parser.add_argument("--min-grasp-depth", type=float,
                         help="LateralConfig.min_grasp_depth [m] to plan with (default: the model's controller; 0: off)")
     parser.add_argument("--lateral", action="append", default=[], metavar="KEY=VALUE",
-                        help="override one LateralConfig field (repeatable), e.g. --lateral max_lateral_angle=0.3")
+                        help="override one LateralConfig field (repeatable; JSON values), e.g. --lateral max_lateral_angle=0.3")
     parser.add_argument("--max-candidates", type=int, help="PlannerConfig.max_candidates (default: its default)")
     parser.add_argument("--remember", type=int, default=5,
                         help="PlannerPolicy.remember: failed grasps the policy avoids (0: none)")
@@ -86,17 +87,15 @@ def main() -> None:
     config = PlannerConfig(mode=args.mode or model.card.trained_for)
     if args.max_candidates is not None:
         config = dataclasses.replace(config, max_candidates=args.max_candidates)
-    overrides = dict(item.split("=", 1) for item in args.lateral)
+    overrides = dict(item.partition("=")[::2] for item in args.lateral)
     if args.min_grasp_depth is not None:
-        overrides["min_grasp_depth"] = args.min_grasp_depth
+        overrides["min_grasp_depth"] = str(args.min_grasp_depth)
     if overrides:
         lateral = Planner(model, gripper, cell.bin, config).config.lateral
         try:
-            values = {key: (value in ("1", "true", "True")) if isinstance(getattr(lateral, key), bool)
-                      else type(getattr(lateral, key))(value) for key, value in overrides.items()}
-        except AttributeError as error:
-            parser.error(f"--lateral: {error}")
-        config = dataclasses.replace(config, lateral=dataclasses.replace(lateral, **values))
+            config = dataclasses.replace(config, lateral=replaced_from_text(lateral, overrides, "--lateral"))
+        except ConfigError as error:
+            parser.error(str(error))
     with warnings.catch_warnings():  # the check only rejects candidates; no need to warn about it here
         warnings.filterwarnings("ignore", "the model was trained with other controller settings")
         planner = Planner(model, gripper, cell.bin, config)

@@ -13,14 +13,13 @@ So every attempt gives one outcome per variant on identical scenes, and a differ
 variants is judged by the attempts where exactly one of them succeeded (a sign test).
 
 A variant is ``LABEL[:KEY=VALUE,...]``: KEY is ``model`` (a checkpoint folder or shipped model;
-default ``--model``), ``mode`` (6dof or planar) or a field of :class:`binpick.lateral.LateralConfig`;
+default ``--model``), ``mode`` (6dof or planar) or a field of :class:`binpick.lateral.LateralConfig` (a JSON value);
 values not given are those the model plans with by default (:func:`binpick.planner.card_controller`).
 """
 
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import math
 import os
@@ -31,8 +30,8 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import numpy as np  # noqa: E402
 
 from binpick.bench import SCENARIOS, scenario_cell  # noqa: E402
+from binpick.config import ConfigError, replaced_from_text  # noqa: E402
 from binpick.episode import PlannerPolicy, run_episode  # noqa: E402
-from binpick.lateral import LateralConfig  # noqa: E402
 from binpick.model.backend import load_model  # noqa: E402
 from binpick.models import model_folder  # noqa: E402
 from binpick.planner import Planner, PlannerConfig  # noqa: E402
@@ -47,17 +46,12 @@ def planner_variant(text: str, default_model: str, gripper, bin) -> tuple[str, P
     with warnings.catch_warnings():
         warnings.filterwarnings("ignore", "the model was trained with other controller settings")
         lateral = Planner(model, gripper, bin, PlannerConfig(mode=mode)).config.lateral
-        changes = {}
-        for key, value in items.items():
-            if key == "mode":
-                mode = value
-            elif key in {f.name for f in dataclasses.fields(LateralConfig)}:
-                default = getattr(lateral, key)
-                changes[key] = value in ("1", "true", "True") if isinstance(default, bool) else type(default)(value)
-            else:
-                raise SystemExit(f"variant {label!r}: {key!r} is not 'model', 'mode' or a LateralConfig field")
-        config = PlannerConfig(mode=mode, lateral=dataclasses.replace(lateral, **changes))
-        return label or "base", Planner(model, gripper, bin, config)
+        mode = items.pop("mode", mode)
+        try:
+            lateral = replaced_from_text(lateral, items, f"variant {label!r}")
+        except ConfigError as error:
+            raise SystemExit(f"{error} (or 'model', 'mode')") from None
+        return label or "base", Planner(model, gripper, bin, PlannerConfig(mode=mode, lateral=lateral))
 
 
 def sign_test(wins: int, losses: int) -> float:

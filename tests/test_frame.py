@@ -83,6 +83,21 @@ def test_eight_bit_png_is_not_depth(files):
         load_frame(files / "gray.png", files / "intrinsics.json", "mm")
 
 
+def test_config_fields_replaced_from_text_as_strictly_as_from_json():
+    from binpick.lateral import LateralConfig
+
+    got = config.replaced_from_text(LateralConfig(), {"slope_statistic": "median", "certainty": "0",
+                                                      "reject_planar_collisions": "true"})
+    assert (got.slope_statistic, got.certainty, got.reject_planar_collisions) == ("median", 0.0, True)
+    assert got.grasp_depth == LateralConfig().grasp_depth  # the rest is kept
+    with pytest.raises(ConfigError, match="unknown key"):
+        config.replaced_from_text(LateralConfig(), {"no_such_field": "1"})
+    with pytest.raises(ConfigError, match="expected a number"):
+        config.replaced_from_text(LateralConfig(), {"certainty": "abc"})
+    with pytest.raises(ConfigError, match="slope_statistic"):
+        config.replaced(LateralConfig(), {"slope_statistic": "mode"})
+
+
 def test_config_round_trip_and_strictness(tmp_path):
     bin = Bin((0.3, 0.2), 0.1, 0.01, Pose(0.5, 0.0, 0.02, 0.3).to_matrix())
     path = config.save(bin, tmp_path / "bin.json")

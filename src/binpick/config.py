@@ -20,7 +20,7 @@ from typing import Any, TypeVar
 
 import numpy as np
 
-__all__ = ["ConfigError", "to_dict", "from_dict", "load", "save", "dumps"]
+__all__ = ["ConfigError", "to_dict", "from_dict", "replaced", "replaced_from_text", "load", "save", "dumps"]
 
 T = TypeVar("T")
 
@@ -131,6 +131,24 @@ def from_dict(cls: type[T], data: dict, where: str | None = None) -> T:
         raise
     except (ValueError, TypeError) as error:
         raise ConfigError(f"{where}: {error}") from error
+
+
+def replaced(config: T, changes: dict, where: str | None = None) -> T:
+    """``config`` (a dataclass instance) with the fields in ``changes`` replaced, checked as strictly
+    as :func:`from_dict` (unknown keys, wrong types and failed validation are ConfigErrors)."""
+    return from_dict(type(config), {**to_dict(config), **changes}, where)
+
+
+def replaced_from_text(config: T, items: dict[str, str], where: str | None = None) -> T:
+    """:func:`replaced` with values given as text (``KEY=VALUE`` options of a script): each value is
+    read as JSON where it parses (``0.1``, ``true``), else taken as a string (``median``)."""
+    def value(text: str) -> Any:
+        try:
+            return json.loads(text)
+        except ValueError:
+            return text
+
+    return replaced(config, {key: value(text) for key, text in items.items()}, where)
 
 
 def dumps(config: Any) -> str:

@@ -158,8 +158,7 @@ def card_controller(card) -> LateralConfig | None:
         return trained
     from . import config as config_io
 
-    merged = {**config_io.to_dict(trained or LateralConfig()), **changes}
-    return config_io.from_dict(LateralConfig, merged, "the model card's provenance.planning_controller")
+    return config_io.replaced(trained or LateralConfig(), changes, "the model card's provenance.planning_controller")
 
 
 def _warn_if_other_controller(card, lateral: LateralConfig) -> None:
