@@ -1,9 +1,11 @@
 """Why grasps fail: every attempt of n-of-m episodes on development scenes, sorted into failure modes.
 
-Run:  python benchmarks/failure_modes.py [--model sim-6dof-v8] [--n 20] [--m 30] [--episodes 4]
-      [--objects train] [--first-seed 5100000] [--json out.json]
+Run:  python benchmarks/failure_modes.py [--model sim-6dof-v8] [--scenario 20-of-30] [--n N] [--m M]
+      [--episodes 4] [--objects train] [--first-seed 5100000] [--json out.json]
 
-Scenes come from development seeds (5,000,000 on; see ``isolated_by_family.py``).  Each failed attempt
+Scenes come from development seeds (5,000,000 on; see ``isolated_by_family.py``) of a ``binpick bench``
+scenario (its cell: walls, camera tilt, fingers, objects); ``--n`` / ``--m`` / ``--objects`` replace
+the scenario's.  Each failed attempt
 gets one mode, checked in this order:
 
 ``unstable``      the physics went unstable (not counted as an attempt by ``binpick bench``);
@@ -31,14 +33,12 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 import numpy as np  # noqa: E402
 
+from binpick.bench import SCENARIOS, scenario_cell  # noqa: E402
 from binpick.config import ConfigError, replaced_from_text  # noqa: E402
 from binpick.episode import PlannerPolicy, run_episode  # noqa: E402
-from binpick.gripper import Gripper  # noqa: E402
 from binpick.model.backend import load_model  # noqa: E402
 from binpick.models import model_folder  # noqa: E402
 from binpick.planner import Planner, PlannerConfig  # noqa: E402
-from binpick.sim.scene import SimConfig  # noqa: E402
-from binpick.sim.world import SimCell  # noqa: E402
 
 STOPPED_HIGH = 0.01
 """An approach that stops more than this short of the planned TCP [m] counts as ``stopped high``."""
@@ -64,10 +64,12 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--model", default="sim-6dof-v8", help="checkpoint folder or shipped model")
     parser.add_argument("--mode", choices=["6dof", "planar"], help="controller mode (default: the model's)")
-    parser.add_argument("--n", type=int, default=20)
-    parser.add_argument("--m", type=int, default=30)
+    parser.add_argument("--scenario", default="20-of-30", choices=sorted(SCENARIOS),
+                        help="the binpick bench scenario whose cell to use")
+    parser.add_argument("--n", type=int, help="objects to pick per episode (default: the scenario's)")
+    parser.add_argument("--m", type=int, help="objects in the bin (default: the scenario's)")
     parser.add_argument("--episodes", type=int, default=4)
-    parser.add_argument("--objects", default="train", help="object set or mesh folder")
+    parser.add_argument("--objects", help="object set or mesh folder (default: the scenario's)")
     parser.add_argument("--first-seed", type=int, default=5_100_000)
     parser.add_argument("--min-grasp-depth", type=float,
                         help="LateralConfig.min_grasp_depth [m] to plan with (default: the model's controller; 0: off)")
@@ -81,9 +83,11 @@ def main() -> None:
     if args.first_seed < 1_000_000:
         parser.error("--first-seed below 1,000,000 would use benchmark scenes")
 
-    gripper = Gripper()
+    scenario = SCENARIOS[args.scenario]
+    scenario = dataclasses.replace(scenario, n=args.n or scenario.n, m=args.m or scenario.m)
+    cell, planning_bin = scenario_cell(scenario, args.first_seed, args.objects)
+    gripper = cell.config.gripper
     model = load_model(model_folder(args.model))
-    cell = SimCell(SimConfig(gripper=gripper), args.objects, count=args.m, seed=args.first_seed)
     config = PlannerConfig(mode=args.mode or model.card.trained_for)
     if args.max_candidates is not None:
         config = dataclasses.replace(config, max_candidates=args.max_candidates)
@@ -91,14 +95,14 @@ def main() -> None:
     if args.min_grasp_depth is not None:
         overrides["min_grasp_depth"] = str(args.min_grasp_depth)
     if overrides:
-        lateral = Planner(model, gripper, cell.bin, config).config.lateral
+        lateral = Planner(model, gripper, planning_bin, config).config.lateral
         try:
             config = dataclasses.replace(config, lateral=replaced_from_text(lateral, overrides, "--lateral"))
         except ConfigError as error:
             parser.error(str(error))
     with warnings.catch_warnings():  # the check only rejects candidates; no need to warn about it here
         warnings.filterwarnings("ignore", "the model was trained with other controller settings")
-        planner = Planner(model, gripper, cell.bin, config)
+        planner = Planner(model, gripper, planning_bin, config)
     attempts: list[dict] = []
     for seed in range(args.first_seed, args.first_seed + args.episodes):
         policy = PlannerPolicy(planner, np.random.default_rng(seed), "greedy", remember=args.remember)
@@ -121,7 +125,8 @@ def main() -> None:
                 "plan_ms": round(policy.plan_ms[-1], 1),
             })
 
-        result = run_episode(cell, policy, args.n, args.m, seed, on_attempt=record)
+        result = run_episode(cell, policy, scenario.n, scenario.m, seed, on_attempt=record,
+                             max_consecutive_failures=scenario.max_consecutive_failures)
         why = f"; last plan's rejections: {policy.last.rejections}" if not policy.last.grasps else ""
         print(f"seed {seed}: {result.successes}/{result.attempts} ({result.stopped_because}{why})", flush=True)
 
@@ -136,7 +141,8 @@ def main() -> None:
         print(f"{mode:14s} {count:8d} {100 * count / max(total, 1):5.1f}% {np.mean(estimates):16.3f}")
     if args.json:
         with open(args.json, "w") as handle:
-            json.dump({"model": args.model, "lateral": dataclasses.asdict(planner.config.lateral), "n": args.n, "m": args.m, "objects": args.objects,
+            json.dump({"model": args.model, "lateral": dataclasses.asdict(planner.config.lateral), "scenario": args.scenario,
+                       "n": scenario.n, "m": scenario.m, "objects": args.objects or scenario.objects,
                        "first_seed": args.first_seed, "episodes": args.episodes, "attempts": attempts}, handle, indent=1)
 
 

@@ -195,3 +195,34 @@ def test_shipped_6dof_model_plans_with_the_median_slope_controller_it_was_traine
     card = read_card(model_folder(DEFAULT_FOR_KIND["6dof"]))
     assert card_controller(card).slope_statistic == "median" and card_controller(card).certainty == 0.0
     assert card.provenance["controller"]["slope_statistic"] == "median"  # trained with it, not changed afterwards
+
+
+def test_with_a_tilted_camera_the_network_sees_heights_above_the_floor():
+    """The planning bin of a tilted camera has a floor tilted against the image plane: by default the
+    network is shown a level floor (what it was trained on), with ``above_plane`` the ramp."""
+    # (a floor wider than the image, so that every known cell but the box's is floor)
+    scene = SyntheticScene(Bin(wall_height=0.0, wall_thickness=0.05), [Box((0.0, 0.0, 0.015), (0.03, 0.02, 0.015))])
+    eye = (0.0, -0.19, 0.41)  # 0.43 rad off the vertical, looking at the bin centre
+    frame = scene.render(Camera(D435_640x480, look_at(eye, (0.0, 0.0, 0.0))))
+    planning_bin = scene.bin.facing_camera(frame.camera.T_world_cam)
+    assert abs(planning_bin.floor_plane[2]) > 0.3  # the floor rises by > 0.3 m per metre in the image
+
+    class Recording(HeightHeuristic):
+        def rewards(self, batch):
+            self.batch = batch
+            return super().rewards(batch)
+
+    spread = {}
+    for heights in ("above_floor", "above_plane"):
+        model = Recording(GRIPPER.primitive_widths)
+        planner = Planner(model, GRIPPER, planning_bin, PlannerConfig(network_heights=heights))
+        result = planner.plan(frame)
+        assert result.grasps and abs(result.grasps[0].pose_plane.b) + abs(result.grasps[0].pose_plane.c) > 0.3
+        channel = model.batch[0, 0]  # rotation 0, height channel: (h + offset) / scale, 0 where unknown
+        known = channel[channel > 0]  # mostly floor: the box covers < 5 % (and the rotation blends the border)
+        spread[heights] = np.median(np.abs(known - np.median(known)))  # robust spread of the floor
+    inputs = model.card.inputs
+    assert spread["above_floor"] < 0.002 / inputs.height_scale  # level to 2 mm
+    assert spread["above_plane"] > 0.02 / inputs.height_scale  # a ramp of several cm
+    with pytest.raises(ValueError, match="network_heights"):
+        PlannerConfig(network_heights="above_table")

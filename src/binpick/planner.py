@@ -12,6 +12,13 @@ on something before the fingertips are deep enough; see :mod:`binpick.lateral`),
 are returned instead, marked ``relaxed = "too_shallow"``: a poor grasp is still a grasp, and an
 empty bin of hard leftovers must not stop the robot.
 
+With a camera that is not square to the bin floor (the planning bin from
+:meth:`binpick.workspace.Bin.facing_camera`, whose ``floor_plane`` is tilted against the image
+plane), the network is shown the heights above that floor by default (``network_heights``), the
+controller the heights above the image plane: the network was trained on a level floor, and a
+ramp under every object is something it has never seen; the lateral controller is what brings the
+grasp square to the real floor.  A level floor leaves the network's input unchanged.
+
 Modes (a setting, not a fork): ``6dof`` (the paper's method; with a planar-trained network this is
 the paper's "Planar + Model"), ``planar`` (b = c = 0).  A frame in which nothing can be grasped
 returns an empty list and the rejection counts, never a traceback.
@@ -75,12 +82,18 @@ class PlannerConfig:
     """Candidates are centred on something at least this high above the floor [m] (None: anywhere
     over the bin, as in the paper).  Training and inference use the same rule: the network never
     learns about grasps centred on the bare floor, so it must not be asked about them."""
+    network_heights: str = "above_floor"
+    """What the network's height channel measures: ``above_floor`` (the bin's ``floor_plane``) or
+    ``above_plane`` (the image plane, as in the paper).  The two differ only when the floor is tilted
+    against the image plane (a tilted camera, see the module docstring)."""
     lateral: LateralConfig | None = None
     """Controller settings; None: those the model was trained with (its card's
     ``provenance["controller"]``), or the defaults for a card that does not say."""
 
     def __post_init__(self) -> None:
         ControllerMode(self.mode)
+        if self.network_heights not in ("above_floor", "above_plane"):
+            raise ValueError(f"network_heights must be above_floor or above_plane, got {self.network_heights!r}")
         if self.grasps < 1 or self.max_candidates < 1:
             raise ValueError("grasps and max_candidates must be at least 1")
 
@@ -214,6 +227,11 @@ class Planner:
         """(rotations, primitives, rows, columns) bool."""
         self._centre_floor = bin.floor_height(x, y).astype(np.float32)
         """(rotations, rows, columns) height of the floor under each candidate centre (``Bin.floor_plane``)."""
+        floor = bin.floor_height(*self.spec.pixel_to_plane(*np.indices(self.spec.shape)))
+        self._network_floor = (floor.astype(np.float32) if self.config.network_heights == "above_floor" and np.any(floor)
+                               else None)
+        """(H, W) height [m] of the floor in the orthographic image, subtracted from the network's
+        heights; None when nothing is subtracted (a level floor, or ``network_heights="above_plane"``)."""
         rows, cols = self.spec.plane_to_pixel(x, y)
         self._centre_pixel = (np.clip(np.rint(rows).astype(int), 0, self.spec.shape[0] - 1),
                               np.clip(np.rint(cols).astype(int), 0, self.spec.shape[1] - 1))
@@ -249,7 +267,8 @@ class Planner:
         if card.inputs.channels == 4 and frame.color is None:
             raise ValueError("the model needs colour (RGBD), but the frame has no colour image")
         image = self.orthographic(frame)
-        channels = network_input(image.height, image.color, card.inputs)
+        heights = image.height if self._network_floor is None else image.height - self._network_floor
+        channels = network_input(heights, image.color, card.inputs)
         stack = rotate_stack(channels, self.spec, self.grid, fill=0.0)
         batch = np.ascontiguousarray(np.moveaxis(stack, -1, 1))  # (N, C, S, S)
         processed = time.perf_counter()
