@@ -89,6 +89,14 @@ def test_toy_learn_run_end_to_end_and_resume(tmp_path):
                               capture_output=True, text=True, timeout=120)
     report = json.loads(validate.stdout)
     assert report["attempts"] == 12 and report["integrity"] == "ok"
+    # A run started before a setting was added to the library (its config.json lacks it) resumes
+    # with that setting's default, with or without --config.
+    stored = json.loads((run / "config.json").read_text())
+    del stored["lateral"]["slope_statistic"]
+    (run / "config.json").write_text(json.dumps(stored))
+    for older in (command, command[:-2]):
+        resumed = subprocess.run(older + ["--attempts", "12"], capture_output=True, text=True, timeout=600)
+        assert resumed.returncode == 0, resumed.stderr
     # Training longer: the same run, a larger target, continues from the store.
     # without --config: the run's own config.json
     longer = subprocess.run(command[:-2] + ["--attempts", "18"], capture_output=True, text=True, timeout=600)

@@ -36,7 +36,6 @@ from __future__ import annotations
 
 import csv
 import importlib.util
-import json
 import math
 import multiprocessing
 import os
@@ -329,10 +328,16 @@ class _Run:
 
 
 def _check_resume(config_path: Path, config: LearnConfig) -> None:
-    """A resumed run must ask for the same settings (except how long and on how many processes)."""
+    """A resumed run must ask for the same settings (except how long and on how many processes).
+
+    The run's settings are read back through :class:`LearnConfig`, so a field added to the library
+    since the run started counts with its default (which is what the run used: defaults keep the
+    old behaviour), not as a difference.
+    """
     if not config_path.exists():
         return
-    previous = {k: v for k, v in json.loads(config_path.read_text()).items() if k not in _EXECUTION_SETTINGS}
+    previous = {k: v for k, v in config_io.to_dict(config_io.load(LearnConfig, config_path)).items()
+                if k not in _EXECUTION_SETTINGS}
     requested = {k: v for k, v in config_io.to_dict(config).items() if k not in _EXECUTION_SETTINGS}
     if previous != requested:
         different = sorted(k for k in set(previous) | set(requested) if previous.get(k) != requested.get(k))
