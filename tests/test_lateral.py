@@ -451,3 +451,23 @@ def test_gripper_validation_and_variants():
         Gripper(finger_length=100.0)
     with pytest.raises(ValueError, match="does not exist"):
         GRIPPER.width(7)
+
+
+@pytest.mark.parametrize("slopes", [(0.3, 0.25), (-0.35, 0.2), (0.15, -0.4)])
+@pytest.mark.parametrize("a", [0.0, 0.9])
+def test_obliquely_tilted_plane_gives_the_gripper_axis_along_its_normal(slopes, a):
+    """Both angles at once: the pose's approach axis is the plane's normal (not only each section's)."""
+    from binpick.geometry import Pose
+
+    s_x, s_y = slopes  # slopes along the grasp frame's x (jaws) and y
+    x_grasp = math.cos(a) * X + math.sin(a) * Y
+    y_grasp = -math.sin(a) * X + math.cos(a) * Y
+    for config in (CFG, MEDIAN):
+        result = LateralController(GRIPPER, config).adapt(image(0.1 + s_x * x_grasp + s_y * y_grasp), 0.0, 0.0, a, 1)
+        assert result.accepted
+        axis = Pose(0.0, 0.0, result.z, a, result.b, result.c).to_matrix()[:3, 2]
+        rotated_normal = np.array([-s_x, -s_y, 1.0]) / math.sqrt(1 + s_x**2 + s_y**2)
+        normal = np.array([[math.cos(a), -math.sin(a), 0], [math.sin(a), math.cos(a), 0], [0, 0, 1]]) @ rotated_normal
+        assert math.degrees(math.acos(min(1.0, float(axis @ normal)))) < 0.05
+        # the section angle along the jaws is the plane's slope there, as in the paper
+        assert math.isclose(math.atan(math.tan(result.c) / math.cos(result.b)), math.atan(-s_x), abs_tol=1e-4)

@@ -12,7 +12,13 @@ heights s(x, y) above the image plane.  The orientation is Rz(a) Rx(b) Ry(c), so
 (fingertips -> palm) is z_g = (sin c, -sin b cos c, cos b cos c) in the a-rotated frame.
 Aligning z_g with the normal (-s_x, -s_y, 1) of a plane s = s_x x + s_y y gives
 
-    tan b = s_y,    tan c = -s_x.
+    tan b = s_y,    tan c = -s_x cos b.
+
+The controller works in two sections: across the jaws (the y-z plane, where z_g makes the angle b)
+and along them (the x-z plane, where z_g makes the angle atan(tan c / cos b)).  gamma and the c
+interval below are angles in the second section, as in the paper; the pose's c is converted at the
+end, tan c = tan(gamma) cos b, so that an obliquely tilted plane gives its normal exactly (the
+paper's separate treatment of the two angles leaves the axis off by up to a degree at b, c ~ 0.3).
 
 The paper's printed formulas carry a minus sign on both and integrate along the other image axes;
 that is its image convention (jaws along the printed y), not a different method.  Here the jaws
@@ -258,7 +264,9 @@ class Adaptation:
     """The controller's output for one candidate (all angles [rad], heights [m] above the plane).
 
     ``z`` is the commanded TCP height; ``stop_height`` >= z is where the approach will stop when a
-    finger lands on something first (the collision model tests the gripper from there).
+    finger lands on something first (the collision model tests the gripper from there).  ``b`` and
+    ``c`` are the pose's angles (Rz(a) Rx(b) Ry(c)); ``gamma``, ``gamma_*`` and ``c_interval`` are
+    angles of the gripper axis in the section along the jaws, atan(tan c / cos b): equal to c when b = 0.
 
     ``accepted`` is False when ``rejection`` says why; the other fields are still filled where
     they could be computed (NaN otherwise), for debugging.
@@ -627,7 +635,8 @@ class LateralController:
             elif c_interval[0] > c_interval[1]:
                 rejection = Rejection.NO_COLLISION_FREE_C
             b = float(np.clip(wanted_b, *b_interval)) if rejection is None else 0.0
-            c = float(np.clip(wanted_c, *c_interval)) if rejection is None else 0.0
+            c_section = float(np.clip(wanted_c, *c_interval)) if rejection is None else 0.0
+            c = math.atan(math.tan(c_section) * math.cos(b))  # the Euler angle giving that section angle
             collision_free = rejection is None
         else:
             b = c = 0.0
