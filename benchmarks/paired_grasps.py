@@ -13,13 +13,15 @@ So every attempt gives one outcome per variant on identical scenes, and a differ
 variants is judged by the attempts where exactly one of them succeeded (a sign test).
 
 A variant is ``LABEL[:KEY=VALUE,...]``: KEY is ``model`` (a checkpoint folder or shipped model;
-default ``--model``), ``mode`` (6dof or planar) or a field of :class:`binpick.lateral.LateralConfig` (a JSON value);
+default ``--model``), ``rotations`` (how many angles the network is shown; default the model's),
+``mode`` (6dof or planar) or a field of :class:`binpick.lateral.LateralConfig` (a JSON value);
 values not given are those the model plans with by default (:func:`binpick.planner.card_controller`).
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 import os
@@ -42,6 +44,8 @@ def planner_variant(text: str, default_model: str, gripper, bin) -> tuple[str, P
     label, _, options = text.partition(":")
     items = dict(item.partition("=")[::2] for item in filter(None, options.split(",")))
     model = load_model(model_folder(items.pop("model", default_model)))
+    if "rotations" in items:  # how many angles a the network is shown (as binpick bench --rotations)
+        model.card = dataclasses.replace(model.card, rotations=int(items.pop("rotations")))
     mode = model.card.trained_for
     with warnings.catch_warnings():
         warnings.filterwarnings("ignore", "the model was trained with other controller settings")
@@ -50,7 +54,7 @@ def planner_variant(text: str, default_model: str, gripper, bin) -> tuple[str, P
         try:
             lateral = replaced_from_text(lateral, items, f"variant {label!r}")
         except ConfigError as error:
-            raise SystemExit(f"{error} (or 'model', 'mode')") from None
+            raise SystemExit(f"{error} (or 'model', 'rotations', 'mode')") from None
         return label or "base", Planner(model, gripper, bin, PlannerConfig(mode=mode, lateral=lateral))
 
 
