@@ -13,7 +13,7 @@ So every attempt gives one outcome per variant on identical scenes, and a differ
 variants is judged by the attempts where exactly one of them succeeded (a sign test).
 
 A variant is ``LABEL[:KEY=VALUE,...]``: KEY is ``model`` (a checkpoint folder or shipped model;
-default ``--model``), ``rotations`` (how many angles the network is shown; default the model's),
+default ``--model``; ``A+B`` plans with the mean of their rewards), ``rotations`` (how many angles the network is shown; default the model's),
 ``mode`` (6dof or planar) or a field of :class:`binpick.lateral.LateralConfig` (a JSON value);
 values not given are those the model plans with by default (:func:`binpick.planner.card_controller`).
 """
@@ -39,11 +39,24 @@ from binpick.models import model_folder  # noqa: E402
 from binpick.planner import Planner, PlannerConfig  # noqa: E402
 
 
+class MeanOfModels:
+    """Several reward models of one architecture as one: the mean of their rewards (the first's card)."""
+
+    def __init__(self, models):
+        self.models = models
+        self.card = models[0].card
+
+    def rewards(self, batch: np.ndarray) -> np.ndarray:
+        return np.mean([model.rewards(batch) for model in self.models], axis=0)
+
+
 def planner_variant(text: str, default_model: str, gripper, bin) -> tuple[str, Planner]:
     """(label, planner) from ``LABEL[:KEY=VALUE,...]`` (see the module docstring)."""
     label, _, options = text.partition(":")
     items = dict(item.partition("=")[::2] for item in filter(None, options.split(",")))
-    model = load_model(model_folder(items.pop("model", default_model)))
+    names = items.pop("model", default_model).split("+")
+    models = [load_model(model_folder(name)) for name in names]
+    model = models[0] if len(models) == 1 else MeanOfModels(models)
     if "rotations" in items:  # how many angles a the network is shown (as binpick bench --rotations)
         model.card = dataclasses.replace(model.card, rotations=int(items.pop("rotations")))
     mode = model.card.trained_for
