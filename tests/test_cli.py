@@ -11,6 +11,7 @@ import pytest
 
 from binpick import config
 from binpick.camera import D435_640x480, Camera, look_at
+from binpick.models import model_path
 from binpick.synthetic import SyntheticScene
 
 REALDATA = Path(__file__).resolve().parents[1] / ".." / "shared" / "realdata" / "arc"
@@ -156,6 +157,10 @@ def test_plan_prints_valid_json_with_a_grasp_inside_the_bin(synthetic_frame):
         assert set(grasp["pose_world"]) == {"x", "y", "z", "a", "b", "c"}
     assert cv2.imread(payload["drawing"]) is not None
     assert set(payload["timing_ms"]) == {"processing", "inference", "adaption", "overall"}
+    # The resolved planner settings it used, the controller the model was trained with included.
+    card = json.loads((model_path("sim-6dof-v8") / "model.json").read_text())
+    assert payload["planner"]["lateral"] == card["provenance"]["controller"]
+    assert payload["planner"]["network_heights"] == "above_floor" and payload["planner"]["mode"] == "6dof"
 
 
 @pytest.mark.realdata

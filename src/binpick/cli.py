@@ -115,7 +115,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     planner = Planner(model, gripper, bin, PlannerConfig(mode=args.mode, selection=args.selection, grasps=args.grasps))
     result = planner.plan(frame)
     payload = {**result.to_dict(), "model": args.model, "mode": args.mode, "gripper": config.to_dict(gripper),
-               "bin": config.to_dict(bin)}
+               "bin": config.to_dict(bin), "planner": config.to_dict(planner.config)}
     if args.draw:
         payload["drawing"] = str(write_png(args.draw, plan_picture(result)))
     if result.grasps:
