@@ -14,7 +14,8 @@ variants is judged by the attempts where exactly one of them succeeded (a sign t
 
 A variant is ``LABEL[:KEY=VALUE,...]``: KEY is ``model`` (a checkpoint folder or shipped model;
 default ``--model``; ``A+B`` plans with the mean of their rewards), ``rotations`` (how many angles the network is shown; default the model's),
-``mode`` (6dof or planar) or a field of :class:`binpick.lateral.LateralConfig` (a JSON value);
+``mode`` (6dof or planar), ``refine`` or ``smoothing`` (fields of :class:`binpick.planner.PlannerConfig`) or a field of
+:class:`binpick.lateral.LateralConfig` (a JSON value);
 values not given are those the model plans with by default (:func:`binpick.planner.card_controller`).
 """
 
@@ -64,11 +65,13 @@ def planner_variant(text: str, default_model: str, gripper, bin) -> tuple[str, P
         warnings.filterwarnings("ignore", "the model was trained with other controller settings")
         lateral = Planner(model, gripper, bin, PlannerConfig(mode=mode)).config.lateral
         mode = items.pop("mode", mode)
+        refine, smoothing = int(items.pop("refine", 0)), float(items.pop("smoothing", 0.0))
         try:
             lateral = replaced_from_text(lateral, items, f"variant {label!r}")
         except ConfigError as error:
-            raise SystemExit(f"{error} (or 'model', 'rotations', 'mode')") from None
-        return label or "base", Planner(model, gripper, bin, PlannerConfig(mode=mode, lateral=lateral))
+            raise SystemExit(f"{error} (or 'model', 'rotations', 'mode', 'refine', 'smoothing')") from None
+        return label or "base", Planner(model, gripper, bin, PlannerConfig(mode=mode, lateral=lateral, refine=refine,
+                                                                      smoothing=smoothing))
 
 
 def sign_test(wins: int, losses: int) -> float:

@@ -95,6 +95,8 @@ def test_table_one_counts_the_episodes_that_reached_their_target():
                                                            "no grasp proposed")]
     assert _episodes_done({"episodes": episodes}) == "2/4 (1 without a grasp)"
     assert _episodes_done({"episodes": episodes[:3]}) == "2/3"
+    lost = episodes + [{"stopped_because": "bin empty"}]
+    assert _episodes_done({"episodes": lost}) == "2/5 (1 without a grasp, 1 lost their last object)"
 
 
 def test_report_states_the_share_of_near_planar_and_limit_angles(tmp_path):

@@ -64,7 +64,7 @@ def test_sim_demo_picks_with_the_shipped_model(tmp_path):
     result = binpick("demo", "--out", tmp_path / "demo", "--objects", "3", "--json")
     summary = json.loads(result.stdout)
     assert summary["target"] == 3 and summary["attempts"] >= summary["successes"]
-    assert summary["stopped_because"] in ("target reached", "attempt cap", "no grasp proposed")
+    assert summary["stopped_because"] in ("target reached", "attempt cap", "no grasp proposed", "bin empty")
     assert "attempt  1:" in result.stderr and "grasp rate" in result.stderr
     assert cv2.imread(summary["files"]["plan"]) is not None
     episode = json.loads((tmp_path / "demo" / "episode.json").read_text())

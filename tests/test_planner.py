@@ -226,3 +226,66 @@ def test_with_a_tilted_camera_the_network_sees_heights_above_the_floor():
     assert spread["above_plane"] > 0.02 / inputs.height_scale  # a ramp of several cm
     with pytest.raises(ValueError, match="network_heights"):
         PlannerConfig(network_heights="above_table")
+
+
+def test_refinement_rerates_the_top_candidates_between_grid_cells_and_reranks_them(cluttered):
+    """``refine``: the first candidates move to the best of 27 poses around their output cell; the
+    unshifted pose is among them, so no refined estimate is below its cell's; the estimate is the
+    network's reward of the window at the refined pose; the refined ones come first, best first."""
+    pytest.importorskip("onnxruntime")
+    from binpick.model.backend import load_model
+    from binpick.model.inputs import network_input
+    from binpick.models import DEFAULT_FOR_KIND, model_folder
+    from binpick.window import crop_window
+
+    model = load_model(model_folder(DEFAULT_FOR_KIND["6dof"]))
+    frame = frame_of(cluttered)
+    plain = Planner(model, GRIPPER, cluttered.bin, PlannerConfig(grasps=1))
+    refined = Planner(model, GRIPPER, cluttered.bin, PlannerConfig(grasps=3, refine=6, nms_radius=0.0))
+    before, after = plain.plan(frame), refined.plan(frame)
+    np.testing.assert_allclose(after.rewards, before.rewards)  # the grid itself is unchanged
+    assert after.grasps and all(a.reward >= b.reward for a, b in zip(after.grasps, after.grasps[1:]))
+    card = model.card
+    channels = network_input(after.image.height, after.image.color, card.inputs)
+    stride_m = plain.grid.stride / plain.grid.pixels_per_metre
+    for grasp in after.grasps:
+        k, m, i, j = grasp.index
+        cell_x, cell_y, cell_a = plain.grid.pose(k, i, j)
+        pose = grasp.pose_plane
+        assert grasp.reward >= after.rewards[k, m, i, j] - 1e-4  # the cell's own pose was a choice
+        assert abs(pose.x - cell_x) <= stride_m and abs(pose.y - cell_y) <= stride_m and abs(pose.a - cell_a) < 0.14
+        window = crop_window(channels, plain.spec, pose.x, pose.y, pose.a, card.window_size, fill=0.0)
+        again = model.rewards(np.moveaxis(window, -1, 0)[None].astype(np.float32))[0, m, 0, 0]
+        assert again == pytest.approx(grasp.reward, abs=1e-4)
+    # Without refinement, the cell's window gives the grid's reward: the crops match the rotated images.
+    top = before.grasps[0]
+    k, m, i, j = top.index
+    window = crop_window(channels, plain.spec, top.pose_plane.x, top.pose_plane.y, top.pose_plane.a, card.window_size, fill=0.0)
+    assert model.rewards(np.moveaxis(window, -1, 0)[None].astype(np.float32))[0, m, 0, 0] == pytest.approx(top.reward, abs=2e-3)
+    with pytest.raises(ValueError, match="refine"):
+        PlannerConfig(refine=-1)
+
+
+def test_smoothing_passes_over_an_isolated_spike_of_the_reward_map(cluttered):
+    """``smoothing``: candidates are ordered by the blurred map, so one cell rated 1 among neighbours
+    rated 0 loses to a grasp whose neighbourhood is rated well; grasps keep their own cell's reward."""
+    frame = frame_of(cluttered)
+    plain = Planner(HeightHeuristic(GRIPPER.primitive_widths), GRIPPER, cluttered.bin, PlannerConfig(grasps=1))
+    k, m, i, j = plain.plan(frame).grasps[0].index
+
+    class Spiked(HeightHeuristic):
+        def rewards(self, batch):
+            rewards = super().rewards(batch).copy()
+            rewards[k, :, i - 2:i + 3, j - 2:j + 3] = 0.0
+            rewards[k, m, i, j] = 1.0
+            return rewards
+
+    model = Spiked(GRIPPER.primitive_widths)
+    spiked = Planner(model, GRIPPER, cluttered.bin, PlannerConfig(grasps=1)).plan(frame).grasps[0]
+    assert spiked.index == (k, m, i, j) and spiked.reward == 1.0
+    smoothed = Planner(model, GRIPPER, cluttered.bin, PlannerConfig(grasps=1, smoothing=0.006)).plan(frame)
+    top = smoothed.grasps[0]
+    assert top.index[0] != k or max(abs(top.index[2] - i), abs(top.index[3] - j)) > 2
+    assert top.reward == pytest.approx(float(smoothed.rewards[top.index]))
+    with pytest.raises(ValueError, match="smoothing"):
+        PlannerConfig(smoothing=-0.001)

@@ -303,6 +303,39 @@ def test_episode_stops_at_the_cap_for_a_policy_that_always_misses():
         run_episode(cell, empty_corner, n=4, m=3, seed=5)
 
 
+def test_episode_ends_when_the_last_object_has_left_the_bin():
+    """An object thrown out of the pick bin counts as lost; with none left, grasping at the bare floor
+    until the cap would only add failures, so the episode ends ("bin empty")."""
+    from binpick.episode import run_episode
+
+    cell = SimCell(EXACT, "train", count=1, seed=0)
+
+    def push_it_off(frame, history):
+        if not history:  # as if the first attempt had flung it into the filing bin
+            filing_bin = EXACT.T_world_bin[:3, 3] + np.array([*EXACT.filing_offset, 0.05])
+            cell.place_object(0, filing_bin, settle=False)
+        return grasp(0.12, 0.07, FLOOR + 0.004, width=0.025)
+
+    result = run_episode(cell, push_it_off, n=1, m=1, seed=5)
+    assert (result.attempts, result.successes, result.lost, result.stopped_because) == (1, 0, 1, "bin empty")
+
+
+def test_an_object_taken_out_of_the_bin_is_gone_from_the_next_frame():
+    """Objects leave the pick bin by a jump of their pose (to be parked above the filing bin); the
+    next frame must not show them where they were (a stale render once showed a lost object to the
+    planner for one more attempt)."""
+    cell = SimCell(EXACT, "train", count=1, seed=0)
+    cell.reset(5, 1)
+
+    def highest_over_the_bin(frame):
+        points, _ = frame.camera.depth_to_points(frame.depth)
+        return points[cell.bin.contains(points, margin=0.01), 2].max() - FLOOR  # (not the walls)
+
+    assert highest_over_the_bin(cell.observe()) > 0.01
+    cell._to_filing_bin(0)
+    assert highest_over_the_bin(cell.observe()) < 0.003
+
+
 def test_clutter_protocol_ends_a_round_after_consecutive_failures():
     from binpick.episode import run_episode
 

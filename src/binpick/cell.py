@@ -16,6 +16,9 @@ A real cell implements:
   :class:`GraspOutcome`.
 - ``reset(seed)``: refill or swap the bins and start a new episode; return the number of objects
   in the pick bin (None if unknown).
+
+It may also offer ``remaining()``: how many objects are still in the pick bin (the simulator
+knows; a real cell may count with a scale or not at all).  Episodes then end when it reaches 0.
 """
 
 from __future__ import annotations

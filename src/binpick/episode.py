@@ -2,8 +2,10 @@
 
 A scene starts with m objects in the pick bin.  Grasps are attempted without putting objects back
 until n have been removed, or until the attempt cap is reached (default ``max(2 n, n + 10)``: a
-policy that keeps failing must not run forever), or until the policy has nothing to propose.
-Objects that fall out of the bin are counted as ``lost``, not hidden.  Attempts whose physics went
+policy that keeps failing must not run forever), or until the policy has nothing to propose, or
+until the pick bin is empty (cells that can count their objects, like the simulator, offer
+``remaining()``).  Objects that fall out of the bin are counted as ``lost``, not hidden; when the
+last one leaves, the episode ends ("bin empty") instead of grasping at a bare floor until the cap.  Attempts whose physics went
 unstable are recorded but count neither as attempts nor as results (the scene was rebuilt).
 The clutter protocol common in the grasping literature (e.g. VGN's) also ends a round after a
 number of consecutive failures (``max_consecutive_failures``).
@@ -122,6 +124,10 @@ def run_episode(cell: Cell, policy: Policy, n: int, m: int, seed: int, max_attem
             break
         if max_consecutive_failures is not None and failures_in_a_row >= max_consecutive_failures:
             result.stopped_because = f"{failures_in_a_row} failures in a row"
+            break
+        remaining = getattr(cell, "remaining", None)
+        if callable(remaining) and remaining() == 0:
+            result.stopped_because = "bin empty"
             break
         frame = cell.observe()
         command = policy(frame, history)

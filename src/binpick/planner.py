@@ -32,6 +32,7 @@ import time
 import warnings
 from dataclasses import dataclass, replace
 
+import cv2
 import numpy as np
 
 from .frame import RGBDFrame
@@ -42,7 +43,7 @@ from .model.checkpoint import check_compatible
 from .model.inputs import network_input
 from .model.selection import near_any, select
 from .ortho import OrthoImage, OrthoSpec, render_depth
-from .window import PlanarGrid, default_angles, rotate_stack
+from .window import PlanarGrid, crop_window, default_angles, rotate_stack
 from .workspace import Bin
 
 __all__ = ["PlannerConfig", "Planner", "PlannedGrasp", "PlanResult"]
@@ -86,6 +87,17 @@ class PlannerConfig:
     """What the network's height channel measures: ``above_floor`` (the bin's ``floor_plane``) or
     ``above_plane`` (the image plane, as in the paper).  The two differ only when the floor is tilted
     against the image plane (a tilted camera, see the module docstring)."""
+    smoothing: float = 0.0
+    """Standard deviation [m] of a Gaussian blur of each reward map (per rotation and primitive,
+    over the plane) before candidates are ordered (0: none, as in the paper).  A blurred map
+    prefers grasps whose neighbours are rated well too, i.e. that tolerate a few millimetres of
+    error (GG-CNN filters its quality map so).  Returned grasps keep their cell's own reward."""
+    refine: int = 0
+    """How many of the first candidates (in selection order) are refined below the network's grid
+    before the controller sees them (0: none, as in the paper).  Each is re-rated at 27 planar poses
+    around its output cell (half an output stride either way along both grasp axes, half the angle
+    step either way) by running the network on those windows, and moves to the best; the refined
+    ones are then re-ranked by their new rewards.  Costs about 1.2 ms per candidate on 2 CPU cores."""
     lateral: LateralConfig | None = None
     """Controller settings; None: those the model was trained with (its card's
     ``provenance["controller"]``), or the defaults for a card that does not say."""
@@ -96,6 +108,10 @@ class PlannerConfig:
             raise ValueError(f"network_heights must be above_floor or above_plane, got {self.network_heights!r}")
         if self.grasps < 1 or self.max_candidates < 1:
             raise ValueError("grasps and max_candidates must be at least 1")
+        if not self.smoothing >= 0:
+            raise ValueError(f"smoothing must be at least 0 m, got {self.smoothing}")
+        if self.refine < 0:
+            raise ValueError(f"refine must be at least 0, got {self.refine}")
 
 
 @dataclass(frozen=True)
@@ -240,6 +256,53 @@ class Planner:
         half_diagonal = 0.5 * math.hypot(*self.bin.inner_size)
         return int(math.ceil(2 * half_diagonal * self.spec.pixels_per_metre)) + self.model.card.window_size
 
+    def _smoothed(self, rewards: np.ndarray) -> np.ndarray:
+        """(N, M, H', W') float32 ``rewards`` blurred over (H', W') by ``config.smoothing`` (or as they are)."""
+        if not self.config.smoothing:
+            return rewards
+        sigma = self.config.smoothing * self.grid.pixels_per_metre / self.grid.stride  # [output cells]
+        maps = rewards.reshape(-1, *rewards.shape[2:])
+        return np.stack([cv2.GaussianBlur(r, (0, 0), sigma, borderType=cv2.BORDER_REPLICATE) for r in maps]).reshape(rewards.shape)
+
+    def _refined(self, channels: np.ndarray, x: np.ndarray, y: np.ndarray, a: np.ndarray, m: np.ndarray,
+                 estimate: np.ndarray, count: int):
+        """The first ``count`` candidates moved to the best of 27 poses around their output cell.
+
+        ``channels``: (H, W, C) float32 network input laid out by ``self.spec``; ``x``, ``y`` [m],
+        ``a`` [rad] (plane frame), ``m`` (primitive) and ``estimate`` (reward) of the candidates
+        in selection order, shape (n,).  The network has only rated the poses of its output grid
+        (every ``stride`` pixels, every angle step); between them a grasp may be better centred.
+        Each of the first ``count`` is re-rated on windows shifted by half a stride along the jaw
+        axis and across it and turned by half an angle step (3 x 3 x 3 poses, its own primitive),
+        and takes the best.  Returns the new (x, y, a, estimate) and ``reorder`` (n,) int: the
+        refined candidates, best first, then the others as they were.  The refined arrays are
+        already in the new order.
+        """
+        card = self.model.card
+        count = min(count, len(x))
+        half_step = 0.5 * self.grid.stride / self.grid.pixels_per_metre
+        angles = self.grid.angles
+        half_turn = 0.5 * (angles[1] - angles[0]) if len(angles) > 1 else 0.0
+        shifts = np.array([(u, v, w) for u in (-1, 0, 1) for v in (-1, 0, 1) for w in (-1, 0, 1)], dtype=float)
+        poses = []
+        for n in range(count):
+            ca, sa = math.cos(a[n]), math.sin(a[n])
+            along, across = shifts[:, 0] * half_step, shifts[:, 1] * half_step  # grasp frame x, y [m]
+            poses.append(np.stack([x[n] + ca * along - sa * across, y[n] + sa * along + ca * across,
+                                   a[n] + shifts[:, 2] * half_turn], axis=1))
+        poses = np.concatenate(poses)  # (count * 27, 3)
+        windows = np.stack([crop_window(channels, self.spec, px, py, pa, card.window_size, fill=0.0)
+                            for px, py, pa in poses])
+        rated = self.model.rewards(np.ascontiguousarray(np.moveaxis(windows, -1, 1)))[:, :, 0, 0]
+        rated = rated[np.arange(len(poses)), np.repeat(m[:count], len(shifts))].reshape(count, len(shifts))
+        best = rated.argmax(axis=1)
+        chosen = poses.reshape(count, len(shifts), 3)[np.arange(count), best]
+        x, y, a, estimate = x.copy(), y.copy(), a.copy(), estimate.astype(np.float64)
+        x[:count], y[:count], a[:count] = chosen.T
+        estimate[:count] = rated[np.arange(count), best]
+        reorder = np.concatenate([np.argsort(-estimate[:count], kind="stable"), np.arange(count, len(x))])
+        return x[reorder], y[reorder], a[reorder], estimate[reorder], reorder
+
     def orthographic(self, frame: RGBDFrame) -> OrthoImage:
         """The frame as an orthographic image of the bin, everything outside painted as rim.
 
@@ -282,12 +345,19 @@ class Planner:
             with np.errstate(invalid="ignore"):
                 allowed = allowed & (image.height[self._centre_pixel] - self._centre_floor >= cfg.min_centre_height)
         mask = allowed[:, None] & self.fingers_inside
-        order = select(rewards, selection or cfg.selection, rng, mask, count=cfg.max_candidates,
+        order = select(self._smoothed(rewards), selection or cfg.selection, rng, mask, count=cfg.max_candidates,
                        temperature=cfg.temperature, epsilon=cfg.epsilon, k=cfg.top_k)
         if order.size == 0:
             rejections["no_candidate_over_the_bin"] = 1
         k, m, i, j = np.unravel_index(order, rewards.shape)
         x, y, a = self.grid.pose(k, i, j)
+        estimate = rewards[k, m, i, j]
+        refining = 0.0  # [s], counted as inference: it is the network's time
+        if cfg.refine and order.size:
+            refining = time.perf_counter()
+            x, y, a, estimate, reorder = self._refined(channels, x, y, a, m, estimate, cfg.refine)
+            k, m, i, j = k[reorder], m[reorder], i[reorder], j[reorder]
+            refining = time.perf_counter() - refining
         T_cam_plane = invert_transform(frame.camera.T_world_cam) @ self.spec.T_world_plane
 
         def planned(n: int, result, relaxed: str | None = None) -> PlannedGrasp:
@@ -296,7 +366,7 @@ class Planner:
             T_world = self.spec.T_world_plane @ T_plane
             T_cam = T_cam_plane @ T_plane
             rank, primitive = len(grasps), int(m[n])  # appended next: the fallback only fills an empty list
-            return PlannedGrasp(rank, float(rewards[k[n], m[n], i[n], j[n]]), primitive, self.gripper.width(primitive),
+            return PlannedGrasp(rank, float(estimate[n]), primitive, self.gripper.width(primitive),
                                 pose_plane, Pose.from_matrix(T_world), Pose.from_matrix(T_cam), T_world, T_cam,
                                 (int(k[n]), int(m[n]), int(i[n]), int(j[n])), relaxed)
 
@@ -332,6 +402,6 @@ class Planner:
                 if len(grasps) >= cfg.grasps:
                     break
         adapted = time.perf_counter()
-        timing = {"processing": 1e3 * (processed - started), "inference": 1e3 * (inferred - processed),
-                  "adaption": 1e3 * (adapted - inferred), "overall": 1e3 * (adapted - started)}
+        timing = {"processing": 1e3 * (processed - started), "inference": 1e3 * (inferred - processed + refining),
+                  "adaption": 1e3 * (adapted - inferred - refining), "overall": 1e3 * (adapted - started)}
         return PlanResult(grasps, rejections, timing, image, rewards, self.grid, allowed)

@@ -90,7 +90,9 @@ def _episodes_done(result: dict) -> str:
     episodes = result["episodes"]
     done = sum(e["stopped_because"] == "target reached" for e in episodes)
     empty = sum(e["stopped_because"] == "no grasp proposed" for e in episodes)
-    return f"{done}/{len(episodes)}" + (f" ({empty} without a grasp)" if empty else "")
+    gone = sum(e["stopped_because"] == "bin empty" for e in episodes)
+    notes = [f"{empty} without a grasp"] * bool(empty) + [f"{gone} lost their last object"] * bool(gone)
+    return f"{done}/{len(episodes)}" + (f" ({', '.join(notes)})" if notes else "")
 
 
 def _table_one(results: dict) -> list[str]:

@@ -295,6 +295,10 @@ class SimCell:
         self.data.qvel[d : d + 6] = 0.0
         body = self._object_bodies[index]
         self.model.body_gravcomp[body] = 1.0  # parked: it floats, costs no contacts, never falls back
+        # Positions for rendering and contacts are computed from qpos by the next forward pass; without
+        # one here, the next frame (after _remove_escaped, the last step of a grasp) still showed the
+        # object where it was.
+        mujoco.mj_forward(self.model, self.data)
 
     def place_object(self, index: int, position_world, quaternion=(1.0, 0.0, 0.0, 0.0), settle: bool = True) -> None:
         """Put object ``index`` at a pose (position [m], quaternion w, x, y, z) and let the bin settle.
