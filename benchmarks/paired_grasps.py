@@ -14,7 +14,8 @@ variants is judged by the attempts where exactly one of them succeeded (a sign t
 
 A variant is ``LABEL[:KEY=VALUE,...]``: KEY is ``model`` (a checkpoint folder or shipped model;
 default ``--model``; ``A+B`` plans with the mean of their rewards), ``rotations`` (how many angles the network is shown; default the model's),
-``mode`` (6dof or planar), ``refine`` or ``smoothing`` (fields of :class:`binpick.planner.PlannerConfig`) or a field of
+``mc_passes`` and ``mc_k`` (rate by the mean minus ``mc_k`` standard deviations of ``mc_passes``
+Monte-Carlo dropout passes; torch), ``mode`` (6dof or planar), ``refine`` or ``smoothing`` (fields of :class:`binpick.planner.PlannerConfig`) or a field of
 :class:`binpick.lateral.LateralConfig` (a JSON value);
 values not given are those the model plans with by default (:func:`binpick.planner.card_controller`).
 """
@@ -51,13 +52,51 @@ class MeanOfModels:
         return np.mean([model.rewards(batch) for model in self.models], axis=0)
 
 
+class DropoutLowerBound:
+    """A reward model rated pessimistically where it matters: its ``top`` best output cells get the
+    mean minus ``k`` standard deviations of their rewards over ``passes`` forward passes of the torch
+    network with dropout on (Monte-Carlo dropout), the other cells their reward minus ``k`` times the
+    median of those deviations.  Cells the network is unsure about, where the best of many noisy
+    estimates is most likely too high, so rank lower.  For experiments."""
+
+    def __init__(self, model, torch_model, passes: int, k: float, top: int = 300):
+        self.model, self.passes, self.k, self.top = model, passes, k, top
+        self.card = model.card
+        self.network = torch_model.backend.network
+        self.network.eval()
+        for module in self.network.modules():  # dropout on, batch norm still in inference mode
+            if "Dropout" in type(module).__name__:
+                module.train()
+
+    def rewards(self, batch: np.ndarray) -> np.ndarray:
+        import torch
+
+        rewards = self.model.rewards(batch)
+        primitives = rewards.shape[1]
+        cells = np.argsort(-rewards.max(axis=1).ravel())[: self.top]
+        k, i, j = np.unravel_index(cells, (rewards.shape[0], *rewards.shape[2:]))
+        size, stride = self.card.window_size, self.card.network.stride
+        windows = np.stack([batch[a, :, b * stride:b * stride + size, c * stride:c * stride + size] for a, b, c in zip(k, i, j)])
+        torch.manual_seed(int(abs(float(batch.sum())) * 1e3) % (2**31))  # the same frame, the same masks
+        with torch.inference_mode():
+            x = torch.from_numpy(np.ascontiguousarray(windows)).repeat(self.passes, 1, 1, 1)
+            samples = torch.sigmoid(self.network(x)[:, :primitives, 0, 0]).numpy().reshape(self.passes, len(cells), primitives)
+        spread = samples.std(axis=0)  # (top, primitives)
+        lowered = rewards - self.k * float(np.median(spread))
+        lowered[k, :, i, j] = samples.mean(axis=0) - self.k * spread
+        return np.clip(lowered, 0.0, 1.0).astype(np.float32)
+
+
 def planner_variant(text: str, default_model: str, gripper, bin) -> tuple[str, Planner]:
     """(label, planner) from ``LABEL[:KEY=VALUE,...]`` (see the module docstring)."""
     label, _, options = text.partition(":")
     items = dict(item.partition("=")[::2] for item in filter(None, options.split(",")))
     names = items.pop("model", default_model).split("+")
+    passes, k = int(items.pop("mc_passes", 0)), float(items.pop("mc_k", 1.0))
     models = [load_model(model_folder(name)) for name in names]
     model = models[0] if len(models) == 1 else MeanOfModels(models)
+    if passes:
+        model = DropoutLowerBound(model, load_model(model_folder(names[0]), backend="torch"), passes, k)
     if "rotations" in items:  # how many angles a the network is shown (as binpick bench --rotations)
         model.card = dataclasses.replace(model.card, rotations=int(items.pop("rotations")))
     mode = model.card.trained_for
@@ -69,7 +108,7 @@ def planner_variant(text: str, default_model: str, gripper, bin) -> tuple[str, P
         try:
             lateral = replaced_from_text(lateral, items, f"variant {label!r}")
         except ConfigError as error:
-            raise SystemExit(f"{error} (or 'model', 'rotations', 'mode', 'refine', 'smoothing')") from None
+            raise SystemExit(f"{error} (or 'model', 'mc_passes', 'mc_k', 'rotations', 'mode', 'refine', 'smoothing')") from None
         return label or "base", Planner(model, gripper, bin, PlannerConfig(mode=mode, lateral=lateral, refine=refine,
                                                                       smoothing=smoothing))
 

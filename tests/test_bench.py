@@ -53,7 +53,7 @@ def _bench(*args, timeout=600):
 
 
 def test_bench_runs_a_scenario_and_report_puts_it_in_table_one(tmp_path):
-    pytest.importorskip("mujoco")
+    mujoco = pytest.importorskip("mujoco")
     out = tmp_path / "results"
     done = _bench("1-of-1", "--policy", "heuristic", "random", "--attempts", "3", "--out", str(out / "bench"),
                   "--json", "-")
@@ -68,6 +68,7 @@ def test_bench_runs_a_scenario_and_report_puts_it_in_table_one(tmp_path):
         assert result["standard_error"] == pytest.approx(np.sqrt(p * (1 - p) / result["attempts"]))
         assert result["paper"]["grasp_rate"] == 1.0
         assert result["config"]["sim"]["gripper"]["finger_length"] > 0  # the resolved defaults are written out
+        assert result["config"]["packages"]["mujoco"] == mujoco.__version__  # chaotic physics: say which build
         assert [e["seed"] for e in result["episodes"]] == list(range(len(result["episodes"])))
     assert sorted(p.name for p in (out / "bench").iterdir()) == ["1-of-1.heuristic.json", "1-of-1.random.json"]
     report = subprocess.run([sys.executable, "-m", "binpick", "report", "--results", str(out)],
@@ -96,7 +97,7 @@ def test_table_one_counts_the_episodes_that_reached_their_target():
     assert _episodes_done({"episodes": episodes}) == "2/4 (1 without a grasp)"
     assert _episodes_done({"episodes": episodes[:3]}) == "2/3"
     lost = episodes + [{"stopped_because": "bin empty"}]
-    assert _episodes_done({"episodes": lost}) == "2/5 (1 without a grasp, 1 lost their last object)"
+    assert _episodes_done({"episodes": lost}) == "2/5 (1 without a grasp, 1 lost the last object)"
 
 
 def test_report_states_the_share_of_near_planar_and_limit_angles(tmp_path):

@@ -46,6 +46,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import __version__, config as config_io
+from .info import package_versions
 
 __all__ = ["Scenario", "SCENARIOS", "BenchConfig", "run_bench", "scenario_cell", "BENCHMARK_SEED_LIMIT"]
 
@@ -237,5 +238,5 @@ def run_bench(config: BenchConfig, log=print, gripper=None, bin=None) -> dict:
         "config": {"bench": config_io.to_dict(config), "scenario": config_io.to_dict(scenario),
                    "planner": config_io.to_dict(planner.config), "sim": config_io.to_dict(sim_config),
                    "model_card": config_io.to_dict(card) if card is not None and config.policy == "model" else None,
-                   "binpick": __version__, "python": platform.python_version()},
+                   "binpick": __version__, "python": platform.python_version(), "packages": package_versions()},
     }

@@ -14,7 +14,7 @@ import os
 import platform
 import sys
 
-__all__ = ["collect_info"]
+__all__ = ["collect_info", "package_versions"]
 
 _PACKAGES = ("binpick", "numpy", "numba", "opencv-python-headless", "mujoco", "torch", "safetensors", "onnxruntime")
 
@@ -24,6 +24,15 @@ def _version(distribution: str) -> str | None:
         return importlib.metadata.version(distribution)
     except importlib.metadata.PackageNotFoundError:
         return None
+
+
+def package_versions() -> dict[str, str | None]:
+    """Installed versions of the packages behind every number (None: not installed).
+
+    Written into every benchmark result: the simulation is chaotic, so another MuJoCo, NumPy or
+    ONNX Runtime build changes the outcome of individual grasps, and a row's rate by a few points.
+    """
+    return {name: _version(name) for name in _PACKAGES}
 
 
 def _importable(module: str) -> bool:
@@ -91,7 +100,7 @@ def collect_info(probe_torch: bool = True) -> dict:
     return {
         "python": sys.version.split()[0],
         "platform": platform.platform(),
-        "packages": {name: _version(name) for name in _PACKAGES},
+        "packages": package_versions(),
         "rendering": _rendering_backends(),
         "devices": _devices(probe_torch),
     }

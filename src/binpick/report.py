@@ -91,7 +91,7 @@ def _episodes_done(result: dict) -> str:
     done = sum(e["stopped_because"] == "target reached" for e in episodes)
     empty = sum(e["stopped_because"] == "no grasp proposed" for e in episodes)
     gone = sum(e["stopped_because"] == "bin empty" for e in episodes)
-    notes = [f"{empty} without a grasp"] * bool(empty) + [f"{gone} lost their last object"] * bool(gone)
+    notes = [f"{empty} without a grasp"] * bool(empty) + [f"{gone} lost the last object"] * bool(gone)
     return f"{done}/{len(episodes)}" + (f" ({', '.join(notes)})" if notes else "")
 
 
@@ -215,12 +215,18 @@ def write_report(folder: str | Path, log=print) -> Path:
     lines += ["## Table I: grasp rate", "",
               "`binpick bench all --policy model random heuristic --out results/bench` (benchmark seeds from 0; "
               "± is the binomial standard error; *episodes done*: episodes that reached their target of n picks "
-              "before the attempt cap max(2n, n + 10) or running out of grasps, and how many ended because the planner proposed nothing — a few objects that are never "
+              "before the attempt cap max(2n, n + 10) or running out of grasps, and how many ended because the planner proposed nothing "
+              "or because the last object had left the bin (thrown out, counted as lost) — a few objects that are never "
               "picked fill the cap with failures and weigh heavily in the grasp rate of the 1-object rows).", ""]
     lines += _table_one(results) if results else ["No results yet: run the command above."]
     models_used = sorted({r["model"] for (_, policy), r in results.items() if policy == "model"})
     if models_used:
         lines += ["", "Models: " + ", ".join(f"`{m}`" for m in models_used) + "."]
+    builds = sorted({json.dumps(r["config"].get("packages"), sort_keys=True) for r in results.values()
+                     if r.get("config", {}).get("packages")})
+    if builds:  # the physics is chaotic: another build moves single grasps, and rows by a few points
+        lines += ["", "Measured with " + "; ".join(", ".join(f"{name} {version}" for name, version in json.loads(b).items()
+                                                          if version and name != "binpick") for b in builds) + "."]
 
     lines += ["", "## Table II: planning time", "", "`binpick timing --json > results/timing.json`", ""]
     timing_path = folder / "timing.json"
