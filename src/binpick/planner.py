@@ -19,6 +19,10 @@ controller the heights above the image plane: the network was trained on a level
 ramp under every object is something it has never seen; the lateral controller is what brings the
 grasp square to the real floor.  A level floor leaves the network's input unchanged.
 
+Two options beyond the paper, off by default (measured on development scenes, neither helped the
+shipped model; see the README): ``smoothing`` orders candidates by a blurred reward map, ``refine``
+re-rates the first candidates between the network's output cells before the controller sees them.
+
 Modes (a setting, not a fork): ``6dof`` (the paper's method; with a planar-trained network this is
 the paper's "Planar + Model"), ``planar`` (b = c = 0).  A frame in which nothing can be grasped
 returns an empty list and the rejection counts, never a traceback.
