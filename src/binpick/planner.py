@@ -278,34 +278,26 @@ class Planner:
         (every ``stride`` pixels, every angle step); between them a grasp may be better centred.
         Each of the first ``count`` is re-rated on windows shifted by half a stride along the jaw
         axis and across it and turned by half an angle step (3 x 3 x 3 poses, its own primitive),
-        and takes the best.  Returns the new (x, y, a, estimate) and ``reorder`` (n,) int: the
-        refined candidates, best first, then the others as they were.  The refined arrays are
-        already in the new order.
+        and takes the best.  Returns new (x, y, a, estimate), shape (n,), in the same order.
         """
-        card = self.model.card
         count = min(count, len(x))
-        half_step = 0.5 * self.grid.stride / self.grid.pixels_per_metre
+        half_step = 0.5 * self.grid.stride / self.grid.pixels_per_metre  # [m]
         angles = self.grid.angles
-        half_turn = 0.5 * (angles[1] - angles[0]) if len(angles) > 1 else 0.0
-        shifts = np.array([(u, v, w) for u in (-1, 0, 1) for v in (-1, 0, 1) for w in (-1, 0, 1)], dtype=float)
-        poses = []
-        for n in range(count):
-            ca, sa = math.cos(a[n]), math.sin(a[n])
-            along, across = shifts[:, 0] * half_step, shifts[:, 1] * half_step  # grasp frame x, y [m]
-            poses.append(np.stack([x[n] + ca * along - sa * across, y[n] + sa * along + ca * across,
-                                   a[n] + shifts[:, 2] * half_turn], axis=1))
-        poses = np.concatenate(poses)  # (count * 27, 3)
-        windows = np.stack([crop_window(channels, self.spec, px, py, pa, card.window_size, fill=0.0)
-                            for px, py, pa in poses])
+        half_turn = 0.5 * (angles[1] - angles[0]) if len(angles) > 1 else 0.0  # [rad]
+        along, across, turn = (np.stack(np.meshgrid(*[(-1.0, 0.0, 1.0)] * 3, indexing="ij")).reshape(3, -1)
+                               * np.array([[half_step], [half_step], [half_turn]]))  # (27,) each, grasp frame
+        ca, sa = np.cos(a[:count, None]), np.sin(a[:count, None])
+        poses = np.stack([x[:count, None] + ca * along - sa * across, y[:count, None] + sa * along + ca * across,
+                          a[:count, None] + turn], axis=-1)  # (count, 27, 3)
+        windows = np.stack([crop_window(channels, self.spec, px, py, pa, self.model.card.window_size, fill=0.0)
+                            for px, py, pa in poses.reshape(-1, 3)])
         rated = self.model.rewards(np.ascontiguousarray(np.moveaxis(windows, -1, 1)))[:, :, 0, 0]
-        rated = rated[np.arange(len(poses)), np.repeat(m[:count], len(shifts))].reshape(count, len(shifts))
+        rated = rated.reshape(count, along.size, -1)[np.arange(count), :, m[:count]]  # (count, 27), own primitive
         best = rated.argmax(axis=1)
-        chosen = poses.reshape(count, len(shifts), 3)[np.arange(count), best]
         x, y, a, estimate = x.copy(), y.copy(), a.copy(), estimate.astype(np.float64)
-        x[:count], y[:count], a[:count] = chosen.T
+        x[:count], y[:count], a[:count] = poses[np.arange(count), best].T
         estimate[:count] = rated[np.arange(count), best]
-        reorder = np.concatenate([np.argsort(-estimate[:count], kind="stable"), np.arange(count, len(x))])
-        return x[reorder], y[reorder], a[reorder], estimate[reorder], reorder
+        return x, y, a, estimate
 
     def orthographic(self, frame: RGBDFrame) -> OrthoImage:
         """The frame as an orthographic image of the bin, everything outside painted as rim.
@@ -359,8 +351,10 @@ class Planner:
         refining = 0.0  # [s], counted as inference: it is the network's time
         if cfg.refine and order.size:
             refining = time.perf_counter()
-            x, y, a, estimate, reorder = self._refined(channels, x, y, a, m, estimate, cfg.refine)
-            k, m, i, j = k[reorder], m[reorder], i[reorder], j[reorder]
+            x, y, a, estimate = self._refined(channels, x, y, a, m, estimate, cfg.refine)
+            head = min(cfg.refine, order.size)  # the refined ones, best first, then the rest as they were
+            reorder = np.concatenate([np.argsort(-estimate[:head], kind="stable"), np.arange(head, order.size)])
+            k, m, i, j, x, y, a, estimate = (v[reorder] for v in (k, m, i, j, x, y, a, estimate))
             refining = time.perf_counter() - refining
         T_cam_plane = invert_transform(frame.camera.T_world_cam) @ self.spec.T_world_plane
 

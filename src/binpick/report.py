@@ -222,11 +222,12 @@ def write_report(folder: str | Path, log=print) -> Path:
     models_used = sorted({r["model"] for (_, policy), r in results.items() if policy == "model"})
     if models_used:
         lines += ["", "Models: " + ", ".join(f"`{m}`" for m in models_used) + "."]
-    builds = sorted({json.dumps(r["config"].get("packages"), sort_keys=True) for r in results.values()
-                     if r.get("config", {}).get("packages")})
-    if builds:  # the physics is chaotic: another build moves single grasps, and rows by a few points
-        lines += ["", "Measured with " + "; ".join(", ".join(f"{name} {version}" for name, version in json.loads(b).items()
-                                                          if version and name != "binpick") for b in builds) + "."]
+    # The physics is chaotic: another build of these packages moves single grasps, and rows by a few points.
+    builds = sorted({", ".join(f"{name} {version}" for name, version in sorted(packages.items())
+                               if version and name != "binpick")
+                     for packages in (r.get("config", {}).get("packages") for r in results.values()) if packages})
+    if builds:
+        lines += ["", "Measured with " + "; ".join(builds) + "."]
 
     lines += ["", "## Table II: planning time", "", "`binpick timing --json > results/timing.json`", ""]
     timing_path = folder / "timing.json"
