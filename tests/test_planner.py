@@ -11,7 +11,7 @@ from binpick.frame import RGBDFrame
 from binpick.geometry import invert_transform
 from binpick.gripper import Gripper
 from binpick.model.heuristic import HeightHeuristic
-from binpick.planner import Planner, PlannerConfig
+from binpick.planner import Planner, PlannerConfig, raised_cells
 from binpick.synthetic import Box, SyntheticScene
 from binpick.workspace import Bin
 
@@ -128,6 +128,38 @@ def test_a_frame_with_nothing_to_grasp_gives_an_empty_list_and_reasons():
     anywhere = Planner(HeightHeuristic(GRIPPER.primitive_widths), GRIPPER, Bin(), PlannerConfig(min_centre_height=None))
     result = anywhere.plan(frame)
     assert result.grasps == [] and result.rejections.get("too_little_depth", 0) > 0
+
+
+def test_raised_cells_drop_noise_specks_but_keep_blobs_edges_and_thin_ridges():
+    height = np.zeros((12, 12))
+    height[1, 1] = 0.006  # a lone cell
+    height[1, 5:7] = 0.006  # a pair
+    height[4:7, 1:4] = 0.006  # a 3 x 3 blob: its corners have two raised neighbours
+    height[9, 2:9] = 0.006  # a one-cell-wide ridge
+    height[5, 8] = np.nan  # unknown
+    raised = raised_cells(height, 0.004)
+    assert not raised[1, 1] and not raised[1, 5:7].any()
+    assert raised[4:7, 1:4].all()
+    assert raised[9, 3:8].all() and not raised[9, 2] and not raised[9, 8]  # the ridge's ends have one neighbour
+    assert raised.sum() == 9 + 5
+
+
+def test_depth_noise_on_an_empty_bin_gives_no_grasp_but_a_small_object_does():
+    camera = Camera(D435_640x480, look_at((0.0, 0.0, 0.45), (0.0, 0.0, 0.0)))
+    empty = SyntheticScene(Bin(), ()).render(camera)
+    planner = Planner(HeightHeuristic(GRIPPER.primitive_widths), GRIPPER, Bin())
+    assert planner.plan(empty).grasps == []
+
+    def raised_by(rows, cols, dz=0.006):
+        depth = empty.depth.copy()
+        depth[rows, cols] -= dz  # nearer the camera: higher above the floor
+        return RGBDFrame(depth, camera, empty.color)
+
+    speck = raised_by(slice(236, 237), slice(316, 317))  # one pixel: one orthographic cell raised
+    assert planner.plan(speck).grasps == []
+    patch = raised_by(slice(226, 254), slice(306, 334))  # 28 x 28 pixels: about 2 cm
+    grasps = planner.plan(patch).grasps
+    assert grasps and abs(grasps[0].pose_world.x) < 0.014 and abs(grasps[0].pose_world.y) < 0.014  # on the patch
 
 
 def test_planner_runs_a_tiny_network_and_refuses_a_mismatched_one(cluttered):

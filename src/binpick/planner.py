@@ -50,7 +50,7 @@ from .ortho import OrthoImage, OrthoSpec, render_depth
 from .window import PlanarGrid, crop_window, default_angles, rotate_stack
 from .workspace import Bin
 
-__all__ = ["PlannerConfig", "Planner", "PlannedGrasp", "PlanResult"]
+__all__ = ["PlannerConfig", "Planner", "PlannedGrasp", "PlanResult", "raised_cells"]
 
 
 _FALLBACK_CANDIDATES = 4
@@ -86,7 +86,10 @@ class PlannerConfig:
     min_centre_height: float | None = 0.004
     """Candidates are centred on something at least this high above the floor [m] (None: anywhere
     over the bin, as in the paper).  Training and inference use the same rule: the network never
-    learns about grasps centred on the bare floor, so it must not be asked about them."""
+    learns about grasps centred on the bare floor, so it must not be asked about them.  "Something"
+    is a measured cell this high with at least two of its four neighbours this high too
+    (:func:`raised_cells`): a lone cell or a pair is depth noise (on a tilted bare table it reached
+    4.8 mm), while the edge, corner or one-cell-wide ridge of an object still counts."""
     network_heights: str = "above_floor"
     """What the network's height channel measures: ``above_floor`` (the bin's ``floor_plane``) or
     ``above_plane`` (the image plane, as in the paper).  The two differ only when the floor is tilted
@@ -171,6 +174,22 @@ class PlanResult:
         return {"grasps": [g.to_dict() for g in self.grasps], "rejections": self.rejections, "timing_ms": self.timing_ms}
 
 
+def raised_cells(height_above_floor: np.ndarray, threshold: float) -> np.ndarray:
+    """Where an orthographic image shows something raised: (H, W) bool.
+
+    ``height_above_floor``: (H, W) float height [m] above the bin floor, NaN where unknown.  A cell
+    is raised when it is known, at least ``threshold`` [m] high, and at least two of its four
+    edge neighbours are too (cells outside the image count as not raised).  Isolated cells and
+    isolated pairs, which is what depth noise makes, are dropped; every cell of a blob at least
+    two cells wide, and of a one-cell-wide line, is kept.
+    """
+    with np.errstate(invalid="ignore"):  # NaN (unknown) compares False: not raised
+        high = height_above_floor >= threshold
+    padded = np.pad(high, 1).astype(np.int8)
+    neighbours = padded[:-2, 1:-1] + padded[2:, 1:-1] + padded[1:-1, :-2] + padded[1:-1, 2:]
+    return high & (neighbours >= 2)
+
+
 def _trained_controller(card) -> LateralConfig | None:
     """The controller settings the model was trained with, if its card says."""
     trained = card.provenance.get("controller") if isinstance(card.provenance, dict) else None
@@ -245,9 +264,9 @@ class Planner:
         self.fingers_inside = np.stack([self.controller.fingers_inside_bin(self.spec, bin, x, y, a, width)
                                         for width in gripper.primitive_widths], axis=1)
         """(rotations, primitives, rows, columns) bool."""
-        self._centre_floor = bin.floor_height(x, y).astype(np.float32)
-        """(rotations, rows, columns) height of the floor under each candidate centre (``Bin.floor_plane``)."""
         floor = bin.floor_height(*self.spec.pixel_to_plane(*np.indices(self.spec.shape)))
+        self._image_floor = floor.astype(np.float32)
+        """(H, W) height [m] of the floor under each cell of the orthographic image."""
         self._network_floor = (floor.astype(np.float32) if self.config.network_heights == "above_floor" and np.any(floor)
                                else None)
         """(H, W) height [m] of the floor in the orthographic image, subtracted from the network's
@@ -338,8 +357,8 @@ class Planner:
         rejections: dict[str, int] = {}
         allowed = self.allowed
         if cfg.min_centre_height is not None:
-            with np.errstate(invalid="ignore"):
-                allowed = allowed & (image.height[self._centre_pixel] - self._centre_floor >= cfg.min_centre_height)
+            raised = raised_cells(image.height - self._image_floor, cfg.min_centre_height)
+            allowed = allowed & raised[self._centre_pixel]
         mask = allowed[:, None] & self.fingers_inside
         order = select(self._smoothed(rewards), selection or cfg.selection, rng, mask, count=cfg.max_candidates,
                        temperature=cfg.temperature, epsilon=cfg.epsilon, k=cfg.top_k)
