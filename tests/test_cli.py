@@ -13,6 +13,7 @@ from binpick import config
 from binpick.camera import D435_640x480, Camera, look_at
 from binpick.models import model_path
 from binpick.synthetic import SyntheticScene
+from binpick.workspace import Bin
 
 REALDATA = Path(__file__).resolve().parents[1] / ".." / "shared" / "realdata" / "arc"
 FIXTURES = Path(__file__).resolve().parent / "data"
@@ -73,7 +74,11 @@ def test_sim_demo_picks_with_the_shipped_model(tmp_path):
 
 @pytest.fixture
 def synthetic_frame(tmp_path):
-    scene = SyntheticScene.random(np.random.default_rng(5), 6)
+    return write_frame(tmp_path, SyntheticScene.random(np.random.default_rng(5), 6))
+
+
+def write_frame(tmp_path, scene):
+    """The scene seen from 0.5 m as the files `binpick plan` reads: depth (mm), colour, camera, pose, bin."""
     camera = Camera(D435_640x480, look_at((0.0, -0.1, 0.5), (0.0, 0.0, 0.0)))
     frame = scene.render(camera)
     depth_mm = np.nan_to_num(frame.depth * 1000.0, nan=0.0).round().astype(np.uint16)
@@ -161,6 +166,17 @@ def test_plan_prints_valid_json_with_a_grasp_inside_the_bin(synthetic_frame):
     card = json.loads((model_path("sim-6dof-v8") / "model.json").read_text())
     assert payload["planner"]["lateral"] == card["provenance"]["controller"]
     assert payload["planner"]["network_heights"] == "above_floor" and payload["planner"]["mode"] == "6dof"
+
+
+def test_plan_on_an_empty_bin_says_so(tmp_path):
+    d = write_frame(tmp_path, SyntheticScene(Bin(), ()))
+    result = binpick("plan", "--depth", d / "depth.png", "--depth-unit", "mm", "--intrinsics", d / "intrinsics.json",
+                     "--color", d / "color.png", "--pose", d / "pose.json", "--bin", d / "bin.json", "--json")
+    payload = json.loads(result.stdout)
+    assert payload["grasps"] == [] and payload["rejections"] == {"bin_looks_empty": 1}
+    text = binpick("plan", "--depth", d / "depth.png", "--depth-unit", "mm", "--intrinsics", d / "intrinsics.json",
+                   "--color", d / "color.png", "--pose", d / "pose.json", "--bin", d / "bin.json").stdout
+    assert "bin looks empty" in text
 
 
 @pytest.mark.realdata

@@ -148,7 +148,8 @@ def test_depth_noise_on_an_empty_bin_gives_no_grasp_but_a_small_object_does():
     camera = Camera(D435_640x480, look_at((0.0, 0.0, 0.45), (0.0, 0.0, 0.0)))
     empty = SyntheticScene(Bin(), ()).render(camera)
     planner = Planner(HeightHeuristic(GRIPPER.primitive_widths), GRIPPER, Bin())
-    assert planner.plan(empty).grasps == []
+    result = planner.plan(empty)
+    assert result.grasps == [] and result.rejections == {"bin_looks_empty": 1}
 
     def raised_by(rows, cols, dz=0.006):
         depth = empty.depth.copy()
@@ -156,7 +157,7 @@ def test_depth_noise_on_an_empty_bin_gives_no_grasp_but_a_small_object_does():
         return RGBDFrame(depth, camera, empty.color)
 
     speck = raised_by(slice(236, 237), slice(316, 317))  # one pixel: one orthographic cell raised
-    assert planner.plan(speck).grasps == []
+    assert planner.plan(speck).rejections == {"bin_looks_empty": 1}
     patch = raised_by(slice(226, 254), slice(306, 334))  # 28 x 28 pixels: about 2 cm
     grasps = planner.plan(patch).grasps
     assert grasps and abs(grasps[0].pose_world.x) < 0.014 and abs(grasps[0].pose_world.y) < 0.014  # on the patch

@@ -124,6 +124,9 @@ def _cmd_plan(args: argparse.Namespace) -> int:
         text = (f"{len(result.grasps)} grasp(s); best: reward {best.reward:.3f}, primitive {best.primitive} "
                 f"({best.width * 100:.1f} cm), world x={p.x:.4f} y={p.y:.4f} z={p.z:.4f} m, "
                 f"a={p.a:.3f} b={p.b:.3f} c={p.c:.3f} rad; {result.timing_ms['overall']:.1f} ms")
+    elif result.rejections == {"bin_looks_empty": 1}:
+        text = (f"no grasp: the bin looks empty (its floor is seen and nothing on it stands "
+                f"{planner.config.min_centre_height * 1000:.0f} mm high)")
     else:
         text = f"no grasp found; rejections: {result.rejections}"
     _emit(args, payload, text)

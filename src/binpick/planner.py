@@ -330,6 +330,13 @@ class Planner:
             return image
         return image.masked(self.interior, fill_height=self.bin.wall_height)
 
+    def _looks_empty(self, image: OrthoImage, raised: np.ndarray) -> bool:
+        """Whether the bin's floor was seen (at least half of the candidate centres over it measured)
+        with nothing raised under any centre (``raised``: (H, W) bool from :func:`raised_cells`):
+        then "no grasp" means "the bin is empty"."""
+        known = np.isfinite(image.height)[self._centre_pixel][self.allowed]
+        return bool(known.size and known.mean() >= 0.5 and not raised[self._centre_pixel][self.allowed].any())
+
     def plan(self, frame: RGBDFrame, rng: np.random.Generator | None = None, selection: str | None = None,
              avoid=()) -> PlanResult:
         """Ranked collision-free 6-DoF grasps for ``frame`` (see the module docstring).
@@ -363,7 +370,8 @@ class Planner:
         order = select(self._smoothed(rewards), selection or cfg.selection, rng, mask, count=cfg.max_candidates,
                        temperature=cfg.temperature, epsilon=cfg.epsilon, k=cfg.top_k)
         if order.size == 0:
-            rejections["no_candidate_over_the_bin"] = 1
+            empty = cfg.min_centre_height is not None and self._looks_empty(image, raised)
+            rejections["bin_looks_empty" if empty else "no_candidate_over_the_bin"] = 1
         k, m, i, j = np.unravel_index(order, rewards.shape)
         x, y, a = self.grid.pose(k, i, j)
         estimate = rewards[k, m, i, j]
