@@ -16,11 +16,15 @@ simulator (train objects, normal fingers) by the self-supervised loop:
     planning with median slopes): 276 against 260 of 309; at 27,000 over its own 18,000-attempt
     weights: 266 against 260 of 294.  The planner uses the controller settings in the card's
     ``provenance.controller`` unless given its own.
-``sim-planar-v2``
-    Planar mode, 9,000 attempts, the same configuration as ``sim-6dof-v7`` (the paper's slopes) but ``mode``
-    planar and seed 0: ``binpick learn --out runs/planar-v2 --config learn_config.json --attempts 9000 --workers 1``
-    (about 50 minutes on one core beside other work).  (``sim-planar-v1``, trained in the earlier
-    simulator, is in the git history.)
+``sim-planar-v3``
+    Planar mode, 27,000 attempts, the configuration of ``sim-planar-v2`` (that of ``sim-6dof-v7``:
+    the paper's slopes, but ``mode`` planar and seed 0) trained from scratch to 27,000 attempts as
+    ``sim-6dof-v8`` was: ``binpick learn --out runs/planar-v3 --config learn_config.json --attempts
+    27000 --workers 2`` (72 minutes on 2 CPU cores, beside benchmarks).  Chosen over ``sim-planar-v2``
+    (18,000 attempts, in the git history) by the rule fixed before looking, more grasps on fresh
+    development scenes, grasp by grasp (planar 20 of 30, 12 episodes from 7,450,000, v2 driving):
+    250 against 240 of 280 (+28 / -18).  (``sim-planar-v1``, trained in the earlier simulator, is in
+    the git history.)
 
 In each folder ``learn_config.json`` is the run's resolved configuration and ``curve.csv`` its
 learning curve; the weights are those of the curve's last row.  Measured: see the README and
@@ -33,9 +37,9 @@ from pathlib import Path
 
 __all__ = ["SHIPPED", "DEFAULT_MODEL", "DEFAULT_FOR_KIND", "model_path", "model_folder"]
 
-SHIPPED = ("sim-6dof-v8", "sim-planar-v2")
+SHIPPED = ("sim-6dof-v8", "sim-planar-v3")
 DEFAULT_MODEL = "sim-6dof-v8"
-DEFAULT_FOR_KIND = {"6dof": "sim-6dof-v8", "planar": "sim-planar-v2"}
+DEFAULT_FOR_KIND = {"6dof": "sim-6dof-v8", "planar": "sim-planar-v3"}
 """The shipped model trained in each controller mode (the benchmarks' defaults)."""
 
 
