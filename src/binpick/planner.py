@@ -267,10 +267,9 @@ class Planner:
         floor = bin.floor_height(*self.spec.pixel_to_plane(*np.indices(self.spec.shape)))
         self._image_floor = floor.astype(np.float32)
         """(H, W) height [m] of the floor under each cell of the orthographic image."""
-        self._network_floor = (floor.astype(np.float32) if self.config.network_heights == "above_floor" and np.any(floor)
-                               else None)
-        """(H, W) height [m] of the floor in the orthographic image, subtracted from the network's
-        heights; None when nothing is subtracted (a level floor, or ``network_heights="above_plane"``)."""
+        self._network_above_floor = self.config.network_heights == "above_floor" and bool(np.any(floor))
+        """Whether the network is shown heights above ``_image_floor`` (False: above the image plane,
+        for ``network_heights="above_plane"`` or where the two are the same, a level floor)."""
         rows, cols = self.spec.plane_to_pixel(x, y)
         self._centre_pixel = (np.clip(np.rint(rows).astype(int), 0, self.spec.shape[0] - 1),
                               np.clip(np.rint(cols).astype(int), 0, self.spec.shape[1] - 1))
@@ -330,12 +329,12 @@ class Planner:
             return image
         return image.masked(self.interior, fill_height=self.bin.wall_height)
 
-    def _looks_empty(self, image: OrthoImage, raised: np.ndarray) -> bool:
+    def _looks_empty(self, image: OrthoImage, allowed: np.ndarray) -> bool:
         """Whether the bin's floor was seen (at least half of the candidate centres over it measured)
-        with nothing raised under any centre (``raised``: (H, W) bool from :func:`raised_cells`):
-        then "no grasp" means "the bin is empty"."""
+        and no centre is on something raised (``allowed``: (rotations, rows, columns) bool, the
+        centres that passed the ``min_centre_height`` rule): then "no grasp" means "the bin is empty"."""
         known = np.isfinite(image.height)[self._centre_pixel][self.allowed]
-        return bool(known.size and known.mean() >= 0.5 and not raised[self._centre_pixel][self.allowed].any())
+        return bool(known.size and known.mean() >= 0.5 and not allowed.any())
 
     def plan(self, frame: RGBDFrame, rng: np.random.Generator | None = None, selection: str | None = None,
              avoid=()) -> PlanResult:
@@ -352,7 +351,8 @@ class Planner:
         if card.inputs.channels == 4 and frame.color is None:
             raise ValueError("the model needs colour (RGBD), but the frame has no colour image")
         image = self.orthographic(frame)
-        heights = image.height if self._network_floor is None else image.height - self._network_floor
+        above_floor = image.height - self._image_floor  # (H, W) [m]
+        heights = above_floor if self._network_above_floor else image.height
         channels = network_input(heights, image.color, card.inputs)
         stack = rotate_stack(channels, self.spec, self.grid, fill=0.0)
         batch = np.ascontiguousarray(np.moveaxis(stack, -1, 1))  # (N, C, S, S)
@@ -364,13 +364,12 @@ class Planner:
         rejections: dict[str, int] = {}
         allowed = self.allowed
         if cfg.min_centre_height is not None:
-            raised = raised_cells(image.height - self._image_floor, cfg.min_centre_height)
-            allowed = allowed & raised[self._centre_pixel]
+            allowed = allowed & raised_cells(above_floor, cfg.min_centre_height)[self._centre_pixel]
         mask = allowed[:, None] & self.fingers_inside
         order = select(self._smoothed(rewards), selection or cfg.selection, rng, mask, count=cfg.max_candidates,
                        temperature=cfg.temperature, epsilon=cfg.epsilon, k=cfg.top_k)
         if order.size == 0:
-            empty = cfg.min_centre_height is not None and self._looks_empty(image, raised)
+            empty = cfg.min_centre_height is not None and self._looks_empty(image, allowed)
             rejections["bin_looks_empty" if empty else "no_candidate_over_the_bin"] = 1
         k, m, i, j = np.unravel_index(order, rewards.shape)
         x, y, a = self.grid.pose(k, i, j)
