@@ -38,7 +38,7 @@ def test_bin_facing_camera_puts_the_whole_floor_above_a_plane_square_to_the_came
 
 
 def test_lateral_histogram_by_hand():
-    from binpick.report import lateral_histogram
+    from binpick.eval.report import lateral_histogram
 
     rows = lateral_histogram(np.array([0.0, 0.01, 0.3, 2.0]), np.array([0.0, 0.0, 0.0, -0.02]), np.array([1, 0, 1, 1]),
                              edges=np.array([-0.5, 0.0, 0.25, 0.5]))
@@ -90,7 +90,7 @@ def test_bench_refuses_bad_input_with_a_message():
 
 
 def test_table_one_counts_the_episodes_that_reached_their_target():
-    from binpick.report import _episodes_done
+    from binpick.eval.report import _episodes_done
 
     episodes = [{"stopped_because": reason} for reason in ("target reached", "attempt cap", "target reached",
                                                            "no grasp proposed")]
@@ -103,7 +103,7 @@ def test_table_one_counts_the_episodes_that_reached_their_target():
 def test_report_states_the_share_of_near_planar_and_limit_angles(tmp_path):
     import csv
 
-    from binpick.report import lateral_histogram, write_report
+    from binpick.eval.report import lateral_histogram, write_report
 
     # 4 attempts: b = 0 (planar), 0.5 (at the limit) and twice 0.2; c planar in all but one.
     rows = lateral_histogram(np.array([0.0, 0.5, 0.2, 0.2]), np.array([0.0, 0.0, 0.0, -0.3]), np.array([1, 0, 1, 0]))

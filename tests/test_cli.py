@@ -11,7 +11,7 @@ import pytest
 
 from binpick import config
 from binpick.camera import D435_640x480, Camera, look_at
-from binpick.models import model_path
+from binpick.pretrained import model_path
 from binpick.synthetic import SyntheticScene
 from binpick.workspace import Bin
 

@@ -6,7 +6,7 @@ import textwrap
 
 CORE_MODULES = ["binpick", "binpick.geometry", "binpick.camera", "binpick.frame", "binpick.workspace",
                 "binpick.ortho", "binpick.window", "binpick.draw", "binpick.synthetic", "binpick.config",
-                "binpick.cli", "binpick.demo", "binpick.info"]
+                "binpick.lateral", "binpick.gripper", "binpick.cli", "binpick.eval.demo", "binpick.info"]
 
 
 def _run_with_blocked(blocked: list[str], code: str) -> subprocess.CompletedProcess:
@@ -69,7 +69,7 @@ def test_planning_with_the_shipped_model_needs_no_torch():
         from binpick.camera import D435_640x480, Camera, look_at
         from binpick.gripper import Gripper
         from binpick.model.backend import load_model
-        from binpick.models import model_path
+        from binpick.pretrained import model_path
         from binpick.planner import Planner
         from binpick.synthetic import SyntheticScene
         scene = SyntheticScene.random(np.random.default_rng(0), 8)

@@ -11,7 +11,7 @@ from binpick.model.checkpoint import CheckpointMismatch, ModelCard, check_compat
 from binpick.model.inputs import InputConfig, network_input  # noqa: E402
 from binpick.model.loss import class_weights, grasp_loss  # noqa: E402
 from binpick.model.network import GraspNetwork, LayerSpec, architecture  # noqa: E402
-from binpick.models import SHIPPED  # noqa: E402
+from binpick.pretrained import SHIPPED  # noqa: E402
 from binpick.model.selection import non_maximum_suppression, select  # noqa: E402
 from binpick.window import PlanarGrid, default_angles  # noqa: E402
 
@@ -168,7 +168,7 @@ def test_every_shipped_model_is_installed_with_its_run_config_and_learning_curve
     import csv
     import json
 
-    from binpick.models import DEFAULT_FOR_KIND, model_path
+    from binpick.pretrained import DEFAULT_FOR_KIND, model_path
 
     folder = model_path(name)
     network, card = load_checkpoint(folder)

@@ -60,7 +60,7 @@ def test_grasps_near_points_to_avoid_are_skipped(cluttered):
 
 def test_the_episode_policy_avoids_the_failures_since_the_last_success(cluttered):
     from binpick.cell import GraspCommand, GraspOutcome
-    from binpick.episode import PlannerPolicy
+    from binpick.eval.episode import PlannerPolicy
 
     frame = frame_of(cluttered)
     planner = Planner(HeightHeuristic(GRIPPER.primitive_widths), GRIPPER, cluttered.bin)
@@ -222,7 +222,7 @@ def test_planner_warns_when_planning_with_other_controller_settings_than_trained
 
 def test_shipped_6dof_model_plans_with_the_median_slope_controller_it_was_trained_with():
     from binpick.model.checkpoint import read_card
-    from binpick.models import DEFAULT_FOR_KIND, model_folder
+    from binpick.pretrained import DEFAULT_FOR_KIND, model_folder
     from binpick.planner import card_controller
 
     card = read_card(model_folder(DEFAULT_FOR_KIND["6dof"]))
@@ -268,7 +268,7 @@ def test_refinement_rerates_the_top_candidates_between_grid_cells_and_reranks_th
     pytest.importorskip("onnxruntime")
     from binpick.model.backend import load_model
     from binpick.model.inputs import network_input
-    from binpick.models import DEFAULT_FOR_KIND, model_folder
+    from binpick.pretrained import DEFAULT_FOR_KIND, model_folder
     from binpick.window import crop_window
 
     model = load_model(model_folder(DEFAULT_FOR_KIND["6dof"]))

@@ -277,7 +277,7 @@ def _oracle_policy(cell):
 
 
 def test_n_out_of_m_episode_counts_attempts_without_replacement():
-    from binpick.episode import default_attempt_cap, run_episode
+    from binpick.eval.episode import default_attempt_cap, run_episode
 
     cell = SimCell(EXACT, "train", count=5, seed=0)
     result = run_episode(cell, _oracle_policy(cell), n=2, m=5, seed=21)
@@ -293,7 +293,7 @@ def test_n_out_of_m_episode_counts_attempts_without_replacement():
 
 
 def test_episode_stops_at_the_cap_for_a_policy_that_always_misses():
-    from binpick.episode import run_episode
+    from binpick.eval.episode import run_episode
 
     cell = SimCell(EXACT, "train", count=3, seed=0)
     empty_corner = lambda frame, history: grasp(0.12, 0.07, FLOOR + 0.004, width=0.025)  # noqa: E731
@@ -306,7 +306,7 @@ def test_episode_stops_at_the_cap_for_a_policy_that_always_misses():
 def test_episode_ends_when_the_last_object_has_left_the_bin():
     """An object thrown out of the pick bin counts as lost; with none left, grasping at the bare floor
     until the cap would only add failures, so the episode ends ("bin empty")."""
-    from binpick.episode import run_episode
+    from binpick.eval.episode import run_episode
 
     cell = SimCell(EXACT, "train", count=1, seed=0)
 
@@ -337,7 +337,7 @@ def test_an_object_taken_out_of_the_bin_is_gone_from_the_next_frame():
 
 
 def test_clutter_protocol_ends_a_round_after_consecutive_failures():
-    from binpick.episode import run_episode
+    from binpick.eval.episode import run_episode
 
     cell = SimCell(EXACT, "train", count=3, seed=0)
     empty_corner = lambda frame, history: grasp(0.12, 0.07, FLOOR + 0.004, width=0.025)  # noqa: E731

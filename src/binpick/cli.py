@@ -60,7 +60,7 @@ def _cmd_info(args: argparse.Namespace) -> int:
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
-    from .demo import run_demo
+    from .eval.demo import run_demo
 
     summary = run_demo(Path(args.out), log=_log(args), imaging_only=args.imaging, seed=args.seed, objects=args.objects)
     _emit(args, summary, f"done: pictures in {args.out}/")
@@ -96,7 +96,7 @@ def _load_model(name: str, backend: str, gripper):
     import importlib.util
 
     from .model.backend import load_model
-    from .models import model_folder
+    from .pretrained import model_folder
 
     folder = model_folder(name)
     if importlib.util.find_spec("onnxruntime") is None and importlib.util.find_spec("torch") is None:
@@ -134,9 +134,9 @@ def _cmd_plan(args: argparse.Namespace) -> int:
 
 
 def _cmd_timing(args: argparse.Namespace) -> int:
-    from .timing import run_timing
+    from .eval.timing import run_timing
 
-    from .models import model_folder
+    from .pretrained import model_folder
 
     folder = str(model_folder(args.model)) if args.model else None
     report = run_timing(args.repeats, args.backend, folder, log=_log(args))
@@ -167,7 +167,7 @@ def _cmd_learn(args: argparse.Namespace) -> int:
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:
-    from .bench import SCENARIOS, BenchConfig, run_bench
+    from .eval.bench import SCENARIOS, BenchConfig, run_bench
     from .gripper import Gripper
     from .workspace import Bin
 
@@ -204,7 +204,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 
 
 def _cmd_report(args: argparse.Namespace) -> int:
-    from .report import write_lateral_csv, write_report
+    from .eval.report import write_lateral_csv, write_report
 
     folder = Path(args.results)
     folder.mkdir(parents=True, exist_ok=True)

@@ -18,13 +18,13 @@ from pathlib import Path
 
 import numpy as np
 
-from . import config
-from .camera import D435_640x480, Camera, look_at
-from .draw import colorize, hstack_panels, ortho_panel, write_png
-from .ortho import OrthoSpec, render_depth
-from .synthetic import SyntheticScene
-from .window import PlanarGrid, crop_window, default_angles, rotate_stack
-from .workspace import Bin
+from .. import config
+from ..camera import D435_640x480, Camera, look_at
+from ..draw import colorize, hstack_panels, ortho_panel, write_png
+from ..ortho import OrthoSpec, render_depth
+from ..synthetic import SyntheticScene
+from ..window import PlanarGrid, crop_window, default_angles, rotate_stack
+from ..workspace import Bin
 
 __all__ = ["DemoConfig", "run_demo", "run_imaging_demo", "run_sim_demo", "SimDemoConfig"]
 
@@ -114,14 +114,14 @@ class SimDemoConfig:
 
 def run_sim_demo(out: Path, settings: SimDemoConfig = SimDemoConfig(), log=print) -> dict:
     """The shipped model picks ``target`` of ``objects`` in the simulator (see the module docstring)."""
-    from .draw import plan_picture
+    from ..draw import plan_picture
     from .episode import PlannerPolicy, run_episode
-    from .gripper import Gripper
-    from .model.backend import load_model
-    from .models import model_folder
-    from .planner import Planner, PlannerConfig
-    from .sim.scene import SimConfig
-    from .sim.world import SimCell
+    from ..gripper import Gripper
+    from ..model.backend import load_model
+    from ..pretrained import model_folder
+    from ..planner import Planner, PlannerConfig
+    from ..sim.scene import SimConfig
+    from ..sim.world import SimCell
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)

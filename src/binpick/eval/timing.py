@@ -16,10 +16,10 @@ from pathlib import Path
 
 import numpy as np
 
-from .camera import D435_640x480, Camera, look_at
-from .gripper import Gripper
-from .planner import Planner, PlannerConfig
-from .synthetic import SyntheticScene
+from ..camera import D435_640x480, Camera, look_at
+from ..gripper import Gripper
+from ..planner import Planner, PlannerConfig
+from ..synthetic import SyntheticScene
 
 __all__ = ["run_timing", "CONFIGURATIONS"]
 
@@ -31,9 +31,9 @@ CONFIGURATIONS = {
 
 
 def _untrained_model(architecture_name: str, rotations: int, gripper: Gripper, folder: Path, backend: str):
-    from .model.backend import export_onnx, load_model
-    from .model.checkpoint import ModelCard, save_checkpoint
-    from .model.network import GraspNetwork, architecture
+    from ..model.backend import export_onnx, load_model
+    from ..model.checkpoint import ModelCard, save_checkpoint
+    from ..model.network import GraspNetwork, architecture
 
     config = architecture(architecture_name, primitives=gripper.primitive_count)
     network = GraspNetwork(config).eval()
@@ -59,7 +59,7 @@ def run_timing(repeats: int = 20, backend: str = "auto", model_folder: str | Non
     with tempfile.TemporaryDirectory() as scratch:
         for name, (arch, rotations, size) in CONFIGURATIONS.items():
             if model_folder and name == "default":
-                from .model.backend import load_model
+                from ..model.backend import load_model
 
                 model = load_model(model_folder, backend)
             else:

@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .bench import SCENARIOS
+from .scenarios import SCENARIOS
 
 __all__ = ["lateral_histogram", "write_lateral_csv", "write_report", "PAPER_TIMING_MS"]
 
@@ -51,7 +51,7 @@ def lateral_histogram(b: np.ndarray, c: np.ndarray, reward: np.ndarray, edges: n
 
 def write_lateral_csv(store_path: str | Path, out: str | Path) -> Path:
     """Fig. 6 data from a 6-DoF run's attempt store (every attempt of the run)."""
-    from .data.store import AttemptStore
+    from ..data.store import AttemptStore
 
     with AttemptStore(store_path, readonly=True) as store:
         attempts = [a for a in store.attempts(with_crops=False) if a.mode == "6dof"]
@@ -195,7 +195,7 @@ def write_report(folder: str | Path, log=print) -> Path:
     """Write ``REPORT.md`` (and PNG plots where matplotlib is installed) into ``folder``."""
     import importlib.util
 
-    from .models import SHIPPED
+    from ..pretrained import SHIPPED
 
     folder = Path(folder)
     plots = importlib.util.find_spec("matplotlib") is not None
@@ -273,7 +273,7 @@ def write_report(folder: str | Path, log=print) -> Path:
         lines.append("No data yet: `python benchmarks/aux_tasks.py`.")
 
     lines += ["", "## Learning curves", ""]
-    from .models import model_path
+    from ..pretrained import model_path
 
     curves = {}
     for name in SHIPPED:

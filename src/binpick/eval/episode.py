@@ -24,8 +24,8 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass, field
 from typing import Callable
 
-from .cell import Cell, GraspCommand, GraspOutcome
-from .frame import RGBDFrame
+from ..cell import Cell, GraspCommand, GraspOutcome
+from ..frame import RGBDFrame
 
 __all__ = ["EpisodeResult", "run_episode", "default_attempt_cap", "PlannerPolicy"]
 

@@ -1,0 +1,12 @@
+"""The model-based lateral controller C_bc (paper Sec. III-C): height z, angles b and c, checks.
+
+:class:`LateralController` adapts one planar grasp; :class:`LateralConfig` holds every constant;
+:class:`Adaptation` is its result and :class:`Rejection` the reasons it can give.  The derivation
+is in ``docs/controller.md``.
+"""
+
+from .config import Adaptation, ControllerMode, LateralConfig, Rejection
+from .controller import LateralController
+from .kernels import first_contact_angle
+
+__all__ = ["LateralConfig", "LateralController", "Adaptation", "Rejection", "ControllerMode", "first_contact_angle"]

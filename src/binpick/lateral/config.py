@@ -1,0 +1,152 @@
+"""What the controller C_bc is set by and what it returns: modes, rejection reasons, constants, results.
+
+Lengths are in metres, angles in radians; the derivation behind each constant is in
+``docs/controller.md``.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from dataclasses import dataclass
+
+from ..errors import ConfigError
+
+__all__ = ["ControllerMode", "Rejection", "LateralConfig", "Adaptation"]
+
+
+class ControllerMode(str, enum.Enum):
+    """How the lateral degrees of freedom are set (the planner's mode, not a fork of the code)."""
+
+    SIX_DOF = "6dof"
+    """b and c from the controller (the paper's method; with a planar-trained net: "Planar + Model")."""
+    PLANAR = "planar"
+    """b = c = 0: the paper's planar baseline.  Collisions are reported but not rejected unless
+    ``LateralConfig.reject_planar_collisions``: the planar baseline learns about walls itself."""
+
+
+class Rejection(str, enum.Enum):
+    """Why a candidate was rejected (what a user debugging a cell needs to see)."""
+
+    TOO_LITTLE_DEPTH = "too_little_depth"
+    NO_COLLISION_FREE_B = "no_collision_free_b"
+    NO_COLLISION_FREE_C = "no_collision_free_c"
+    OUTSIDE_BIN = "outside_bin"
+    OUT_OF_REACH = "out_of_reach"
+    TOO_SHALLOW = "too_shallow"
+
+
+@dataclass(frozen=True)
+class LateralConfig:
+    """Every constant of the controller C_bc (lengths in metres, angles in radians)."""
+
+    gaussian_width_factor: float = 1.5
+    """sigma of the weight w(y) for angle b, in finger widths (paper: 1.5)."""
+    certainty: float = 0.5
+    """rho: how far c leans towards the jaw-side surfaces versus the mean gradient (paper: 0.5)."""
+    max_lateral_angle: float = 0.5
+    """|b|, |c| are clipped to this (paper: about 0.5 rad)."""
+    visible_slope: float = 1.05
+    """Jaw-side slopes up to this angle (60 deg) count as fully visible faces."""
+    step_slope: float = 1.35
+    """Slopes steeper than this angle (77 deg) are depth steps: an undercut, or a face the camera
+    cannot see.  With central differences over two cells, a step of h appears as atan(h / 2 cell):
+    at 3.1 mm cells a 3 cm step measures 78 deg."""
+    gradient_window: float = 0.10
+    """Side of the square window s' for the gradients [m] (paper: 32 px, about 10-11 cm)."""
+    c_strip_half_width: float = 0.02
+    """Half width (along y) of the jaw strip whose rows are averaged for angle c [m]."""
+    centre_radius: float = 0.004
+    """Radius of the disc whose median height is the grasp point's surface [m]."""
+    grasp_depth: float = 0.02
+    """How far below that surface the fingertips go: z = surface - grasp_depth [m].  Deep enough
+    that the jaws span the equator of small rounded objects (docs/experiments.md: grasp depth)."""
+    floor_clearance: float = 0.003
+    """Lowest TCP height above the bin floor (the image plane, or ``Bin.floor_plane``) [m]."""
+    min_grasp_depth: float = 0.01
+    """Reject a grasp when a finger lands on something so high that the fingertips stop less than
+    this far below the surface at the grasp point [m] (or less than half the commanded depth, when
+    the floor limits it); 0 turns the check off.  Such jaws close over the object's top.  Not in
+    the paper (how the 10 mm were chosen: docs/experiments.md); cards of models trained before it
+    existed do not record it and plan with it."""
+    max_tcp_height: float = 0.30
+    """Highest TCP height above the image plane that the robot reaches [m]."""
+    collision_margin: float = 0.003
+    """Added to the palm and fingertip half widths in the collision model [m]."""
+    min_known_fraction: float = 0.3
+    """Reject when fewer window cells than this have a measured height."""
+    coupling_inset: float = 0.05
+    """How far inside its collision-free interval c is kept while b is bounded [rad]."""
+    slope_statistic: str = "mean"
+    """How the surface slopes behind beta and gamma_m are summarised: ``mean`` (the paper: the
+    Gaussian-weighted mean across the jaws for b, the strip mean along them for c) or ``median``
+    (unweighted medians: of the cells within 2 sigma of the jaw axis for b, of the strip for c): a plane gives its slope either way, but in clutter
+    the median follows the surface most cells share instead of the steps between objects."""
+    b_gain: float = 1.0
+    """The desired b is ``b_gain`` * beta before it is clipped into its collision-free interval
+    (1: the paper; 0: b only where collisions require it)."""
+    c_gain: float = 1.0
+    """The desired c is ``c_gain`` * gamma before it is clipped into its collision-free interval
+    (1: the paper; 0: c only where collisions require it)."""
+    reject_planar_collisions: bool = False
+    """In planar mode, also reject candidates whose b = c = 0 lies outside the collision-free interval."""
+
+    def __post_init__(self) -> None:
+        if not 0 < self.visible_slope < self.step_slope <= math.pi / 2:
+            raise ConfigError("need 0 < visible_slope < step_slope <= pi/2")
+        if not 0 < self.max_lateral_angle < math.pi / 2:
+            raise ConfigError("max_lateral_angle must lie in (0, pi/2)")
+        for name in ("gaussian_width_factor", "gradient_window", "c_strip_half_width", "centre_radius"):
+            if not getattr(self, name) > 0:
+                raise ConfigError(f"{name} must be positive")
+        if self.slope_statistic not in ("mean", "median"):
+            raise ConfigError("slope_statistic must be 'mean' or 'median'")
+        if min(self.b_gain, self.c_gain) < 0:
+            raise ConfigError("b_gain and c_gain must not be negative")
+        if min(self.certainty, self.grasp_depth, self.floor_clearance, self.collision_margin, self.min_grasp_depth) < 0:
+            raise ConfigError("certainty, grasp_depth, floor_clearance, collision_margin and min_grasp_depth "
+                             "must not be negative")
+
+
+@dataclass(frozen=True)
+class Adaptation:
+    """The controller's output for one candidate (all angles [rad], heights [m] above the plane).
+
+    ``z`` is the commanded TCP height; ``stop_height`` >= z is where the approach will stop when a
+    finger lands on something first (the collision model tests the gripper from there).  ``b`` and
+    ``c`` are the pose's angles (Rz(a) Rx(b) Ry(c)); ``gamma``, ``gamma_*`` and ``c_interval`` are
+    angles of the gripper axis in the section along the jaws, atan(tan c / cos b): equal to c when b = 0.
+
+    ``accepted`` is False when ``rejection`` says why; the other fields are still filled where
+    they could be computed (NaN otherwise), for debugging.
+    """
+
+    z: float
+    b: float
+    c: float
+    beta: float
+    gamma: float
+    b_interval: tuple[float, float]
+    c_interval: tuple[float, float]
+    gamma_l: float
+    gamma_r: float
+    gamma_m: float
+    surface_height: float
+    known_fraction: float
+    stop_height: float = float("nan")
+    rejection: Rejection | None = None
+    collision_free: bool = True
+
+    @property
+    def accepted(self) -> bool:
+        return self.rejection is None
+
+    @classmethod
+    def rejected(cls, rejection: Rejection, known_fraction: float, z: float = math.nan,
+                 surface_height: float = math.nan, stop_height: float = math.nan,
+                 collision_free: bool = True) -> Adaptation:
+        """A rejection before the angles were computed: b = c = 0, every angle and interval NaN."""
+        nan = math.nan
+        return cls(z, 0.0, 0.0, nan, nan, (nan, nan), (nan, nan), nan, nan, nan, surface_height=surface_height,
+                   known_fraction=known_fraction, stop_height=stop_height, rejection=rejection,
+                   collision_free=collision_free)
