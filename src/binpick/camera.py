@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .errors import ConfigError, DepthUnitError, FrameError
 from .geometry import as_transform, invert_transform
 
 __all__ = [
@@ -35,10 +36,6 @@ PLAUSIBLE_DEPTH_RANGE = (0.05, 20.0)
 A median outside means the unit is wrong (a factor of 1000 puts it far outside)."""
 
 _NAMED_UNITS = {"m": 1.0, "cm": 1e-2, "mm": 1e-3, "0.1mm": 1e-4, "100um": 1e-4, "um": 1e-6}
-
-
-class DepthUnitError(ValueError):
-    """The depth unit is missing, unknown, or inconsistent with the image's values."""
 
 
 def depth_scale(unit: str | float) -> float:
@@ -86,9 +83,9 @@ def depth_to_metres(depth: np.ndarray, unit: str | float) -> np.ndarray:
     """
     depth = np.asarray(depth)
     if depth.ndim != 2:
-        raise ValueError(f"depth image must be 2-D (H, W), got shape {depth.shape}")
+        raise FrameError(f"depth image must be 2-D (H, W), got shape {depth.shape}")
     if not (np.issubdtype(depth.dtype, np.integer) or np.issubdtype(depth.dtype, np.floating)):
-        raise ValueError(f"depth image must be numeric, got dtype {depth.dtype}")
+        raise FrameError(f"depth image must be numeric, got dtype {depth.dtype}")
     scale = depth_scale(unit)
     if np.issubdtype(depth.dtype, np.integer) and scale >= 1e-2:
         raise DepthUnitError(
@@ -99,7 +96,7 @@ def depth_to_metres(depth: np.ndarray, unit: str | float) -> np.ndarray:
     invalid = ~np.isfinite(metres) | (metres <= 0.0)
     metres[invalid] = np.nan
     if invalid.all():
-        raise ValueError("depth image has no valid pixel (all zero, negative, NaN or inf)")
+        raise FrameError("depth image has no valid pixel (all zero, negative, NaN or inf)")
     median = float(np.nanmedian(metres))
     near, far = PLAUSIBLE_DEPTH_RANGE
     if not near <= median <= far:
@@ -129,12 +126,12 @@ class Intrinsics:
 
     def __post_init__(self) -> None:
         if self.width <= 0 or self.height <= 0:
-            raise ValueError(f"image size must be positive, got {self.width}x{self.height}")
+            raise ConfigError(f"image size must be positive, got {self.width}x{self.height}")
         for name in ("fx", "fy", "cx", "cy"):
             if not np.isfinite(getattr(self, name)):
-                raise ValueError(f"{name} must be finite")
+                raise ConfigError(f"{name} must be finite")
         if self.fx <= 0 or self.fy <= 0:
-            raise ValueError(f"focal lengths must be positive, got fx={self.fx}, fy={self.fy}")
+            raise ConfigError(f"focal lengths must be positive, got fx={self.fx}, fy={self.fy}")
 
     @property
     def K(self) -> np.ndarray:
@@ -151,9 +148,9 @@ class Intrinsics:
         """From a 3x3 camera matrix; skew must be zero."""
         K = np.asarray(K, dtype=float)
         if K.shape != (3, 3):
-            raise ValueError(f"camera matrix must be 3x3, got shape {K.shape}")
+            raise FrameError(f"camera matrix must be 3x3, got shape {K.shape}")
         if abs(K[0, 1]) > 1e-9 or not np.allclose(K[2], [0, 0, 1]):
-            raise ValueError(f"camera matrix must be [[fx,0,cx],[0,fy,cy],[0,0,1]], got {K.tolist()}")
+            raise FrameError(f"camera matrix must be [[fx,0,cx],[0,fy,cy],[0,0,1]], got {K.tolist()}")
         return cls(int(width), int(height), float(K[0, 0]), float(K[1, 1]), float(K[0, 2]), float(K[1, 2]))
 
     @classmethod
@@ -201,7 +198,7 @@ class Camera:
         """Raise ValueError unless ``image`` is (H, W) or (H, W, C) of this camera's size."""
         expected = self.intrinsics.shape
         if image.ndim not in (2, 3) or image.shape[:2] != expected:
-            raise ValueError(
+            raise FrameError(
                 f"{name} has shape {image.shape}, but the camera intrinsics are "
                 f"{self.intrinsics.width}x{self.intrinsics.height} (expected {expected[0]} rows, "
                 f"{expected[1]} columns)"
@@ -227,7 +224,7 @@ class Camera:
         depth_m = np.asarray(depth_m)
         self.check_image(depth_m, "depth")
         if depth_m.ndim != 2:
-            raise ValueError(f"depth must be 2-D, got shape {depth_m.shape}")
+            raise FrameError(f"depth must be 2-D, got shape {depth_m.shape}")
         valid = np.isfinite(depth_m) & (depth_m > 0)
         pixel_index = np.flatnonzero(valid)
         z = depth_m.reshape(-1)[pixel_index].astype(np.float32)

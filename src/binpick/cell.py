@@ -28,6 +28,7 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
+from .errors import ConfigError
 from .frame import RGBDFrame
 from .geometry import Pose, as_transform
 
@@ -61,7 +62,7 @@ class GraspCommand:
         transform.setflags(write=False)
         object.__setattr__(self, "T_world_grasp", transform)
         if not self.width > 0:
-            raise ValueError(f"grasp width must be positive, got {self.width}")
+            raise ConfigError(f"grasp width must be positive, got {self.width}")
 
     @classmethod
     def from_pose(cls, pose: Pose, width: float, primitive: int = 0) -> "GraspCommand":

@@ -20,13 +20,11 @@ from typing import Any, TypeVar
 
 import numpy as np
 
+from .errors import ConfigError
+
 __all__ = ["ConfigError", "to_dict", "from_dict", "replaced", "replaced_from_text", "load", "save", "dumps"]
 
 T = TypeVar("T")
-
-
-class ConfigError(ValueError):
-    """A configuration file or dictionary does not match its dataclass."""
 
 
 def to_dict(config: Any) -> Any:
@@ -127,9 +125,7 @@ def from_dict(cls: type[T], data: dict, where: str | None = None) -> T:
             raise ConfigError(f"{where}: missing required key {name!r}")
     try:
         return cls(**kwargs)
-    except ConfigError:
-        raise
-    except (ValueError, TypeError) as error:
+    except (ValueError, TypeError) as error:  # the dataclass's own validation (ConfigError is a ValueError)
         raise ConfigError(f"{where}: {error}") from error
 
 

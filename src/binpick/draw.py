@@ -12,6 +12,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from .errors import UsageError
 from .ortho import OrthoImage
 
 __all__ = ["colorize", "ortho_panel", "write_png", "hstack_panels", "reward_heatmap", "draw_grasps", "plan_picture"]
@@ -72,7 +73,7 @@ def write_png(path: str | os.PathLike, rgb: np.ndarray, scale: int = 1) -> Path:
         rgb = cv2.resize(rgb, (rgb.shape[1] * scale, rgb.shape[0] * scale), interpolation=cv2.INTER_NEAREST)
     bgr = cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR) if rgb.ndim == 3 else rgb
     if not cv2.imwrite(str(path), bgr):
-        raise OSError(f"could not write {path}")
+        raise UsageError(f"{path}: could not write the picture (check that its folder is writable and the name ends in .png)")
     return path
 
 

@@ -26,6 +26,7 @@ import cv2
 import numpy as np
 
 from .camera import Camera, Intrinsics, depth_to_metres
+from .errors import ConfigError, FrameError
 from .geometry import as_transform
 
 __all__ = ["RGBDFrame", "load_frame", "read_depth", "read_color", "read_intrinsics", "read_pose"]
@@ -51,11 +52,11 @@ class RGBDFrame:
 
     def __post_init__(self) -> None:
         if self.depth.ndim != 2 or self.depth.dtype != np.float32:
-            raise ValueError(f"depth must be (H, W) float32 metres, got {self.depth.dtype} {self.depth.shape}")
+            raise ConfigError(f"depth must be (H, W) float32 metres, got {self.depth.dtype} {self.depth.shape}")
         self.camera.check_image(self.depth, "depth")
         if self.color is not None:
             if self.color.ndim != 3 or self.color.shape[2] != 3 or self.color.dtype != np.uint8:
-                raise ValueError(f"color must be (H, W, 3) uint8 RGB, got {self.color.dtype} {self.color.shape}")
+                raise ConfigError(f"color must be (H, W, 3) uint8 RGB, got {self.color.dtype} {self.color.shape}")
             self.camera.check_image(self.color, "color")
 
     @property
@@ -68,9 +69,9 @@ def _read_text_matrix(path: Path, shape: tuple[int, int]) -> np.ndarray:
     try:
         values = np.array(path.read_text().split(), dtype=float)
     except ValueError:
-        raise ValueError(f"{path}: expected {shape[0]}x{shape[1]} numbers separated by white space") from None
+        raise FrameError(f"{path}: expected {shape[0]}x{shape[1]} numbers separated by white space") from None
     if values.size != shape[0] * shape[1]:
-        raise ValueError(f"{path}: expected {shape[0] * shape[1]} numbers, found {values.size}")
+        raise FrameError(f"{path}: expected {shape[0] * shape[1]} numbers, found {values.size}")
     return values.reshape(shape)
 
 
@@ -78,16 +79,16 @@ def _read_json(path: Path) -> dict:
     try:
         data = json.loads(path.read_text())
     except json.JSONDecodeError as error:
-        raise ValueError(f"{path}: not valid JSON ({error})") from None
+        raise FrameError(f"{path}: not valid JSON ({error})") from None
     if not isinstance(data, dict):
-        raise ValueError(f"{path}: expected a JSON object")
+        raise FrameError(f"{path}: expected a JSON object")
     return data
 
 
 def _existing(path: str | os.PathLike, what: str) -> Path:
     path = Path(path)
     if not path.is_file():
-        raise FileNotFoundError(f"{what} file not found: {path}")
+        raise FrameError(f"{path}: no such {what} file (check the path)")
     return path
 
 
@@ -105,19 +106,19 @@ def read_depth(path: str | os.PathLike) -> np.ndarray:
             elif len(names) == 1:
                 depth = archive[names[0]]
             else:
-                raise ValueError(f"{path}: holds arrays {names}; name the depth array 'depth'")
+                raise FrameError(f"{path}: holds arrays {names}; name the depth array 'depth'")
     elif suffix in (".png", ".tif", ".tiff"):
         depth = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
         if depth is None:
-            raise ValueError(f"{path}: could not be read as an image")
+            raise FrameError(f"{path}: could not be read as an image")
         if depth.ndim == 3:
-            raise ValueError(f"{path}: depth image has {depth.shape[2]} channels; expected one (16-bit PNG)")
+            raise FrameError(f"{path}: depth image has {depth.shape[2]} channels; expected one (16-bit PNG)")
         if depth.dtype == np.uint8:
-            raise ValueError(f"{path}: 8-bit image; depth needs 16-bit PNG (or .npy/.npz float metres)")
+            raise FrameError(f"{path}: 8-bit image; depth needs 16-bit PNG (or .npy/.npz float metres)")
     else:
-        raise ValueError(f"{path}: unsupported depth file type {suffix!r} (use .png, .npy or .npz)")
+        raise FrameError(f"{path}: unsupported depth file type {suffix!r} (use .png, .npy or .npz)")
     if depth.ndim != 2:
-        raise ValueError(f"{path}: depth must be 2-D, got shape {depth.shape}")
+        raise FrameError(f"{path}: depth must be 2-D, got shape {depth.shape}")
     return depth
 
 
@@ -126,7 +127,7 @@ def read_color(path: str | os.PathLike) -> np.ndarray:
     path = _existing(path, "colour")
     image = cv2.imread(str(path), cv2.IMREAD_COLOR)
     if image is None:
-        raise ValueError(f"{path}: could not be read as a colour image")
+        raise FrameError(f"{path}: could not be read as a colour image")
     return cv2.cvtColor(image, cv2.COLOR_BGR2RGB)
 
 
@@ -141,9 +142,9 @@ def read_intrinsics(path: str | os.PathLike, image_shape: tuple[int, int] | None
             return Intrinsics(int(data["width"]), int(data["height"]), float(data["fx"]), float(data["fy"]),
                               float(data["cx"]), float(data["cy"]))
         except KeyError as error:
-            raise ValueError(f"{path}: missing key {error}; need width, height and fx, fy, cx, cy (or K)") from None
+            raise FrameError(f"{path}: missing key {error}; need width, height and fx, fy, cx, cy (or K)") from None
     if image_shape is None:
-        raise ValueError(f"{path}: a 3x3 text matrix has no image size; pass the image shape")
+        raise FrameError(f"{path}: a 3x3 text matrix has no image size; pass the image shape")
     return Intrinsics.from_matrix(_read_text_matrix(path, (3, 3)), image_shape[1], image_shape[0])
 
 
@@ -153,14 +154,14 @@ def read_pose(path: str | os.PathLike) -> np.ndarray:
     if path.suffix.lower() == ".json":
         data = _read_json(path)
         if "T_world_cam" not in data:
-            raise ValueError(f"{path}: missing key 'T_world_cam' (a 4x4 camera-to-world matrix)")
+            raise FrameError(f"{path}: missing key 'T_world_cam' (a 4x4 camera-to-world matrix)")
         matrix = data["T_world_cam"]
     else:
         matrix = _read_text_matrix(path, (4, 4))
     try:
         return as_transform(matrix, f"{path}: T_world_cam")
     except ValueError as error:
-        raise ValueError(str(error)) from None
+        raise FrameError(str(error)) from None
 
 
 def load_frame(

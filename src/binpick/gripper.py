@@ -24,6 +24,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, replace
 
+from .errors import ConfigError
+
 __all__ = ["Gripper", "SectionModel", "SHORT_FINGER_LENGTH"]
 
 SHORT_FINGER_LENGTH = 0.04
@@ -51,11 +53,11 @@ class SectionModel:
 
     def __post_init__(self) -> None:
         if not (self.finger_half_width > 0 and self.palm_half_width > 0):
-            raise ValueError("finger and palm half widths must be positive")
+            raise ConfigError("finger and palm half widths must be positive")
         if not 0 <= self.enclosed_half_width < self.finger_half_width:
-            raise ValueError("need 0 <= enclosed_half_width < finger_half_width")
+            raise ConfigError("need 0 <= enclosed_half_width < finger_half_width")
         if not 0 < self.finger_length < self.considered_height:
-            raise ValueError("need 0 < finger_length < considered_height")
+            raise ConfigError("need 0 < finger_length < considered_height")
 
     def inflated(self, margin: float) -> "SectionModel":
         """The same outline grown by ``margin`` [m] outwards (a safety margin for collisions)."""
@@ -103,15 +105,15 @@ class Gripper:
                      "finger_width", "finger_thickness", "max_stroke"):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-                raise ValueError(f"{name} must be a positive length [m], got {value!r}")
+                raise ConfigError(f"{name} must be a positive length [m], got {value!r}")
             if value > 2.0:
-                raise ValueError(f"{name} = {value} m is implausible for a gripper (unit mm?)")
+                raise ConfigError(f"{name} = {value} m is implausible for a gripper (unit mm?)")
         if not self.primitive_widths:
-            raise ValueError("need at least one primitive width")
+            raise ConfigError("need at least one primitive width")
         if any(not 0 < w <= self.max_stroke for w in self.primitive_widths):
-            raise ValueError(f"primitive widths {self.primitive_widths} must lie in (0, max_stroke = {self.max_stroke}]")
+            raise ConfigError(f"primitive widths {self.primitive_widths} must lie in (0, max_stroke = {self.max_stroke}]")
         if list(self.primitive_widths) != sorted(self.primitive_widths):
-            raise ValueError("primitive widths must be sorted, narrowest first")
+            raise ConfigError("primitive widths must be sorted, narrowest first")
         self.section_c(len(self.primitive_widths) - 1)  # validates the widest opening's model
         self.section_b()
 

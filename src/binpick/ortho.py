@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .camera import Camera
+from .errors import ConfigError, FrameError
 from .geometry import as_transform, invert_transform, make_transform, transform_points
 from .workspace import Bin
 
@@ -67,17 +68,17 @@ class OrthoSpec:
 
     def __post_init__(self) -> None:
         if len(self.size) != 2 or min(self.size) <= 0:
-            raise ValueError(f"size must be two positive lengths [m], got {self.size}")
+            raise ConfigError(f"size must be two positive lengths [m], got {self.size}")
         if not self.pixels_per_metre > 0:
-            raise ValueError(f"pixels_per_metre must be positive, got {self.pixels_per_metre}")
+            raise ConfigError(f"pixels_per_metre must be positive, got {self.pixels_per_metre}")
         low, high = self.height_range
         if not low < high:
-            raise ValueError(f"height_range must be (min, max) with min < max, got {self.height_range}")
+            raise ConfigError(f"height_range must be (min, max) with min < max, got {self.height_range}")
         rows, cols = self.shape
         if rows < 1 or cols < 1:
-            raise ValueError(f"size {self.size} m at {self.pixels_per_metre} px/m gives no pixel")
+            raise ConfigError(f"size {self.size} m at {self.pixels_per_metre} px/m gives no pixel")
         if rows * cols > 50_000_000:
-            raise ValueError(f"{rows}x{cols} px is implausibly large (size in mm, or px/m too high?)")
+            raise ConfigError(f"{rows}x{cols} px is implausibly large (size in mm, or px/m too high?)")
         object.__setattr__(self, "size", tuple(float(v) for v in self.size))
         object.__setattr__(self, "height_range", (float(low), float(high)))
         transform = as_transform(self.T_world_plane, "T_world_plane").copy()
@@ -164,11 +165,11 @@ class OrthoImage:
 
     def __post_init__(self) -> None:
         if self.height.shape != self.spec.shape or self.height.dtype != np.float32:
-            raise ValueError(
+            raise ConfigError(
                 f"height must be float32 of shape {self.spec.shape}, got {self.height.dtype} {self.height.shape}"
             )
         if self.color is not None and (self.color.shape != self.spec.shape + (3,) or self.color.dtype != np.uint8):
-            raise ValueError(f"color must be uint8 of shape {self.spec.shape + (3,)}, got {self.color.shape}")
+            raise ConfigError(f"color must be uint8 of shape {self.spec.shape + (3,)}, got {self.color.shape}")
 
     @property
     def known(self) -> np.ndarray:
@@ -358,7 +359,7 @@ def render_depth(depth_m: np.ndarray, camera: Camera, spec: OrthoSpec, color: np
     depth_m = np.asarray(depth_m)
     camera.check_image(depth_m, "depth")
     if depth_m.ndim != 2:
-        raise ValueError(f"depth must be 2-D, got shape {depth_m.shape}")
+        raise FrameError(f"depth must be 2-D, got shape {depth_m.shape}")
     colors = None
     if color is not None:
         color = np.asarray(color)
@@ -372,7 +373,7 @@ def render_depth(depth_m: np.ndarray, camera: Camera, spec: OrthoSpec, color: np
     _zbuffer_depth(np.ascontiguousarray(depth_m, dtype=np.float32), intr.fx, intr.fy, intr.cx, intr.cy,
                    projection, rows, cols, low, high, best, winner)
     if winner.max() < 0 and not np.any(depth_m > 0):
-        raise ValueError("depth image has no valid pixel: nothing to render")
+        raise FrameError("depth image has no valid pixel: nothing to render")
     return _finish(spec, best, winner, colors)
 
 

@@ -39,6 +39,7 @@ from dataclasses import dataclass, replace
 import cv2
 import numpy as np
 
+from .errors import ConfigError, FrameError
 from .frame import RGBDFrame
 from .geometry import Pose, invert_transform
 from .gripper import Gripper
@@ -112,13 +113,13 @@ class PlannerConfig:
     def __post_init__(self) -> None:
         ControllerMode(self.mode)
         if self.network_heights not in ("above_floor", "above_plane"):
-            raise ValueError(f"network_heights must be above_floor or above_plane, got {self.network_heights!r}")
+            raise ConfigError(f"network_heights must be above_floor or above_plane, got {self.network_heights!r}")
         if self.grasps < 1 or self.max_candidates < 1:
-            raise ValueError("grasps and max_candidates must be at least 1")
+            raise ConfigError("grasps and max_candidates must be at least 1")
         if not self.smoothing >= 0:
-            raise ValueError(f"smoothing must be at least 0 m, got {self.smoothing}")
+            raise ConfigError(f"smoothing must be at least 0 m, got {self.smoothing}")
         if self.refine < 0:
-            raise ValueError(f"refine must be at least 0, got {self.refine}")
+            raise ConfigError(f"refine must be at least 0, got {self.refine}")
 
 
 @dataclass(frozen=True)
@@ -349,7 +350,7 @@ class Planner:
         card = self.model.card
         started = time.perf_counter()
         if card.inputs.channels == 4 and frame.color is None:
-            raise ValueError("the model needs colour (RGBD), but the frame has no colour image")
+            raise FrameError("the model needs colour (RGBD), but the frame has no colour image")
         image = self.orthographic(frame)
         above_floor = image.height - self._image_floor  # (H, W) [m]
         heights = above_floor if self._network_above_floor else image.height

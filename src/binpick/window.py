@@ -23,6 +23,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from .errors import ConfigError
 from .ortho import OrthoSpec
 
 __all__ = ["crop_window", "window_affine", "PlanarGrid", "rotate_stack", "default_angles"]
@@ -133,7 +134,7 @@ def default_angles(count: int = 20, margin: float = 0.1) -> tuple[float, ...]:
     with an even count a = 0 is not on the grid either.
     """
     if count < 1:
-        raise ValueError(f"need at least one angle, got {count}")
+        raise ConfigError(f"need at least one angle, got {count}")
     if count == 1:
         return (0.0,)
     half = math.pi / 2.0 - margin
@@ -172,13 +173,13 @@ class PlanarGrid:
 
     def __post_init__(self) -> None:
         if not self.angles:
-            raise ValueError("the grid needs at least one angle")
+            raise ConfigError("the grid needs at least one angle")
         if self.window_size < 1 or self.image_size < self.window_size:
-            raise ValueError(f"need 1 <= window_size <= image_size, got {self.window_size}, {self.image_size}")
+            raise ConfigError(f"need 1 <= window_size <= image_size, got {self.window_size}, {self.image_size}")
         if self.stride < 1:
-            raise ValueError(f"stride must be >= 1, got {self.stride}")
+            raise ConfigError(f"stride must be >= 1, got {self.stride}")
         if not self.pixels_per_metre > 0:
-            raise ValueError("pixels_per_metre must be positive")
+            raise ConfigError("pixels_per_metre must be positive")
         object.__setattr__(self, "angles", tuple(float(a) for a in self.angles))
         object.__setattr__(self, "centre", tuple(float(c) for c in self.centre))
 

@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .errors import ConfigError, FrameError
 from .geometry import as_transform, invert_transform, transform_points
 
 __all__ = ["Bin"]
@@ -51,14 +52,14 @@ class Bin:
 
     def __post_init__(self) -> None:
         if len(self.inner_size) != 2 or min(self.inner_size) <= 0:
-            raise ValueError(f"inner_size must be two positive lengths [m], got {self.inner_size}")
+            raise ConfigError(f"inner_size must be two positive lengths [m], got {self.inner_size}")
         if max(self.inner_size) > 5.0:
-            raise ValueError(f"inner_size {self.inner_size} m is implausible for a bin (unit mm?)")
+            raise ConfigError(f"inner_size {self.inner_size} m is implausible for a bin (unit mm?)")
         if self.wall_height < 0 or self.wall_thickness < 0:
-            raise ValueError("wall_height and wall_thickness must not be negative")
+            raise ConfigError("wall_height and wall_thickness must not be negative")
         object.__setattr__(self, "inner_size", tuple(float(v) for v in self.inner_size))
         if len(self.floor_plane) != 3:
-            raise ValueError(f"floor_plane must be (h0, gx, gy), got {self.floor_plane}")
+            raise ConfigError(f"floor_plane must be (h0, gx, gy), got {self.floor_plane}")
         object.__setattr__(self, "floor_plane", tuple(float(v) for v in self.floor_plane))
         transform = as_transform(self.T_world_bin, "T_world_bin").copy()
         transform.setflags(write=False)
@@ -90,7 +91,7 @@ class Bin:
         z_axis = -T_world_cam[:3, 2]
         x_axis = self.T_world_bin[:3, 0] - np.dot(self.T_world_bin[:3, 0], z_axis) * z_axis
         if np.linalg.norm(x_axis) < 1e-6:
-            raise ValueError("the camera looks along the bin's x axis: no plane square to it can be oriented")
+            raise FrameError("the camera looks along the bin's x axis: no plane square to it can be oriented")
         x_axis /= np.linalg.norm(x_axis)
         rotation = np.column_stack([x_axis, np.cross(z_axis, x_axis), z_axis])
         hx, hy = self.half_extents

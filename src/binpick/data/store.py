@@ -26,6 +26,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ..errors import StoreError
+
 __all__ = ["Attempt", "AttemptStore", "StoreError", "SCHEMA_VERSION"]
 
 SCHEMA_VERSION = 1
@@ -40,10 +42,6 @@ _COLUMNS = (
     ("collisions", "TEXT"), ("mode", "TEXT"), ("object_count", "INTEGER"), ("model_version", "INTEGER"),
     ("crop", "BLOB"), ("created", "REAL"),
 )
-
-
-class StoreError(RuntimeError):
-    """The store cannot be opened or written; the message says why and names the file."""
 
 
 @dataclass

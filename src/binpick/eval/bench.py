@@ -22,11 +22,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .. import __version__, config as config_io
+from .. import __version__
+from .. import config as config_io
+from ..errors import ConfigError, UsageError
 from ..info import package_versions
 from .scenarios import BENCHMARK_SEED_LIMIT, SCENARIOS, Scenario, scenario_cell
 
-__all__ = ["BenchConfig", "run_bench"]
+__all__ = ["BenchConfig", "run_bench", "POLICIES"]
+
+POLICIES = ("model", "random", "heuristic")
+"""Who chooses the planar grasp: the trained network, uniformly random, or the height heuristic."""
 
 
 @dataclass(frozen=True)
@@ -50,13 +55,13 @@ class BenchConfig:
 
     def __post_init__(self) -> None:
         if self.scenario not in SCENARIOS:
-            raise ValueError(f"unknown scenario {self.scenario!r}; scenarios: {', '.join(SCENARIOS)}")
-        if self.policy not in ("model", "random", "heuristic"):
-            raise ValueError(f"policy must be model, random or heuristic, got {self.policy!r}")
+            raise ConfigError(f"unknown scenario {self.scenario!r}; scenarios: {', '.join(SCENARIOS)}")
+        if self.policy not in POLICIES:
+            raise ConfigError(f"policy must be model, random or heuristic, got {self.policy!r}")
         if self.attempts < 1:
-            raise ValueError("attempts must be at least 1")
+            raise ConfigError("attempts must be at least 1")
         if not 0 <= self.seed < BENCHMARK_SEED_LIMIT:
-            raise ValueError(f"benchmark seeds must lie in [0, {BENCHMARK_SEED_LIMIT}) (training seeds are above)")
+            raise ConfigError(f"benchmark seeds must lie in [0, {BENCHMARK_SEED_LIMIT}) (training seeds are above)")
 
 
 def _standard_error(successes: int, attempts: int) -> float:
@@ -89,8 +94,8 @@ def run_bench(config: BenchConfig, log=print, gripper=None, bin=None) -> dict:
     ``gripper`` / ``bin`` (optional) replace the scenario's (users' own hardware); the resolved ones
     are in the result's ``config.sim``.
     """
-    from .episode import PlannerPolicy, run_episode
     from ..planner import Planner, PlannerConfig
+    from .episode import PlannerPolicy, run_episode
 
     scenario = SCENARIOS[config.scenario]
     objects = config.objects or scenario.objects
@@ -106,7 +111,7 @@ def run_bench(config: BenchConfig, log=print, gripper=None, bin=None) -> dict:
     log(f"{scenario.name}: {scenario.description}; policy {config.policy} ({model_name}), objects '{objects}'")
     while attempts < config.attempts:
         if seed >= BENCHMARK_SEED_LIMIT:
-            raise ValueError("ran out of benchmark seeds")
+            raise UsageError("ran out of benchmark seeds")
         policy = PlannerPolicy(planner, np.random.default_rng(seed), selection)
         result = run_episode(cell, policy, scenario.n, scenario.m, seed,
                              max_consecutive_failures=scenario.max_consecutive_failures)

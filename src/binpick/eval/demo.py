@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import config
-from ..camera import D435_640x480, Camera, look_at
+from ..camera import Camera, D435_640x480, look_at
 from ..draw import colorize, hstack_panels, ortho_panel, write_png
 from ..ortho import OrthoSpec, render_depth
 from ..synthetic import SyntheticScene
@@ -115,13 +115,13 @@ class SimDemoConfig:
 def run_sim_demo(out: Path, settings: SimDemoConfig = SimDemoConfig(), log=print) -> dict:
     """The shipped model picks ``target`` of ``objects`` in the simulator (see the module docstring)."""
     from ..draw import plan_picture
-    from .episode import PlannerPolicy, run_episode
     from ..gripper import Gripper
     from ..model.backend import load_model
-    from ..pretrained import model_folder
     from ..planner import Planner, PlannerConfig
+    from ..pretrained import model_folder
     from ..sim.scene import SimConfig
     from ..sim.world import SimCell
+    from .episode import PlannerPolicy, run_episode
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)

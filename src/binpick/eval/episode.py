@@ -25,6 +25,7 @@ from dataclasses import asdict, dataclass, field
 from typing import Callable
 
 from ..cell import Cell, GraspCommand, GraspOutcome
+from ..errors import ConfigError
 from ..frame import RGBDFrame
 
 __all__ = ["EpisodeResult", "run_episode", "default_attempt_cap", "PlannerPolicy"]
@@ -106,7 +107,7 @@ def run_episode(cell: Cell, policy: Policy, n: int, m: int, seed: int, max_attem
                 max_consecutive_failures: int | None = None) -> EpisodeResult:
     """Run one "n out of m" episode on ``cell`` (reset with ``seed`` and ``m`` objects)."""
     if not 0 < n <= m:
-        raise ValueError(f"need 0 < n <= m, got n={n}, m={m}")
+        raise ConfigError(f"need 0 < n <= m, got n={n}, m={m}")
     cap = default_attempt_cap(n) if max_attempts is None else max_attempts
     try:
         present = cell.reset(seed, m)

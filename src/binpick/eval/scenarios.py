@@ -31,10 +31,12 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass
 
-__all__ = ["Scenario", "SCENARIOS", "BENCHMARK_SEED_LIMIT", "scenario_cell"]
+__all__ = ["Scenario", "SCENARIOS", "BENCHMARK_SEED_LIMIT", "DEVELOPMENT_SEEDS", "scenario_cell"]
 
 BENCHMARK_SEED_LIMIT = 1_000_000
 """Benchmark scene seeds stay below this; training seeds start at 10,000,000."""
+DEVELOPMENT_SEEDS = (BENCHMARK_SEED_LIMIT, 10_000_000)
+"""[first, last) scene seeds for development: comparisons that decide what ships (``binpick compare``)."""
 
 
 @dataclass(frozen=True)

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..camera import D435_640x480, Camera, look_at
+from ..camera import Camera, D435_640x480, look_at
 from ..gripper import Gripper
 from ..planner import Planner, PlannerConfig
 from ..synthetic import SyntheticScene

@@ -52,10 +52,11 @@ import numpy as np
 from .. import config as config_io
 from ..cell import GraspCommand
 from ..data.store import Attempt, AttemptStore
+from ..errors import ConfigError
 from ..lateral import LateralConfig
+from ..model.architecture import NetworkConfig, architecture
 from ..model.checkpoint import ONNX_FILE, ModelCard, load_checkpoint, read_card, save_checkpoint
 from ..model.inputs import InputConfig
-from ..model.architecture import NetworkConfig, architecture
 from ..planner import Planner, PlannerConfig
 from ..window import crop_window
 from .schedule import Schedule
@@ -341,7 +342,7 @@ def _check_resume(config_path: Path, config: LearnConfig) -> None:
     requested = {k: v for k, v in config_io.to_dict(config).items() if k not in _EXECUTION_SETTINGS}
     if previous != requested:
         different = sorted(k for k in set(previous) | set(requested) if previous.get(k) != requested.get(k))
-        raise ValueError(f"{config_path}: this run was started with another configuration (differs in "
+        raise ConfigError(f"{config_path}: this run was started with another configuration (differs in "
                          f"{different}); use a new --out folder or the same settings (to resume it as it was "
                          f"started: --config {config_path})")
 
@@ -349,7 +350,7 @@ def _check_resume(config_path: Path, config: LearnConfig) -> None:
 def learn(out: str | Path, config: LearnConfig, log=print, progress_every: int = 25) -> dict:
     """Run or resume a learning run in ``out`` (see the module docstring); returns a summary."""
     if config.workers < 0:
-        raise ValueError("workers must be >= 0")
+        raise ConfigError("workers must be >= 0")
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     _check_resume(out / "config.json", config)

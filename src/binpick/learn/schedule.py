@@ -12,6 +12,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from ..errors import ConfigError
+
 __all__ = ["Schedule"]
 
 
@@ -27,13 +29,13 @@ class Schedule:
 
     def __post_init__(self) -> None:
         if not 0 <= self.random_attempts <= self.boltzmann_until:
-            raise ValueError("need 0 <= random_attempts <= boltzmann_until")
+            raise ConfigError("need 0 <= random_attempts <= boltzmann_until")
         if not 0 < self.temperature_end <= self.temperature_start:
-            raise ValueError("need 0 < temperature_end <= temperature_start")
+            raise ConfigError("need 0 < temperature_end <= temperature_start")
         if not self.curriculum or self.curriculum[0][0] != 0:
-            raise ValueError("the curriculum must start at attempt 0")
+            raise ConfigError("the curriculum must start at attempt 0")
         if list(self.curriculum) != sorted(self.curriculum):
-            raise ValueError("curriculum steps must be sorted by attempt")
+            raise ConfigError("curriculum steps must be sorted by attempt")
         object.__setattr__(self, "curriculum", tuple(tuple(int(v) for v in step) for step in self.curriculum))
 
     def phase(self, attempt: int) -> str:

@@ -13,6 +13,7 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
+from ..errors import StoreError
 from ..model.loss import class_weights, grasp_loss
 from ..model.network import GraspNetwork, NetworkConfig
 from .windows import Augmentation, WindowSet, augment, split_by_scene
@@ -80,7 +81,7 @@ def train_network(windows: WindowSet, network_config: NetworkConfig, config: Tra
     network = network or GraspNetwork(network_config)
     train_index, validation_index = split_by_scene(windows.scene, config.validation)
     if train_index.size == 0:
-        raise ValueError("no training windows (every scene fell into the validation split?)")
+        raise StoreError("no training windows (every scene fell into the validation split?)")
     train_set, validation_set = windows.subset(train_index), windows.subset(validation_index)
     primitives = network_config.primitives
     weights = torch.from_numpy(class_weights(train_set.primitive, train_set.reward, primitives))

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..errors import StoreError
 from ..model.inputs import InputConfig, network_input
 
 __all__ = ["Augmentation", "WindowSet", "windows_from_attempts", "split_by_scene", "augment"]
@@ -59,7 +60,7 @@ def windows_from_attempts(attempts, window: int, inputs: InputConfig) -> WindowS
         height = a.crop_height[start : start + window, start : start + window]
         color = None if a.crop_color is None else a.crop_color[start : start + window, start : start + window]
         if inputs.channels == 4 and color is None:
-            raise ValueError(f"attempt {a.id} has no colour crop, but the network takes RGBD")
+            raise StoreError(f"attempt {a.id} has no colour crop, but the network takes RGBD")
         rows.append(np.moveaxis(network_input(height, color, inputs), -1, 0))
     return WindowSet(
         np.stack(rows).astype(np.float32) if rows else np.zeros((0, inputs.channels, window, window), np.float32),

@@ -9,6 +9,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, replace
 
+from ..errors import ConfigError
+
 __all__ = ["LayerSpec", "NetworkConfig", "ARCHITECTURES", "architecture"]
 
 
@@ -100,5 +102,5 @@ ARCHITECTURES = {
 def architecture(name: str, **changes) -> NetworkConfig:
     """A named architecture (``paper``, ``fast``), optionally with fields replaced."""
     if name not in ARCHITECTURES:
-        raise ValueError(f"unknown architecture {name!r}; choose one of {sorted(ARCHITECTURES)}")
+        raise ConfigError(f"unknown architecture {name!r}; choose one of {sorted(ARCHITECTURES)}")
     return replace(ARCHITECTURES[name], **changes)

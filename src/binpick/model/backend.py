@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..errors import ModelError, UsageError
 from .checkpoint import ONNX_FILE, ModelCard, read_card
 
 __all__ = ["TorchBackend", "OnnxBackend", "RewardModel", "load_model", "export_onnx"]
@@ -44,7 +45,14 @@ class OnnxBackend:
         if threads:
             options.intra_op_num_threads = threads
         providers = [p for p in ("CUDAExecutionProvider", "CPUExecutionProvider") if p in onnxruntime.get_available_providers()]
-        self.session = onnxruntime.InferenceSession(str(path), options, providers=providers)
+        try:
+            self.session = onnxruntime.InferenceSession(str(path), options, providers=providers)
+        except (onnxruntime.capi.onnxruntime_pybind11_state.Fail,
+                onnxruntime.capi.onnxruntime_pybind11_state.InvalidProtobuf,
+                onnxruntime.capi.onnxruntime_pybind11_state.NoSuchFile) as error:
+            first_line = str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__
+            raise ModelError(f"{path}: not a readable ONNX model ({first_line}); export it again "
+                             "(binpick.model.backend.export_onnx) or delete it to plan with torch") from None
         self.device = self.session.get_providers()[0]
         self._input = self.session.get_inputs()[0].name
 
@@ -97,11 +105,12 @@ def load_model(folder: str | os.PathLike, backend: str = "auto", device: str = "
         backend = "onnx" if onnx_path.is_file() and importlib.util.find_spec("onnxruntime") else "torch"
     if backend == "onnx":
         if not onnx_path.is_file():
-            raise FileNotFoundError(f"{onnx_path}: export it first (binpick.model.backend.export_onnx)")
+            raise ModelError(f"{onnx_path}: no such file; export it first (binpick.model.backend.export_onnx) "
+                             "or use --backend torch")
         return RewardModel(OnnxBackend(onnx_path), card)
     if backend == "torch":
         from .checkpoint import load_checkpoint
 
         network, card = load_checkpoint(folder)
         return RewardModel(TorchBackend(network, device), card)
-    raise ValueError(f"backend must be torch, onnx or auto, got {backend!r}")
+    raise UsageError(f"backend must be torch, onnx or auto, got {backend!r}")

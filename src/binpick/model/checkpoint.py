@@ -19,18 +19,15 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from .. import config as config_io
-from .inputs import InputConfig
+from ..errors import CheckpointMismatch, ConfigError, ModelError
 from .architecture import NetworkConfig
+from .inputs import InputConfig
 
 __all__ = ["ModelCard", "CheckpointMismatch", "save_checkpoint", "load_checkpoint", "read_card", "check_compatible"]
 
 CARD_FILE = "model.json"
 WEIGHTS_FILE = "weights.safetensors"
 ONNX_FILE = "model.onnx"
-
-
-class CheckpointMismatch(ValueError):
-    """The checkpoint was trained for other image or gripper settings."""
 
 
 @dataclass(frozen=True)
@@ -50,11 +47,11 @@ class ModelCard:
 
     def __post_init__(self) -> None:
         if self.network.input_channels != self.inputs.channels:
-            raise ValueError(f"network has {self.network.input_channels} input channels, inputs say {self.inputs.channels}")
+            raise ConfigError(f"network has {self.network.input_channels} input channels, inputs say {self.inputs.channels}")
         if self.network.primitives != len(self.primitive_widths):
-            raise ValueError(f"network has {self.network.primitives} primitives, card lists {len(self.primitive_widths)} widths")
+            raise ConfigError(f"network has {self.network.primitives} primitives, card lists {len(self.primitive_widths)} widths")
         if self.trained_for not in ("6dof", "planar"):
-            raise ValueError(f"trained_for must be 6dof or planar, got {self.trained_for!r}")
+            raise ConfigError(f"trained_for must be 6dof or planar, got {self.trained_for!r}")
 
 
 def save_checkpoint(folder: str | os.PathLike, network, card: ModelCard) -> Path:
@@ -72,12 +69,14 @@ def save_checkpoint(folder: str | os.PathLike, network, card: ModelCard) -> Path
 def read_card(folder: str | os.PathLike) -> ModelCard:
     path = Path(folder) / CARD_FILE
     if not path.is_file():
-        raise FileNotFoundError(f"no model card {path}: not a binpick checkpoint folder")
+        raise ModelError(f"{path}: no such file; {Path(folder)} is not a binpick checkpoint folder "
+                         "(give a folder written by binpick learn or binpick train, or a shipped model's name)")
     return config_io.load(ModelCard, path)
 
 
 def load_checkpoint(folder: str | os.PathLike, device: str = "cpu"):
     """(GraspNetwork in eval mode, ModelCard) from a checkpoint folder."""
+    from safetensors import SafetensorError
     from safetensors.torch import load_file
 
     from .network import GraspNetwork
@@ -86,8 +85,11 @@ def load_checkpoint(folder: str | os.PathLike, device: str = "cpu"):
     network = GraspNetwork(card.network)
     weights = Path(folder) / WEIGHTS_FILE
     if not weights.is_file():
-        raise FileNotFoundError(f"no weights {weights}")
-    state = load_file(str(weights), device=device)
+        raise ModelError(f"{weights}: no such file (the checkpoint folder is incomplete)")
+    try:
+        state = load_file(str(weights), device=device)
+    except (SafetensorError, OSError, ValueError) as error:
+        raise ModelError(f"{weights}: not readable safetensors weights ({error}); copy the checkpoint again") from None
     missing, unexpected = network.load_state_dict(state, strict=False)
     if missing or unexpected:
         raise CheckpointMismatch(f"{weights}: weights do not fit the card's architecture "

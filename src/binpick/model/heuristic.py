@@ -12,9 +12,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from .architecture import LayerSpec, NetworkConfig
 from .checkpoint import ModelCard
 from .inputs import InputConfig
-from .architecture import LayerSpec, NetworkConfig
 
 __all__ = ["HeightHeuristic"]
 

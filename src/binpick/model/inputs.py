@@ -11,6 +11,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..errors import ConfigError, FrameError
+
 __all__ = ["InputConfig", "network_input"]
 
 
@@ -27,9 +29,9 @@ class InputConfig:
 
     def __post_init__(self) -> None:
         if self.channels not in (1, 4):
-            raise ValueError(f"input channels must be 1 (depth) or 4 (RGBD), got {self.channels}")
+            raise ConfigError(f"input channels must be 1 (depth) or 4 (RGBD), got {self.channels}")
         if not self.height_scale > 0:
-            raise ValueError("height_scale must be positive")
+            raise ConfigError("height_scale must be positive")
 
 
 def network_input(height: np.ndarray, color: np.ndarray | None, config: InputConfig) -> np.ndarray:
@@ -40,6 +42,6 @@ def network_input(height: np.ndarray, color: np.ndarray | None, config: InputCon
     out[..., 0] = np.where(known, np.clip((np.nan_to_num(height) + config.height_offset) / config.height_scale, 0.0, 1.0), 0.0)
     if config.channels == 4:
         if color is None:
-            raise ValueError("this network needs colour (4 input channels), but the frame has none")
+            raise FrameError("this network needs colour (4 input channels), but the frame has none")
         out[..., 1:] = np.where(known[..., None], np.asarray(color, dtype=np.float32) / 255.0, 0.0)
     return out

@@ -35,6 +35,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from ..errors import ModelError
+
 __all__ = ["SHIPPED", "DEFAULT_MODEL", "DEFAULT_FOR_KIND", "model_path", "model_folder"]
 
 SHIPPED = ("sim-6dof-v8", "sim-planar-v3")
@@ -46,10 +48,10 @@ DEFAULT_FOR_KIND = {"6dof": "sim-6dof-v8", "planar": "sim-planar-v3"}
 def model_path(name: str) -> Path:
     """Folder of a shipped model; raises ValueError for an unknown name."""
     if name not in SHIPPED:
-        raise ValueError(f"no shipped model {name!r}; shipped: {list(SHIPPED)}")
+        raise ModelError(f"no shipped model {name!r}; shipped: {list(SHIPPED)}")
     folder = Path(__file__).resolve().parent / name
     if not (folder / "model.json").is_file():
-        raise FileNotFoundError(f"the shipped model {name!r} is missing from this installation ({folder})")
+        raise ModelError(f"the shipped model {name!r} is missing from this installation ({folder}): reinstall binpick")
     return folder
 
 

@@ -14,6 +14,7 @@ import mujoco
 import numpy as np
 
 from ..camera import Camera, Intrinsics
+from ..errors import ConfigError, UsageError
 from ..frame import RGBDFrame
 from .scene import DepthNoise, SimConfig, camera_pose
 
@@ -70,14 +71,14 @@ class SimCamera:
         if backend in ("auto", "egl", "osmesa"):
             if not _gl_compatible(config.intrinsics):
                 if backend != "auto":
-                    raise ValueError("OpenGL rendering needs fx == fy and a centred principal point; "
+                    raise ConfigError("OpenGL rendering needs fx == fy and a centred principal point; "
                                      "use camera_backend='raycast' for these intrinsics")
             else:
                 try:
                     self._renderer = mujoco.Renderer(model, config.intrinsics.height, config.intrinsics.width)
                 except Exception as error:  # no GL context: EGL/OSMesa missing or broken
                     if backend != "auto":
-                        raise RuntimeError(f"OpenGL rendering ({backend}) is not available: {error}") from error
+                        raise UsageError(f"OpenGL rendering ({backend}) is not available: {error}") from error
         self.backend = "opengl" if self._renderer is not None else "raycast"
         if self._renderer is None:
             self._rays_cam = config.intrinsics.rays().reshape(-1, 3).astype(np.float64)

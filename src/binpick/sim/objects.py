@@ -30,16 +30,14 @@ from pathlib import Path
 
 import numpy as np
 
+from ..errors import ConfigError, MeshError, UsageError
+
 __all__ = ["Part", "ObjectSpec", "ObjectSet", "object_set", "load_mesh_object", "MeshError",
            "TRAIN_FAMILIES", "TEST_ONLY_FAMILIES"]
 
 TRAIN_FAMILIES = ("box", "cylinder", "sphere", "capsule", "ellipsoid", "l_piece", "t_piece", "flat")
 TEST_ONLY_FAMILIES = ("cross", "dumbbell", "wedge")
 _TEST_SEED_OFFSET = 1_000_000
-
-
-class MeshError(ValueError):
-    """A user mesh cannot be used; the message names the file."""
 
 
 @dataclass(frozen=True)
@@ -123,7 +121,7 @@ def _make(family: str, rng: np.random.Generator) -> tuple[Part, ...]:
                     (-length, -width, height), (-length, width, height)]
         centroid = np.mean(vertices, axis=0)
         return (Part("mesh", vertices=tuple(tuple(float(c) for c in v - centroid) for v in vertices)),)
-    raise ValueError(f"unknown object family {family!r}")
+    raise ConfigError(f"unknown object family {family!r}")
 
 
 def procedural_object(family: str, instance_seed: int) -> ObjectSpec:
@@ -170,7 +168,7 @@ def object_set(name: str | os.PathLike) -> ObjectSet:
         if not files:
             raise MeshError(f"{path}: no .obj or .stl files in this folder")
         return ObjectSet(f"meshes:{path}", fixed=tuple(load_mesh_object(f) for f in files))
-    raise ValueError(f"unknown object set {name_str!r}: use train, test, flat, pybullet-train, pybullet-test or a folder of meshes")
+    raise ConfigError(f"unknown object set {name_str!r}: use train, test, flat, pybullet-train, pybullet-test or a folder of meshes")
 
 
 # ------------------------------------------------------------------------------- user meshes
@@ -262,7 +260,7 @@ def _pybullet_set(name: str) -> ObjectSet:
     try:
         import pybullet_data
     except ImportError:
-        raise ValueError(f"object set {name!r} needs the optional pybullet package (pip install pybullet)") from None
+        raise UsageError(f"object set {name!r} needs the optional pybullet package (pip install pybullet)") from None
     folder = Path(pybullet_data.getDataPath()) / "random_urdfs"
     numbered = sorted((int(p.name), p) for p in folder.iterdir() if p.name.isdigit())
     chosen = [p for n, p in numbered if (n < 900) == (name == "pybullet-train")]

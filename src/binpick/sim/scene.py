@@ -16,13 +16,16 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..camera import D435_640x480, Intrinsics, look_at
+from ..errors import ConfigError
 from ..geometry import make_transform, quaternion_from_matrix
 from ..gripper import Gripper
 from ..workspace import Bin
 from .objects import ObjectSpec
 
-__all__ = ["SimConfig", "DepthNoise", "build_mjcf", "camera_pose", "OBJECT_PREFIX"]
+__all__ = ["SimConfig", "DepthNoise", "build_mjcf", "camera_pose", "OBJECT_PREFIX", "CAMERA_BACKENDS"]
 
+CAMERA_BACKENDS = ("auto", "egl", "osmesa", "raycast")
+"""How the simulated camera renders: OpenGL (EGL or OSMesa), or ray casting, which needs no OpenGL."""
 OBJECT_PREFIX = "obj_"
 
 
@@ -90,14 +93,14 @@ class SimConfig:
     """Opening [m] above which the closed gripper counts as holding something."""
 
     def __post_init__(self) -> None:
-        if self.camera_backend not in ("auto", "egl", "osmesa", "raycast"):
-            raise ValueError(f"camera_backend must be auto, egl, osmesa or raycast, got {self.camera_backend!r}")
+        if self.camera_backend not in CAMERA_BACKENDS:
+            raise ConfigError(f"camera_backend must be auto, egl, osmesa or raycast, got {self.camera_backend!r}")
         if not 0 < self.timestep <= 0.01:
-            raise ValueError("timestep must lie in (0, 0.01] s")
+            raise ConfigError("timestep must lie in (0, 0.01] s")
         if not 0 < self.finger_speed <= 1.0:
-            raise ValueError("finger_speed must lie in (0, 1] m/s")
+            raise ConfigError("finger_speed must lie in (0, 1] m/s")
         if abs(self.camera_tilt) >= 1.2:
-            raise ValueError("camera_tilt must be below 1.2 rad")
+            raise ConfigError("camera_tilt must be below 1.2 rad")
 
     @property
     def T_world_bin(self) -> np.ndarray:

@@ -30,6 +30,7 @@ import mujoco
 import numpy as np
 
 from ..cell import GraspCommand, GraspOutcome
+from ..errors import ConfigError
 from ..frame import RGBDFrame
 from ..geometry import make_transform, matrix_from_quaternion, quaternion_from_matrix
 from .camera import SimCamera
@@ -90,7 +91,7 @@ class SimCell:
         self.config = config or SimConfig()
         self.object_set = objects if isinstance(objects, ObjectSet) else object_set(objects)
         if count < 0:
-            raise ValueError("count must not be negative")
+            raise ConfigError("count must not be negative")
         self.count = count
         self.bin = self.config.placed_bin()
         self.model: mujoco.MjModel | None = None

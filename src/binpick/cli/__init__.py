@@ -1,0 +1,56 @@
+"""The ``binpick`` command line.
+
+Every subcommand prints a human-readable summary, or with ``--json`` one JSON object on stdout
+(progress goes to stderr then), so scripts can rely on it.  Exit codes: 0 success, 2 bad input
+(one line on stderr naming the file or value and what to check, no traceback), 1 an unexpected
+failure (with its traceback: a bug to report).
+
+Each subcommand lives in its own module beside its parser (``register(subparsers)`` adds it);
+choices are taken from the module that owns them.  See ``binpick SUBCOMMAND --help``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from .. import __version__
+from . import bench, frames, info, learn, sim, timing
+from .errors import report_user_error, user_error_message
+
+__all__ = ["main", "build_parser", "COMMAND_MODULES"]
+
+COMMAND_MODULES = (info, frames, timing, learn, bench, sim)
+"""Modules that each register one or more subcommands, in the order ``--help`` lists them."""
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="binpick", description="Learned 6-DoF bin picking with model-based adaptive primitives.")
+    parser.add_argument("--version", action="version", version=f"binpick {__version__}")
+    subparsers = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for module in COMMAND_MODULES:
+        module.register(subparsers)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "handler", None):
+        parser.print_help()
+        return 0
+    try:
+        return args.handler(args)
+    except KeyboardInterrupt:
+        print(f"binpick {args.command}: interrupted; what was committed is kept", file=sys.stderr)
+        return 130
+    except Exception as error:  # user errors become one line; everything else is re-raised
+        message = user_error_message(error)
+        if message is None:
+            raise
+        return report_user_error(args.command, message)
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,104 @@
+"""``binpick ortho`` and ``binpick plan``: an RGBD frame on disk -> orthographic image / ranked grasps."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+from .. import config
+from ..lateral.config import ControllerMode
+from ..model.selection import METHODS
+from ..pretrained import DEFAULT_MODEL
+from .inputs import BACKENDS, add_frame_arguments, load_frame_and_bin, load_gripper, load_reward_model
+from .output import emit
+
+__all__ = ["register"]
+
+
+def register(subparsers) -> None:
+    ortho = subparsers.add_parser("ortho", help="render an RGBD frame on disk into an orthographic image of the bin")
+    add_frame_arguments(ortho)
+    ortho.add_argument("--pixels-per-metre", type=float, default=320.0, help="resolution [px/m] (default 320)")
+    ortho.add_argument("--margin", type=float, default=0.02, help="border around the bin [m] (default 0.02)")
+    ortho.add_argument("--scale", type=int, default=3, help="enlarge the picture this many times (default 3)")
+    ortho.add_argument("--out", default="binpick-ortho", help="output folder (default: binpick-ortho)")
+    ortho.add_argument("--json", action="store_true", help="print one JSON object")
+    ortho.set_defaults(handler=run_ortho)
+
+    plan = subparsers.add_parser("plan", help="plan 6-DoF grasps for an RGBD frame on disk")
+    add_frame_arguments(plan)
+    plan.add_argument("--gripper", help="gripper JSON (see binpick.gripper.Gripper)")
+    plan.add_argument("--model", default=DEFAULT_MODEL, help=f"checkpoint folder, a shipped model (default: "
+                      f"{DEFAULT_MODEL}), or 'heuristic' (model-free baseline)")
+    plan.add_argument("--backend", default="auto", choices=BACKENDS)
+    plan.add_argument("--mode", default=ControllerMode.SIX_DOF.value, choices=[m.value for m in ControllerMode])
+    plan.add_argument("--selection", default="greedy", choices=METHODS)
+    plan.add_argument("--grasps", type=int, default=5, help="how many ranked grasps to return (default 5)")
+    plan.add_argument("--draw", help="write a picture (image, reward heatmap, grasps) to this PNG")
+    plan.add_argument("--json", action="store_true", help="print one JSON object")
+    plan.set_defaults(handler=run_plan)
+
+
+def run_ortho(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from ..draw import ortho_panel, write_png
+    from ..ortho import OrthoSpec, render_depth
+
+    frame, bin = load_frame_and_bin(args)
+    spec = OrthoSpec.for_bin(bin, args.pixels_per_metre, args.margin)
+    started = time.perf_counter()
+    image = render_depth(frame.depth, frame.camera, spec, frame.color)
+    elapsed_ms = 1e3 * (time.perf_counter() - started)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    picture = write_png(out / "ortho.png", ortho_panel(image), scale=args.scale)
+    np.save(out / "ortho_height.npy", image.height)
+    resolved = {"bin": config.to_dict(bin), "ortho": config.to_dict(spec), "camera": config.to_dict(frame.camera),
+                "depth_unit": args.depth_unit}
+    (out / "config.json").write_text(json.dumps(resolved, indent=2) + "\n")
+    payload = {
+        "picture": str(picture),
+        "height": str(out / "ortho_height.npy"),
+        "config": str(out / "config.json"),
+        "shape": list(spec.shape),
+        "known_fraction": image.known_fraction,
+        "depth_valid_fraction": frame.valid_fraction,
+        "render_ms": elapsed_ms,
+    }
+    emit(args, payload, f"orthographic image {spec.shape[1]}x{spec.shape[0]} px, "
+         f"{100 * image.known_fraction:.1f} % known (depth {100 * frame.valid_fraction:.1f} % valid): {picture}")
+    return 0
+
+
+def run_plan(args: argparse.Namespace) -> int:
+    from ..draw import plan_picture, write_png
+    from ..planner import Planner, PlannerConfig
+
+    frame, bin = load_frame_and_bin(args)
+    gripper = load_gripper(args.gripper)
+    model = load_reward_model(args.model, args.backend, gripper)
+    planner = Planner(model, gripper, bin, PlannerConfig(mode=args.mode, selection=args.selection, grasps=args.grasps))
+    result = planner.plan(frame)
+    payload = {**result.to_dict(), "model": args.model, "mode": args.mode, "gripper": config.to_dict(gripper),
+               "bin": config.to_dict(bin), "planner": config.to_dict(planner.config)}
+    if args.draw:
+        payload["drawing"] = str(write_png(args.draw, plan_picture(result)))
+    emit(args, payload, _plan_summary(result, planner))
+    return 0
+
+
+def _plan_summary(result, planner) -> str:
+    """One line for people: the best grasp, or why there is none."""
+    if result.grasps:
+        best = result.grasps[0]
+        p = best.pose_world
+        return (f"{len(result.grasps)} grasp(s); best: reward {best.reward:.3f}, primitive {best.primitive} "
+                f"({best.width * 100:.1f} cm), world x={p.x:.4f} y={p.y:.4f} z={p.z:.4f} m, "
+                f"a={p.a:.3f} b={p.b:.3f} c={p.c:.3f} rad; {result.timing_ms['overall']:.1f} ms")
+    if result.rejections == {"bin_looks_empty": 1}:
+        return (f"no grasp: the bin looks empty (its floor is seen and nothing on it stands "
+                f"{planner.config.min_centre_height * 1000:.0f} mm high)")
+    return f"no grasp found; rejections: {result.rejections}"

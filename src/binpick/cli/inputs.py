@@ -1,0 +1,64 @@
+"""Options and loaders shared by the subcommands that read a frame, a gripper, a bin or a model."""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+
+from .. import config
+from ..errors import UsageError
+
+__all__ = ["add_frame_arguments", "load_frame_and_bin", "load_gripper", "load_bin", "load_reward_model",
+           "BACKENDS"]
+
+BACKENDS = ("auto", "torch", "onnx")
+"""Inference backends (:func:`binpick.model.backend.load_model`)."""
+
+
+def add_frame_arguments(parser: argparse.ArgumentParser) -> None:
+    """--depth, --depth-unit, --intrinsics, --color, --pose, --bin."""
+    parser.add_argument("--depth", required=True, help="depth image (.png uint16, .npy, .npz)")
+    parser.add_argument("--depth-unit", required=True,
+                        help="unit of the depth values: m, mm, 0.1mm, um, or metres per count (e.g. 0.00025)")
+    parser.add_argument("--intrinsics", required=True, help="intrinsics JSON (or a 3x3 matrix text file)")
+    parser.add_argument("--color", help="colour image (PNG/JPEG) registered to the depth")
+    parser.add_argument("--pose", help="camera pose T_world_cam (JSON or 4x4 text); default: world = camera")
+    parser.add_argument("--bin", help="bin JSON (inner_size, wall_height, wall_thickness, T_world_bin)")
+
+
+def load_bin(path: str | None):
+    """The bin in a JSON file, or the default :class:`binpick.workspace.Bin`."""
+    from ..workspace import Bin
+
+    return config.load(Bin, path) if path else Bin()
+
+
+def load_gripper(path: str | None):
+    """The gripper in a JSON file, or the default :class:`binpick.gripper.Gripper`."""
+    from ..gripper import Gripper
+
+    return config.load(Gripper, path) if path else Gripper()
+
+
+def load_frame_and_bin(args: argparse.Namespace):
+    """(the RGBD frame named by the frame options, the bin of ``--bin``)."""
+    from ..frame import load_frame
+
+    frame = load_frame(args.depth, args.intrinsics, args.depth_unit, args.color, args.pose)
+    return frame, load_bin(args.bin)
+
+
+def load_reward_model(name: str, backend: str, gripper):
+    """A reward model from a checkpoint folder, a shipped model's name, or ``heuristic``."""
+    if name == "heuristic":
+        from ..model.heuristic import HeightHeuristic
+
+        return HeightHeuristic(gripper.primitive_widths, finger_thickness=gripper.finger_thickness,
+                               finger_width=gripper.finger_width)
+    from ..model.backend import load_model
+    from ..pretrained import model_folder
+
+    folder = model_folder(name)
+    if importlib.util.find_spec("onnxruntime") is None and importlib.util.find_spec("torch") is None:
+        raise UsageError("running a trained model needs ONNX Runtime or torch: pip install 'binpick[onnx]'")
+    return load_model(folder, backend)

@@ -1,0 +1,111 @@
+"""``binpick learn`` (the self-supervised loop), ``binpick train`` (offline) and ``binpick validate``."""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+from pathlib import Path
+
+from .. import config
+from ..lateral.config import ControllerMode
+from ..model.architecture import ARCHITECTURES
+from .output import emit, progress
+
+__all__ = ["register"]
+
+
+def register(subparsers) -> None:
+    learn = subparsers.add_parser("learn", help="start or resume a self-supervised learning run in the simulator")
+    learn.add_argument("--out", required=True, help="run folder (the same command resumes an interrupted run)")
+    learn.add_argument("--config", help="LearnConfig JSON (schedule, network, training, objects; default: the "
+                       "run's own config.json when --out holds one, else the defaults)")
+    learn.add_argument("--attempts", type=int, help="stop after this many attempts (overrides the config)")
+    learn.add_argument("--mode", choices=[m.value for m in ControllerMode], help="controller mode while collecting")
+    learn.add_argument("--workers", type=int, help="collector processes (0: collect and train alternately in one "
+                       "process, reproducible; N: N collectors, training beside them); may change on resume")
+    learn.add_argument("--json", action="store_true", help="print one JSON object at the end")
+    learn.set_defaults(handler=run_learn)
+
+    train = subparsers.add_parser("train", help="train a network from an attempt store")
+    train.add_argument("--store", required=True, help="attempts.sqlite")
+    train.add_argument("--out", required=True, help="checkpoint folder to write")
+    train.add_argument("--architecture", default="fast", choices=sorted(ARCHITECTURES))
+    train.add_argument("--channels", type=int, default=4, choices=[1, 4], help="4 = RGBD, 1 = depth only")
+    train.add_argument("--rotations", type=int, default=12)
+    train.add_argument("--aux-lateral", action="store_true", help="auxiliary head: the controller's b, c")
+    train.add_argument("--aux-width", action="store_true", help="auxiliary head: the final gripper width")
+    train.add_argument("--steps", type=int, default=2000)
+    train.add_argument("--learning-rate", type=float, default=1e-4)
+    train.add_argument("--limit", type=int, help="use only the first N attempts")
+    train.add_argument("--seed", type=int, default=0)
+    train.add_argument("--json", action="store_true")
+    train.set_defaults(handler=run_train)
+
+    validate = subparsers.add_parser("validate", help="check an attempt store (integrity, schema, images)")
+    validate.add_argument("store")
+    validate.add_argument("--export", help="also write all attempts as NumPy arrays to this .npz")
+    validate.add_argument("--json", action="store_true")
+    validate.set_defaults(handler=run_validate)
+
+
+def _learn_config(args: argparse.Namespace):
+    """The run's LearnConfig: ``--config``, else the run's own on resume, else the defaults; then the options."""
+    from ..learn.loop import LearnConfig
+
+    saved = Path(args.out) / "config.json"
+    if args.config:
+        learn_config = config.load(LearnConfig, args.config)
+    elif saved.is_file():  # resuming: the run's own settings, unless --config names others
+        learn_config = config.load(LearnConfig, saved)
+    else:
+        learn_config = LearnConfig()
+    overrides = {name: getattr(args, name) for name in ("attempts", "mode", "workers") if getattr(args, name) is not None}
+    return dataclasses.replace(learn_config, **overrides)
+
+
+def run_learn(args: argparse.Namespace) -> int:
+    from ..learn.loop import learn
+
+    summary = learn(Path(args.out), _learn_config(args), log=progress(args))
+    emit(args, summary, f"done: {summary['attempts']} attempts, {summary['successes']} successes; newest model "
+         f"{summary['newest_checkpoint']}")
+    return 0
+
+
+def run_train(args: argparse.Namespace) -> int:
+    from ..data.store import AttemptStore
+    from ..learn.train import TrainConfig, train_network
+    from ..learn.windows import windows_from_attempts
+    from ..model.checkpoint import ModelCard, save_checkpoint
+    from ..model.inputs import InputConfig
+    from ..model.network import architecture
+
+    network_config = architecture(args.architecture, aux_lateral=args.aux_lateral, aux_width=args.aux_width,
+                                  input_channels=args.channels)
+    inputs = InputConfig(channels=args.channels)
+    with AttemptStore(args.store, readonly=True) as store:
+        attempts = store.attempts()
+        if args.limit:
+            attempts = attempts[: args.limit]
+    windows = windows_from_attempts(attempts, network_config.receptive_field, inputs)
+    train_config = TrainConfig(learning_rate=args.learning_rate, steps=args.steps, seed=args.seed)
+    network, report = train_network(windows, network_config, train_config, log=progress(args))
+    card = ModelCard(network_config, inputs, rotations=args.rotations,
+                     provenance={"command": "binpick train", "store": str(args.store), "attempts": len(attempts),
+                                 "train": report})
+    save_checkpoint(args.out, network, card)
+    emit(args, {"checkpoint": str(args.out), **report},
+         f"checkpoint {args.out}: validation BCE {report['validation_bce']:.4f}")
+    return 0
+
+
+def run_validate(args: argparse.Namespace) -> int:
+    from ..data.store import AttemptStore
+
+    with AttemptStore(args.store, readonly=True) as store:
+        report = store.validate()
+        if args.export:
+            report["export"] = str(store.export(args.export))
+    emit(args, report, f"{args.store}: ok, {report['attempts']} attempts ({report['successes']} successes) "
+         f"in {report['scenes']} scenes, schema version {report['schema_version']}")
+    return 0
