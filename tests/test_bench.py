@@ -52,6 +52,7 @@ def _bench(*args, timeout=600):
                           timeout=timeout)
 
 
+@pytest.mark.slow
 def test_bench_runs_a_scenario_and_report_puts_it_in_table_one(tmp_path):
     mujoco = pytest.importorskip("mujoco")
     out = tmp_path / "results"

@@ -47,6 +47,7 @@ def test_info_json_reports_packages_backends_devices():
     assert info["devices"]["cpu_count"] >= 1
 
 
+@pytest.mark.slow
 def test_imaging_demo_writes_pictures_and_resolved_config(tmp_path):
     result = binpick("demo", "--imaging", "--out", tmp_path / "demo", "--objects", "5", "--json")
     summary = json.loads(result.stdout)
@@ -59,6 +60,7 @@ def test_imaging_demo_writes_pictures_and_resolved_config(tmp_path):
     assert "[4/4]" in result.stderr  # progress goes to stderr with --json
 
 
+@pytest.mark.slow
 def test_sim_demo_picks_with_the_shipped_model(tmp_path):
     pytest.importorskip("mujoco")
     pytest.importorskip("onnxruntime")
@@ -115,6 +117,7 @@ def test_bad_input_is_one_clear_line_and_exit_code_2(synthetic_frame):
     assert missing.returncode == 2 and "nope.png" in missing.stderr
 
 
+@pytest.mark.slow
 @pytest.mark.realdata
 @pytest.mark.skipif(not REALDATA.is_dir(), reason="../shared/realdata is not here")
 @pytest.mark.parametrize("camera", [0, 1])
@@ -129,6 +132,7 @@ def test_ortho_on_real_arc_frames(tmp_path, camera):
     assert 0.02 < np.nanpercentile(height, 99) < 0.2
 
 
+@pytest.mark.slow
 def test_sim_writes_scene_pictures_config_and_a_grasp_video(tmp_path):
     pytest.importorskip("mujoco")
     gripper = tmp_path / "gripper.json"
@@ -168,6 +172,7 @@ def test_plan_prints_valid_json_with_a_grasp_inside_the_bin(synthetic_frame):
     assert payload["planner"]["network_heights"] == "above_floor" and payload["planner"]["mode"] == "6dof"
 
 
+@pytest.mark.slow
 def test_plan_on_an_empty_bin_says_so(tmp_path):
     d = write_frame(tmp_path, SyntheticScene(Bin(), ()))
     result = binpick("plan", "--depth", d / "depth.png", "--depth-unit", "mm", "--intrinsics", d / "intrinsics.json",
@@ -179,6 +184,7 @@ def test_plan_on_an_empty_bin_says_so(tmp_path):
     assert "bin looks empty" in text
 
 
+@pytest.mark.slow
 @pytest.mark.realdata
 @pytest.mark.skipif(not REALDATA.is_dir(), reason="../shared/realdata is not here")
 @pytest.mark.parametrize("camera", [0, 1])
@@ -192,6 +198,7 @@ def test_plan_on_real_arc_frames(tmp_path, camera):
     assert cv2.imread(payload["drawing"]) is not None
 
 
+@pytest.mark.slow
 def test_timing_json_has_the_table_ii_breakdown():
     pytest.importorskip("torch")
     report = json.loads(binpick("timing", "--repeats", "2", "--json").stdout)

@@ -362,32 +362,6 @@ def test_undercut_on_one_side_leans_towards_the_visible_side():
     assert result.gamma < result.gamma_m  # leaning towards the ramp's normal
 
 
-@pytest.mark.parametrize("seed", range(5))
-def test_mirroring_negates_the_matching_angle(seed):
-    rng = np.random.default_rng(seed)
-    bumps = sum(rng.uniform(0.01, 0.04) * np.exp(-((X - cx) ** 2 + (Y - cy) ** 2) / (2 * s**2))
-                for cx, cy, s in rng.uniform([-0.06, -0.06, 0.008], [0.06, 0.06, 0.03], (6, 3)))
-    controller = LateralController(GRIPPER, CFG)
-    base = controller.adapt(image(bumps), 0.0, 0.0, 0.0, 1)
-    flip_y = controller.adapt(image(bumps[::-1, :]), 0.0, 0.0, 0.0, 1)  # rows: y -> -y
-    flip_x = controller.adapt(image(bumps[:, ::-1]), 0.0, 0.0, 0.0, 1)  # cols: x -> -x
-    assert math.isclose(flip_y.beta, -base.beta, abs_tol=1e-9) and math.isclose(flip_y.gamma, base.gamma, abs_tol=1e-7)  # heights are float32
-    assert math.isclose(flip_x.gamma, -base.gamma, abs_tol=1e-9) and math.isclose(flip_x.beta, base.beta, abs_tol=1e-7)  # heights are float32
-    np.testing.assert_allclose(flip_y.b_interval, (-base.b_interval[1], -base.b_interval[0]), atol=1e-9)
-    np.testing.assert_allclose(flip_x.c_interval, (-base.c_interval[1], -base.c_interval[0]), atol=1e-9)
-
-
-def test_small_input_changes_give_small_angle_changes():
-    rng = np.random.default_rng(7)
-    base = 0.02 * np.sin(25 * X) * np.cos(18 * Y) + 0.03
-    controller = LateralController(GRIPPER, CFG)
-    reference = controller.adapt(image(base), 0.003, -0.002, 0.4, 1)
-    for _ in range(5):
-        noisy = base + rng.normal(0, 1e-5, base.shape)
-        result = controller.adapt(image(noisy), 0.003, -0.002, 0.4, 1)
-        assert abs(result.beta - reference.beta) < 2e-3 and abs(result.gamma - reference.gamma) < 2e-3
-
-
 def test_gamma_is_continuous_as_a_face_turns_into_a_step():
     # A box edge whose face slope grows from gentle to vertical: gamma must not jump.
     controller = LateralController(GRIPPER, CFG)

@@ -65,6 +65,7 @@ def _tiny_config(tmp_path, attempts):
     return path
 
 
+@pytest.mark.slow
 def test_toy_learn_run_end_to_end_and_resume(tmp_path):
     path = _tiny_config(tmp_path, attempts=12)
     run = tmp_path / "run"
@@ -105,6 +106,7 @@ def test_toy_learn_run_end_to_end_and_resume(tmp_path):
     assert set(report["methods"]) <= {"uniform", "boltzmann", "epsilon_greedy"}
 
 
+@pytest.mark.slow
 def test_resume_after_kill_continues_where_it_stopped(tmp_path):
     import os
     import signal
@@ -137,6 +139,7 @@ def test_resume_after_kill_continues_where_it_stopped(tmp_path):
     assert ids == list(range(1, 31))
 
 
+@pytest.mark.slow
 def test_parallel_collectors_with_one_writer_and_training_beside_them(tmp_path):
     path = _tiny_config(tmp_path, attempts=18)
     run = tmp_path / "run"
@@ -161,6 +164,7 @@ def test_parallel_collectors_with_one_writer_and_training_beside_them(tmp_path):
     assert again.returncode == 0, again.stderr
 
 
+@pytest.mark.slow
 def test_collector_switches_to_a_checkpoint_once_it_is_complete(tmp_path):
     from binpick import config as config_io
     from binpick.data.store import AttemptStore
@@ -189,6 +193,7 @@ def test_collector_switches_to_a_checkpoint_once_it_is_complete(tmp_path):
     assert attempt.method == learn_config.schedule.selection(stored)[0]  # no longer uniform: a model exists
 
 
+@pytest.mark.slow
 def test_train_command_trains_from_a_store(tmp_path):
     pytest.importorskip("torch")
     from binpick.data.store import Attempt, AttemptStore

@@ -43,63 +43,79 @@ def to_dict(config: Any) -> Any:
 
 
 def _convert(value: Any, hint: Any, where: str) -> Any:
+    """``value`` (parsed JSON) as the type ``hint`` says, strictly; ``where`` names it in errors."""
     origin = typing.get_origin(hint)
-    args = typing.get_args(hint)
     if hint is Any:
         return value
     if hint is np.ndarray:
-        try:
-            array = np.asarray(value, dtype=float)
-        except (TypeError, ValueError):
-            raise ConfigError(f"{where}: expected a numeric array, got {value!r}") from None
-        return array
+        return _to_array(value, where)
     if origin in (typing.Union, types.UnionType):
-        if value is None and type(None) in args:
-            return None
-        errors = []
-        for option in args:
-            if option is type(None):
-                continue
-            try:
-                return _convert(value, option, where)
-            except ConfigError as error:
-                errors.append(str(error))
-        raise ConfigError(f"{where}: {value!r} fits none of {hint}: {'; '.join(errors)}")
+        return _to_union(value, hint, where)
     if dataclasses.is_dataclass(hint):
         if not isinstance(value, dict):
             raise ConfigError(f"{where}: expected an object for {hint.__name__}, got {value!r}")
         return from_dict(hint, value, where)
     if origin is tuple:
-        if not isinstance(value, (list, tuple)):
-            raise ConfigError(f"{where}: expected a list, got {value!r}")
-        if len(args) == 2 and args[1] is Ellipsis:
-            return tuple(_convert(v, args[0], f"{where}[{i}]") for i, v in enumerate(value))
-        if args and len(args) != len(value):
-            raise ConfigError(f"{where}: expected {len(args)} values, got {len(value)}")
-        return tuple(_convert(v, a, f"{where}[{i}]") for i, (v, a) in enumerate(zip(value, args)))
+        return _to_tuple(value, typing.get_args(hint), where)
     if origin in (list, typing.List):
+        args = typing.get_args(hint)
         return [_convert(v, args[0] if args else Any, f"{where}[{i}]") for i, v in enumerate(value)]
     if origin in (dict, typing.Dict):
         return dict(value)
-    if hint is float:
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ConfigError(f"{where}: expected a number, got {value!r}")
-        return float(value)
-    if hint is int:
-        if isinstance(value, bool) or not isinstance(value, int):
-            if isinstance(value, float) and value.is_integer():
-                return int(value)
-            raise ConfigError(f"{where}: expected an integer, got {value!r}")
-        return value
-    if hint is bool:
-        if not isinstance(value, bool):
-            raise ConfigError(f"{where}: expected true or false, got {value!r}")
-        return value
-    if hint is str:
-        if not isinstance(value, str):
-            raise ConfigError(f"{where}: expected a string, got {value!r}")
-        return value
+    if hint in _SCALARS:
+        return _to_scalar(value, hint, where)
     return value
+
+
+def _to_array(value: Any, where: str) -> np.ndarray:
+    try:
+        return np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ConfigError(f"{where}: expected a numeric array, got {value!r}") from None
+
+
+def _to_union(value: Any, hint: Any, where: str) -> Any:
+    """The first option of ``hint`` (``X | Y | None``) that ``value`` fits."""
+    args = typing.get_args(hint)
+    if value is None and type(None) in args:
+        return None
+    errors = []
+    for option in args:
+        if option is type(None):
+            continue
+        try:
+            return _convert(value, option, where)
+        except ConfigError as error:
+            errors.append(str(error))
+    raise ConfigError(f"{where}: {value!r} fits none of {hint}: {'; '.join(errors)}")
+
+
+def _to_tuple(value: Any, args: tuple, where: str) -> tuple:
+    if not isinstance(value, (list, tuple)):
+        raise ConfigError(f"{where}: expected a list, got {value!r}")
+    if len(args) == 2 and args[1] is Ellipsis:
+        return tuple(_convert(v, args[0], f"{where}[{i}]") for i, v in enumerate(value))
+    if args and len(args) != len(value):
+        raise ConfigError(f"{where}: expected {len(args)} values, got {len(value)}")
+    return tuple(_convert(v, a, f"{where}[{i}]") for i, (v, a) in enumerate(zip(value, args)))
+
+
+_SCALARS = {float: "a number", int: "an integer", bool: "true or false", str: "a string"}
+"""JSON scalar types and how an error names them."""
+
+
+def _to_scalar(value: Any, hint: type, where: str) -> Any:
+    """``value`` as float, int (an integral float is accepted), bool or str; no other coercion."""
+    if hint is float and isinstance(value, (int, float)) and not isinstance(value, bool):
+        return float(value)
+    if hint is int and not isinstance(value, bool):
+        if isinstance(value, int):
+            return value
+        if isinstance(value, float) and value.is_integer():
+            return int(value)
+    if hint in (bool, str) and isinstance(value, hint):
+        return value
+    raise ConfigError(f"{where}: expected {_SCALARS[hint]}, got {value!r}")
 
 
 def from_dict(cls: type[T], data: dict, where: str | None = None) -> T:
@@ -169,6 +185,6 @@ def load(cls: type[T], path: str | os.PathLike) -> T:
         data = json.loads(path.read_text())
     except FileNotFoundError:
         raise ConfigError(f"{path}: no such file") from None
-    except json.JSONDecodeError as error:
+    except ValueError as error:  # JSONDecodeError, or bytes that are not UTF-8 text at all
         raise ConfigError(f"{path}: not valid JSON ({error})") from None
     return from_dict(cls, data, where=str(path))

@@ -78,7 +78,7 @@ def _read_text_matrix(path: Path, shape: tuple[int, int]) -> np.ndarray:
 def _read_json(path: Path) -> dict:
     try:
         data = json.loads(path.read_text())
-    except json.JSONDecodeError as error:
+    except ValueError as error:  # JSONDecodeError, or bytes that are not UTF-8 text at all
         raise FrameError(f"{path}: not valid JSON ({error})") from None
     if not isinstance(data, dict):
         raise FrameError(f"{path}: expected a JSON object")
@@ -143,6 +143,8 @@ def read_intrinsics(path: str | os.PathLike, image_shape: tuple[int, int] | None
                               float(data["cx"]), float(data["cy"]))
         except KeyError as error:
             raise FrameError(f"{path}: missing key {error}; need width, height and fx, fy, cx, cy (or K)") from None
+        except (TypeError, ValueError) as error:  # null, text or a nested value where a number belongs
+            raise FrameError(f"{path}: width, height, fx, fy, cx, cy must be numbers ({error})") from None
     if image_shape is None:
         raise FrameError(f"{path}: a 3x3 text matrix has no image size; pass the image shape")
     return Intrinsics.from_matrix(_read_text_matrix(path, (3, 3)), image_shape[1], image_shape[0])

@@ -34,6 +34,7 @@ import dataclasses
 import math
 import time
 import warnings
+from collections import Counter
 from dataclasses import dataclass, replace
 
 import cv2
@@ -345,10 +346,32 @@ class Planner:
         this bin; candidates centred within ``avoid_radius`` of one (measured in the image plane)
         are skipped, so that an unchanged scene does not get the same failed grasp again.
         """
-        cfg = self.config
         rng = rng or np.random.default_rng(0)
-        card = self.model.card
         started = time.perf_counter()
+        image, above_floor, channels, batch = self._network_input(frame)
+        processed = time.perf_counter()
+        rewards = self.model.rewards(batch)
+        inferred = time.perf_counter()
+        rejections: Counter[str] = Counter()
+        candidates, allowed = self._candidates(image, above_floor, rewards, rng, selection, rejections)
+        refining = 0.0  # [s], counted as inference: it is the network's time
+        if self.config.refine and len(candidates):
+            refining = time.perf_counter()
+            candidates = self._refined_candidates(channels, candidates)
+            refining = time.perf_counter() - refining
+        to_grasp = _GraspFrames(self.spec, frame, self.gripper)
+        grasps, shallow = self._adapt_in_order(image, candidates, avoid, rejections, to_grasp)
+        if not grasps:
+            grasps = self._fallback(image, candidates, shallow, to_grasp)
+        adapted = time.perf_counter()
+        timing = {"processing": 1e3 * (processed - started), "inference": 1e3 * (inferred - processed + refining),
+                  "adaption": 1e3 * (adapted - inferred - refining), "overall": 1e3 * (adapted - started)}
+        return PlanResult(grasps, dict(rejections), timing, image, rewards, self.grid, allowed)
+
+    def _network_input(self, frame: RGBDFrame):
+        """(orthographic image, its heights above the floor (H, W) [m], the network's input
+        channels (H, W, C) float32, the rotated batch (N, C, S, S) float32)."""
+        card = self.model.card
         if card.inputs.channels == 4 and frame.color is None:
             raise FrameError("the model needs colour (RGBD), but the frame has no colour image")
         image = self.orthographic(frame)
@@ -356,13 +379,13 @@ class Planner:
         heights = above_floor if self._network_above_floor else image.height
         channels = network_input(heights, image.color, card.inputs)
         stack = rotate_stack(channels, self.spec, self.grid, fill=0.0)
-        batch = np.ascontiguousarray(np.moveaxis(stack, -1, 1))  # (N, C, S, S)
-        processed = time.perf_counter()
-        rewards = self.model.rewards(batch)
-        inferred = time.perf_counter()
+        return image, above_floor, channels, np.ascontiguousarray(np.moveaxis(stack, -1, 1))
 
-        grasps: list[PlannedGrasp] = []
-        rejections: dict[str, int] = {}
+    def _candidates(self, image: OrthoImage, above_floor: np.ndarray, rewards: np.ndarray, rng, selection,
+                    rejections: Counter) -> tuple[_Candidates, np.ndarray]:
+        """(candidates in selection order, the (N, H', W') bool centres allowed); an empty order
+        is counted in ``rejections`` as an empty bin or as nothing over the bin."""
+        cfg = self.config
         allowed = self.allowed
         if cfg.min_centre_height is not None:
             allowed = allowed & raised_cells(above_floor, cfg.min_centre_height)[self._centre_pixel]
@@ -371,62 +394,102 @@ class Planner:
                        temperature=cfg.temperature, epsilon=cfg.epsilon, k=cfg.top_k)
         if order.size == 0:
             empty = cfg.min_centre_height is not None and self._looks_empty(image, allowed)
-            rejections["bin_looks_empty" if empty else "no_candidate_over_the_bin"] = 1
+            rejections["bin_looks_empty" if empty else "no_candidate_over_the_bin"] += 1
         k, m, i, j = np.unravel_index(order, rewards.shape)
         x, y, a = self.grid.pose(k, i, j)
-        estimate = rewards[k, m, i, j]
-        refining = 0.0  # [s], counted as inference: it is the network's time
-        if cfg.refine and order.size:
-            refining = time.perf_counter()
-            x, y, a, estimate = self._refined(channels, x, y, a, m, estimate, cfg.refine)
-            head = min(cfg.refine, order.size)  # the refined ones, best first, then the rest as they were
-            reorder = np.concatenate([np.argsort(-estimate[:head], kind="stable"), np.arange(head, order.size)])
-            k, m, i, j, x, y, a, estimate = (v[reorder] for v in (k, m, i, j, x, y, a, estimate))
-            refining = time.perf_counter() - refining
-        T_cam_plane = invert_transform(frame.camera.T_world_cam) @ self.spec.T_world_plane
+        return _Candidates(k, m, i, j, x, y, a, rewards[k, m, i, j]), allowed
 
-        def planned(n: int, result, relaxed: str | None = None) -> PlannedGrasp:
-            pose_plane = Pose(float(x[n]), float(y[n]), result.z, float(a[n]), result.b, result.c)
-            T_plane = pose_plane.to_matrix()
-            T_world = self.spec.T_world_plane @ T_plane
-            T_cam = T_cam_plane @ T_plane
-            rank, primitive = len(grasps), int(m[n])  # appended next: the fallback only fills an empty list
-            return PlannedGrasp(rank, float(estimate[n]), primitive, self.gripper.width(primitive),
-                                pose_plane, Pose.from_matrix(T_world), Pose.from_matrix(T_cam), T_world, T_cam,
-                                (int(k[n]), int(m[n]), int(i[n]), int(j[n])), relaxed)
+    def _refined_candidates(self, channels: np.ndarray, c: _Candidates) -> _Candidates:
+        """The first ``config.refine`` candidates refined (:meth:`_refined`), best first, then the rest as they were."""
+        x, y, a, estimate = self._refined(channels, c.x, c.y, c.a, c.m, c.estimate, self.config.refine)
+        head = min(self.config.refine, len(c))
+        reorder = np.concatenate([np.argsort(-estimate[:head], kind="stable"), np.arange(head, len(c))])
+        return _Candidates(c.k, c.m, c.i, c.j, x, y, a, estimate).reordered(reorder)
 
+    def _adapt_in_order(self, image: OrthoImage, c: _Candidates, avoid, rejections: Counter,
+                        to_grasp: _GraspFrames) -> tuple[list[PlannedGrasp], list[int]]:
+        """Candidates through NMS, the points to avoid and the controller, in order, until
+        ``config.grasps`` are accepted.  Returns (accepted grasps, indices of candidates rejected only
+        as too shallow, kept ``nms_radius`` apart: the fallback)."""
+        cfg = self.config
         T_plane_world = invert_transform(self.spec.T_world_plane)
         avoid_xy = [tuple((T_plane_world @ np.append(np.asarray(p, dtype=float), 1.0))[:2]) for p in avoid]
+        grasps: list[PlannedGrasp] = []
         kept_xy: list[tuple[float, float]] = []
-        shallow: list[int] = []  # candidates rejected only as too shallow: the fallback, kept apart by nms_radius
+        shallow: list[int] = []
         shallow_xy: list[tuple[float, float]] = []
-        for n in range(len(order)):
-            if cfg.nms_radius > 0 and near_any((x[n], y[n]), kept_xy, cfg.nms_radius):
-                rejections["near_a_better_grasp"] = rejections.get("near_a_better_grasp", 0) + 1
+        for n in range(len(c)):
+            centre = (float(c.x[n]), float(c.y[n]))
+            if cfg.nms_radius > 0 and near_any(centre, kept_xy, cfg.nms_radius):
+                rejections["near_a_better_grasp"] += 1
                 continue
-            if avoid_xy and near_any((x[n], y[n]), avoid_xy, cfg.avoid_radius):
-                rejections["near_a_failed_grasp"] = rejections.get("near_a_failed_grasp", 0) + 1
+            if avoid_xy and near_any(centre, avoid_xy, cfg.avoid_radius):
+                rejections["near_a_failed_grasp"] += 1
                 continue
-            result = self.controller.adapt(image, float(x[n]), float(y[n]), float(a[n]), int(m[n]), cfg.mode, self.bin)
+            result = self.controller.adapt(image, *centre, float(c.a[n]), int(c.m[n]), cfg.mode, self.bin)
             if not result.accepted:
-                rejections[result.rejection.value] = rejections.get(result.rejection.value, 0) + 1
+                rejections[result.rejection.value] += 1
                 if (result.rejection is Rejection.TOO_SHALLOW and len(shallow) < _FALLBACK_CANDIDATES * cfg.grasps
-                        and not (cfg.nms_radius > 0 and near_any((x[n], y[n]), shallow_xy, cfg.nms_radius))):
+                        and not (cfg.nms_radius > 0 and near_any(centre, shallow_xy, cfg.nms_radius))):
                     shallow.append(n)
-                    shallow_xy.append((float(x[n]), float(y[n])))
+                    shallow_xy.append(centre)
                 continue
-            grasps.append(planned(n, result))
-            kept_xy.append((float(x[n]), float(y[n])))
+            grasps.append(to_grasp(len(grasps), c, n, result))
+            kept_xy.append(centre)
             if len(grasps) >= cfg.grasps:
                 break
-        for n in shallow if not grasps else ():  # adapted again without the depth check, for b and c
-            result = self.controller.adapt(image, float(x[n]), float(y[n]), float(a[n]), int(m[n]), cfg.mode, self.bin,
-                                           check_depth=False)
+        return grasps, shallow
+
+    def _fallback(self, image: OrthoImage, c: _Candidates, shallow: list[int],
+                  to_grasp: _GraspFrames) -> list[PlannedGrasp]:
+        """The too-shallow candidates adapted again without the depth check (for b and c), marked relaxed."""
+        grasps: list[PlannedGrasp] = []
+        for n in shallow:
+            result = self.controller.adapt(image, float(c.x[n]), float(c.y[n]), float(c.a[n]), int(c.m[n]),
+                                           self.config.mode, self.bin, check_depth=False)
             if result.accepted:
-                grasps.append(planned(n, result, Rejection.TOO_SHALLOW.value))
-                if len(grasps) >= cfg.grasps:
+                grasps.append(to_grasp(len(grasps), c, n, result, Rejection.TOO_SHALLOW.value))
+                if len(grasps) >= self.config.grasps:
                     break
-        adapted = time.perf_counter()
-        timing = {"processing": 1e3 * (processed - started), "inference": 1e3 * (inferred - processed + refining),
-                  "adaption": 1e3 * (adapted - inferred - refining), "overall": 1e3 * (adapted - started)}
-        return PlanResult(grasps, rejections, timing, image, rewards, self.grid, allowed)
+        return grasps
+
+
+@dataclass(frozen=True)
+class _Candidates:
+    """Candidates in selection order, (n,) arrays each: output index (rotation k, primitive m, row i,
+    column j), planar pose (x, y [m], a [rad]) in the plane frame, and the estimated reward."""
+
+    k: np.ndarray
+    m: np.ndarray
+    i: np.ndarray
+    j: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+    a: np.ndarray
+    estimate: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.k)
+
+    def reordered(self, order: np.ndarray) -> _Candidates:
+        """The same candidates in the order of the index array ``order`` (n,)."""
+        return _Candidates(*(getattr(self, f.name)[order] for f in dataclasses.fields(self)))
+
+
+class _GraspFrames:
+    """Turns an adapted candidate into a :class:`PlannedGrasp` with its poses in the plane, world and camera frames."""
+
+    def __init__(self, spec: OrthoSpec, frame: RGBDFrame, gripper: Gripper):
+        self.T_world_plane = spec.T_world_plane
+        self.T_cam_plane = invert_transform(frame.camera.T_world_cam) @ spec.T_world_plane
+        self.gripper = gripper
+
+    def __call__(self, rank: int, c: _Candidates, n: int, result, relaxed: str | None = None) -> PlannedGrasp:
+        pose_plane = Pose(float(c.x[n]), float(c.y[n]), result.z, float(c.a[n]), result.b, result.c)
+        T_plane = pose_plane.to_matrix()
+        T_world = self.T_world_plane @ T_plane
+        T_cam = self.T_cam_plane @ T_plane
+        primitive = int(c.m[n])
+        return PlannedGrasp(rank, float(c.estimate[n]), primitive, self.gripper.width(primitive), pose_plane,
+                            Pose.from_matrix(T_world), Pose.from_matrix(T_cam), T_world, T_cam,
+                            (int(c.k[n]), int(c.m[n]), int(c.i[n]), int(c.j[n])), relaxed)

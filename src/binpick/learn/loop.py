@@ -385,50 +385,81 @@ def _learn_alternating(run: _Run) -> None:
 
 
 def _learn_parallel(run: _Run) -> None:
-    config, schedule = run.config, run.config.schedule
-    context = multiprocessing.get_context("spawn")  # fork would copy torch's and MuJoCo's threads and GL state
-    tasks, results = context.Queue(), context.Queue()
-    threads = config.training_threads or max(1, (os.cpu_count() or 1) - config.workers)
-    workers = [context.Process(target=_collector_process, args=(config, run.out, tasks, results), daemon=True,
-                               name=f"binpick-collector-{i}") for i in range(config.workers)]
-    for worker in workers:
-        worker.start()
-    for _ in workers:
-        tasks.put((run.next_episode(), len(run.store)))
-    trainer = None
-    last_trained = int(newest_checkpoint(run.out).name) if newest_checkpoint(run.out) is not None else 0
+    supervisor = _Supervisor(run)
+    supervisor.start_collectors()
     try:
-        while len(run.store) < config.attempts:
-            if trainer is not None and not trainer.is_alive():
-                if trainer.exitcode != 0:
-                    raise RuntimeError(f"retraining failed (exit code {trainer.exitcode}); see the messages above")
-                run.add_curve_row(newest_checkpoint(run.out))
-                trainer = None
-            done = len(run.store)
-            if trainer is None and done - last_trained >= schedule.retrain_every and done < config.attempts:
-                trainer = context.Process(target=_retrain_process, args=(run.out, config, done, threads), daemon=True,
-                                          name="binpick-trainer")
-                trainer.start()
-                last_trained = done
-            try:
-                kind, payload = results.get(timeout=1.0)
-            except queue.Empty:
-                dead = [w.name for w in workers if not w.is_alive()]
-                if dead:
-                    raise RuntimeError(f"collector process(es) {dead} stopped unexpectedly; see the messages above")
-                continue
-            if kind == "attempt":
-                run.record(payload)
-            else:
-                tasks.put((run.next_episode(), len(run.store)))
-        if trainer is not None:
-            trainer.join()
-            if trainer.exitcode == 0:
-                run.add_curve_row(newest_checkpoint(run.out))
+        while len(run.store) < run.config.attempts:
+            supervisor.collect_trainer()
+            supervisor.maybe_retrain()
+            supervisor.take_result()
+        supervisor.finish_training()
     finally:
-        for worker in workers:
+        supervisor.stop()
+
+
+class _Supervisor:
+    """The main process of a parallel run: collectors send attempts, it alone writes them, and a
+    retraining process runs beside them every ``retrain_every`` attempts."""
+
+    def __init__(self, run: _Run):
+        self.run = run
+        self.context = multiprocessing.get_context("spawn")  # fork would copy torch's and MuJoCo's threads and GL state
+        self.tasks, self.results = self.context.Queue(), self.context.Queue()
+        config = run.config
+        self.threads = config.training_threads or max(1, (os.cpu_count() or 1) - config.workers)
+        self.workers = [self.context.Process(target=_collector_process, args=(config, run.out, self.tasks, self.results),
+                                             daemon=True, name=f"binpick-collector-{i}") for i in range(config.workers)]
+        self.trainer = None
+        newest = newest_checkpoint(run.out)
+        self.last_trained = int(newest.name) if newest is not None else 0
+
+    def start_collectors(self) -> None:
+        for worker in self.workers:
+            worker.start()
+        for _ in self.workers:
+            self.tasks.put((self.run.next_episode(), len(self.run.store)))
+
+    def collect_trainer(self) -> None:
+        """A finished retraining adds its curve row; a failed one stops the run."""
+        if self.trainer is None or self.trainer.is_alive():
+            return
+        if self.trainer.exitcode != 0:
+            raise RuntimeError(f"retraining failed (exit code {self.trainer.exitcode}); see the messages above")
+        self.run.add_curve_row(newest_checkpoint(self.run.out))
+        self.trainer = None
+
+    def maybe_retrain(self) -> None:
+        done, config = len(self.run.store), self.run.config
+        if self.trainer is None and done - self.last_trained >= config.schedule.retrain_every and done < config.attempts:
+            self.trainer = self.context.Process(target=_retrain_process, args=(self.run.out, config, done, self.threads),
+                                                daemon=True, name="binpick-trainer")
+            self.trainer.start()
+            self.last_trained = done
+
+    def take_result(self) -> None:
+        """Record the next attempt, or give a collector that finished its scene the next one."""
+        try:
+            kind, payload = self.results.get(timeout=1.0)
+        except queue.Empty:
+            dead = [w.name for w in self.workers if not w.is_alive()]
+            if dead:
+                raise RuntimeError(f"collector process(es) {dead} stopped unexpectedly; see the messages above") from None
+            return
+        if kind == "attempt":
+            self.run.record(payload)
+        else:
+            self.tasks.put((self.run.next_episode(), len(self.run.store)))
+
+    def finish_training(self) -> None:
+        if self.trainer is not None:
+            self.trainer.join()
+            if self.trainer.exitcode == 0:
+                self.run.add_curve_row(newest_checkpoint(self.run.out))
+
+    def stop(self) -> None:
+        for worker in self.workers:
             worker.terminate()
-        for worker in workers:
+        for worker in self.workers:
             worker.join(timeout=5)
-        if trainer is not None and trainer.is_alive():
-            trainer.terminate()
+        if self.trainer is not None and self.trainer.is_alive():
+            self.trainer.terminate()

@@ -229,23 +229,7 @@ def load_mesh_object(path: str | os.PathLike, unit: str = "m", density: float = 
         raise MeshError(f"{path}: largest extent {extent:.4g} m in unit {unit!r} is implausible for a graspable "
                         f"object ({low}-{high} m); is the unit right? (set it in {path.with_suffix('.json').name})")
     mesh.apply_translation(-mesh.center_mass)
-    hulls = []
-    for component in mesh.split(only_watertight=False):
-        hull = component.convex_hull
-        if component.volume > 0 and hull.volume / component.volume < 1.15:
-            hulls.append(hull.vertices)
-            continue
-        try:
-            import coacd
-        except ImportError:
-            hulls.append(hull.vertices)
-            continue
-        try:
-            pieces = coacd.run_coacd(coacd.Mesh(component.vertices, component.faces), threshold=0.05,
-                                     max_convex_hull=max_parts)
-        except Exception as error:
-            raise MeshError(f"{path}: convex decomposition failed ({type(error).__name__}: {error})") from None
-        hulls.extend(np.asarray(vertices) for vertices, _ in pieces)
+    hulls = [h for component in mesh.split(only_watertight=False) for h in _convex_parts(component, path, max_parts)]
     if not hulls:
         raise MeshError(f"{path}: convex decomposition gave no parts")
     parts = tuple(Part("mesh", vertices=tuple(tuple(float(c) for c in v) for v in np.asarray(h))) for h in hulls[:max_parts])
@@ -254,6 +238,24 @@ def load_mesh_object(path: str | os.PathLike, unit: str = "m", density: float = 
         density = float(mass) / max(mesh.volume, 1e-12)
     return ObjectSpec(path.stem, "mesh", parts, float(properties.get("density", density)),
                       float(properties.get("friction", friction)), (0.7, 0.7, 0.75, 1.0))
+
+
+def _convex_parts(component, path: Path, max_parts: int) -> list[np.ndarray]:
+    """Vertex arrays (K, 3) [m] of the convex parts of one connected component of a mesh: its hull
+    when it is nearly convex or CoACD is missing, else CoACD's decomposition."""
+    hull = component.convex_hull
+    if component.volume > 0 and hull.volume / component.volume < 1.15:
+        return [hull.vertices]
+    try:
+        import coacd
+    except ImportError:
+        return [hull.vertices]
+    try:
+        pieces = coacd.run_coacd(coacd.Mesh(component.vertices, component.faces), threshold=0.05,
+                                 max_convex_hull=max_parts)
+    except Exception as error:
+        raise MeshError(f"{path}: convex decomposition failed ({type(error).__name__}: {error})") from None
+    return [np.asarray(vertices) for vertices, _ in pieces]
 
 
 def _pybullet_set(name: str) -> ObjectSet:

@@ -45,6 +45,24 @@ _MAX_PENETRATION = 0.02  # [m]
 _CELL_RADIUS = 1.0  # [m] objects farther from the pick bin than this have left the cell
 
 
+@dataclass(frozen=True)
+class _Approach:
+    """Where the approach of a grasp ended and what it met on the way."""
+
+    stopped: np.ndarray
+    """(3,) world position [m] of the grasp frame after the approach (and the retract after a force stop)."""
+    touched: set
+    """Kinds of geometry the gripper touched on the way in (wall, floor, object, table)."""
+    stop_height: float
+    """Distance [m] from the commanded grasp to where the approach stopped (0: reached it)."""
+    orientation_error: float
+    """Angle [rad] between the commanded and the actual hand orientation at the stop."""
+    hand_pose: np.ndarray
+    """(4, 4) hand pose in the world at the stop."""
+    problem: str | None
+    """The physics problem seen so far, or None."""
+
+
 @dataclass
 class SceneState:
     """Book-keeping of one episode's scene."""
@@ -401,15 +419,41 @@ class SimCell:
         return max(0.03, clearance / max(axis_up, 0.2))
 
     def execute(self, command: GraspCommand) -> GraspOutcome:
-        """Run the grasp primitive (see the module docstring)."""
+        """Run the grasp primitive (see the module docstring): approach, close and lift, judge, release."""
         started = time.perf_counter()
+        approach = self._approach(command)
+        problem = approach.problem
+        between = self._close_and_lift(command, approach.stopped)
+        problem = problem or self._unstable()
+        width = self.opening()
+        taken = self._lifted_object()
+        reward = int(problem is None and taken is not None and width > self.config.min_hold_width)
+        problem = self._release(taken if reward else None, problem)
+        outcome = GraspOutcome(
+            reward=reward if problem is None else 0,
+            final_width=width,
+            object_id=self.state.objects[taken].name if (reward and taken is not None) else None,
+            collisions=tuple(sorted(approach.touched)),
+            stop_height=approach.stop_height,
+            unstable=problem is not None,
+            duration=time.perf_counter() - started,
+            details={"touched_before_lift": sorted(int(i) for i in between), "problem": problem,
+                     "orientation_error": approach.orientation_error,
+                     "T_world_hand_at_contact": approach.hand_pose.tolist()},
+        )
+        if problem is not None:
+            self.reset(self.state.seed, len(self.state.objects))
+        return outcome
+
+    def _approach(self, command: GraspCommand) -> _Approach:
+        """Steps 1-2: pre-grasp pose above everything, pre-shaped fingers, linear approach to the grasp
+        (or to a force stop, then a retract along the approach axis)."""
         cfg = self.config
         T = command.T_world_grasp
         quat = quaternion_from_matrix(T[:3, :3])
         up = T[:3, 2]  # grasp z: from the fingertips towards the palm
         goal = T[:3, 3].copy()
         pregrasp = goal + self._pregrasp_distance(command) * up
-
         self._set_hand(make_transform(T[:3, :3], pregrasp))
         self._set_fingers(command.width, teleport=True)
         mujoco.mj_forward(self.model, self.data)
@@ -424,8 +468,13 @@ class SimCell:
             back = stopped + cfg.retract * up
             self._move(stopped, back, quat, cfg.approach_speed)
             stopped = back
-        problem = problem or self._unstable()
-        # Close with force-limited fingers, then lift straight up (world z) and hold.
+        return _Approach(stopped, kinds, stop_height, tilt_error, approach_pose, problem or self._unstable())
+
+    def _close_and_lift(self, command: GraspCommand, stopped: np.ndarray) -> set:
+        """Step 3: close with force-limited fingers, lift straight up (world z) and hold; returns the
+        objects touched between the fingers before the lift."""
+        cfg = self.config
+        quat = quaternion_from_matrix(command.T_world_grasp[:3, :3])
         self._set_fingers(0.0)
         # Long enough to close the pre-shaped width at finger_speed, and to build up the grip.
         self._hold(0.5 * command.width / cfg.finger_speed + 0.06)
@@ -440,40 +489,29 @@ class SimCell:
             if max(abs(self.data.qvel[d]) for d in self._finger_dof) < 0.002:  # [m/s]: at rest
                 break
             self._hold(step)
-        problem = problem or self._unstable()
-        width = self.opening()
-        _, _, holding = self._gripper_contacts()
-        floor = cfg.T_world_bin[2, 3]
-        taken = None
-        for i in sorted(holding):
-            if self.state.in_pick_bin[i] and self.object_position(i)[2] > floor + 0.5 * cfg.lift_height:
-                taken = i
-                break
-        reward = int(problem is None and taken is not None and width > cfg.min_hold_width)
+        return between
 
-        # Release: the object goes to the filing bin, the hand home; the bin settles.
-        if reward:
+    def _lifted_object(self) -> int | None:
+        """Step 4: the index of a pick-bin object held between the fingers, lifted above half the lift height."""
+        _, _, holding = self._gripper_contacts()
+        floor = self.config.T_world_bin[2, 3]
+        for i in sorted(holding):
+            if self.state.in_pick_bin[i] and self.object_position(i)[2] > floor + 0.5 * self.config.lift_height:
+                return i
+        return None
+
+    def _release(self, taken: int | None, problem: str | None) -> str | None:
+        """The object taken (if any) goes to the filing bin, the hand home; the bin settles.  Returns
+        the physics problem of the attempt (``problem``, the one seen before, or one seen now), or None."""
+        if taken is not None:
             self.state.in_pick_bin[taken] = False
             self._to_filing_bin(taken)
         self._park_hand()
-        self._settle(max_steps=int(0.6 / cfg.timestep), min_steps=5)
+        self._settle(max_steps=int(0.6 / self.config.timestep), min_steps=5)
         problem = problem or self._unstable()
         if problem is None:
             self._remove_escaped()
-        outcome = GraspOutcome(
-            reward=reward if problem is None else 0,
-            final_width=width,
-            object_id=self.state.objects[taken].name if (reward and taken is not None) else None,
-            collisions=tuple(sorted(kinds)),
-            stop_height=stop_height,
-            unstable=problem is not None,
-            duration=time.perf_counter() - started,
-            details={"touched_before_lift": sorted(int(i) for i in between), "problem": problem,
-                     "orientation_error": tilt_error, "T_world_hand_at_contact": approach_pose.tolist()},
-        )
-        if problem is not None:
-            self.reset(self.state.seed, len(self.state.objects))
-        return outcome
+        return problem
 
     def hand_pose(self) -> np.ndarray:
         """(4, 4) current pose of the hand's grasp frame in the world."""
