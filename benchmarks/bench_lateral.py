@@ -19,7 +19,7 @@ import time
 
 import numpy as np
 
-from binpick.camera import D435_640x480, Camera, look_at
+from binpick.camera import Camera, D435_640x480, look_at
 from binpick.gripper import Gripper
 from binpick.lateral import LateralConfig, LateralController
 from binpick.ortho import OrthoSpec, render_depth
@@ -43,8 +43,15 @@ def main() -> None:
     controller = LateralController(Gripper())
     rng = np.random.default_rng(1)
     half = bin.half_extents - 0.02
-    candidates = [(float(rng.uniform(-half[0], half[0])), float(rng.uniform(-half[1], half[1])),
-                   float(rng.uniform(-np.pi / 2, np.pi / 2)), int(rng.integers(0, 4))) for _ in range(args.repeats)]
+    candidates = [
+        (
+            float(rng.uniform(-half[0], half[0])),
+            float(rng.uniform(-half[1], half[1])),
+            float(rng.uniform(-np.pi / 2, np.pi / 2)),
+            int(rng.integers(0, 4)),
+        )
+        for _ in range(args.repeats)
+    ]
     median_slopes = LateralController(Gripper(), LateralConfig(slope_statistic="median", certainty=0.0))
     for each in (controller, median_slopes):
         each.adapt(image, 0.0, 0.0, 0.0, 0, bin=bin)  # warm-up
@@ -59,15 +66,24 @@ def main() -> None:
         key = result.rejection.value if result.rejection else "accepted"
         outcomes[key] = outcomes.get(key, 0) + 1
     q1, median, q3 = np.percentile(samples, [25, 50, 75])
-    report = {"median_ms": float(median), "iqr_ms": [float(q1), float(q3)], "candidates": len(samples),
-              "median_slopes_median_ms": float(np.median(samples_median)), "outcomes": outcomes}
+    report = {
+        "median_ms": float(median),
+        "iqr_ms": [float(q1), float(q3)],
+        "candidates": len(samples),
+        "median_slopes_median_ms": float(np.median(samples_median)),
+        "outcomes": outcomes,
+    }
     if args.json:
         print(json.dumps(report, indent=2))
     else:
-        print(f"lateral controller per candidate: median {median:.3f} ms, IQR {q1:.3f}-{q3:.3f} ms "
-              f"over {len(samples)} candidates; outcomes {outcomes}")
-        print(f"with median slopes (certainty 0): median {report['median_slopes_median_ms']:.3f} ms "
-              f"({report['median_slopes_median_ms'] / median:.2f}x)")
+        print(
+            f"lateral controller per candidate: median {median:.3f} ms, IQR {q1:.3f}-{q3:.3f} ms "
+            f"over {len(samples)} candidates; outcomes {outcomes}"
+        )
+        print(
+            f"with median slopes (certainty 0): median {report['median_slopes_median_ms']:.3f} ms "
+            f"({report['median_slopes_median_ms'] / median:.2f}x)"
+        )
 
 
 if __name__ == "__main__":

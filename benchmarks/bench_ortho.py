@@ -21,7 +21,7 @@ import time
 
 import numpy as np
 
-from binpick.camera import D435_640x480, Camera, look_at
+from binpick.camera import Camera, D435_640x480, look_at
 from binpick.ortho import OrthoSpec, render_depth, render_points
 from binpick.synthetic import SyntheticScene
 from binpick.window import PlanarGrid, default_angles, rotate_stack
@@ -46,7 +46,14 @@ def _maximum_at_baseline(points: np.ndarray, spec: OrthoSpec) -> np.ndarray:
     col = np.floor(plane[:, 0] * spec.pixels_per_metre + cols / 2.0).astype(np.int64)
     row = np.floor(rows / 2.0 - plane[:, 1] * spec.pixels_per_metre).astype(np.int64)
     z = plane[:, 2]
-    keep = (z >= spec.height_range[0]) & (z <= spec.height_range[1]) & (col >= 0) & (col < cols) & (row >= 0) & (row < rows)
+    keep = (
+        (z >= spec.height_range[0])
+        & (z <= spec.height_range[1])
+        & (col >= 0)
+        & (col < cols)
+        & (row >= 0)
+        & (row < rows)
+    )
     best = np.full(rows * cols, -np.inf)
     np.maximum.at(best, row[keep] * cols + col[keep], z[keep])
     return best
@@ -71,14 +78,19 @@ def main() -> None:
     results = {
         "frame": {"width": 640, "height": 480, "valid_pixels": int(np.isfinite(frame.depth).sum())},
         "render_depth_2.5mm": _time(lambda: render_depth(frame.depth, camera, reference), args.repeats),
-        "render_depth_2.5mm_color": _time(lambda: render_depth(frame.depth, camera, reference, frame.color), args.repeats),
+        "render_depth_2.5mm_color": _time(
+            lambda: render_depth(frame.depth, camera, reference, frame.color), args.repeats
+        ),
         "render_points_2.5mm": _time(lambda: render_points(points, reference), args.repeats),
         "numpy_maximum_at_2.5mm": _time(lambda: _maximum_at_baseline(points, reference), max(20, args.repeats // 5)),
-        "render_depth_planner_default_color": _time(lambda: render_depth(frame.depth, camera, planner, frame.color), args.repeats),
+        "render_depth_planner_default_color": _time(
+            lambda: render_depth(frame.depth, camera, planner, frame.color), args.repeats
+        ),
         "rotate_stack_20x110x110x4": _time(lambda: rotate_stack(channels, planner, grid, fill=0.0), args.repeats),
     }
     results["speedup_vs_maximum_at"] = (
-        results["numpy_maximum_at_2.5mm"]["median_ms"] / results["render_points_2.5mm"]["median_ms"])
+        results["numpy_maximum_at_2.5mm"]["median_ms"] / results["render_points_2.5mm"]["median_ms"]
+    )
     if args.json:
         print(json.dumps(results, indent=2))
         return

@@ -60,26 +60,37 @@ def main() -> None:
     for objects in (1, 20, 30):
         durations = _attempts(objects, args.attempts, seed=100 + objects)
         q1, median, q3 = np.percentile(durations, [25, 50, 75])
-        report[f"{objects}_objects"] = {"median_s": float(median), "iqr_s": [float(q1), float(q3)],
-                                        "attempts_per_hour_1_process": 3600.0 / float(np.mean(durations))}
+        report[f"{objects}_objects"] = {
+            "median_s": float(median),
+            "iqr_s": [float(q1), float(q3)],
+            "attempts_per_hour_1_process": 3600.0 / float(np.mean(durations)),
+        }
     for workers in (1, 2):
         started = time.perf_counter()
         with multiprocessing.get_context("spawn").Pool(workers) as pool:
             done = sum(pool.map(_worker, [(20, args.attempts, 200 + w) for w in range(workers)]))
         elapsed = time.perf_counter() - started
-        report[f"throughput_20_objects_{workers}_workers"] = {"attempts": done, "seconds": elapsed,
-                                                              "attempts_per_hour": 3600.0 * done / elapsed}
+        report[f"throughput_20_objects_{workers}_workers"] = {
+            "attempts": done,
+            "seconds": elapsed,
+            "attempts_per_hour": 3600.0 * done / elapsed,
+        }
     if args.json:
         print(json.dumps(report, indent=2))
         return
     for objects in (1, 20, 30):
         r = report[f"{objects}_objects"]
-        print(f"{objects:2d} objects: median {r['median_s']:.3f} s per attempt (IQR {r['iqr_s'][0]:.3f}-{r['iqr_s'][1]:.3f}),"
-              f" {r['attempts_per_hour_1_process']:.0f} attempts/h in one process")
+        print(
+            f"{objects:2d} objects: median {r['median_s']:.3f} s per attempt "
+            f"(IQR {r['iqr_s'][0]:.3f}-{r['iqr_s'][1]:.3f}),"
+            f" {r['attempts_per_hour_1_process']:.0f} attempts/h in one process"
+        )
     for workers in (1, 2):
         r = report[f"throughput_20_objects_{workers}_workers"]
-        print(f"20 objects, {workers} worker(s): {r['attempts_per_hour']:.0f} attempts/h "
-              f"({r['attempts']} attempts in {r['seconds']:.1f} s, including start-up)")
+        print(
+            f"20 objects, {workers} worker(s): {r['attempts_per_hour']:.0f} attempts/h "
+            f"({r['attempts']} attempts in {r['seconds']:.1f} s, including start-up)"
+        )
 
 
 if __name__ == "__main__":

@@ -24,8 +24,8 @@ import numpy as np  # noqa: E402
 from binpick.eval.episode import PlannerPolicy, run_episode  # noqa: E402
 from binpick.gripper import Gripper  # noqa: E402
 from binpick.model.backend import load_model  # noqa: E402
-from binpick.pretrained import model_folder  # noqa: E402
 from binpick.planner import Planner, PlannerConfig  # noqa: E402
+from binpick.pretrained import model_folder  # noqa: E402
 from binpick.sim.scene import SimConfig  # noqa: E402
 from binpick.sim.world import SimCell  # noqa: E402
 
@@ -33,7 +33,9 @@ from binpick.sim.world import SimCell  # noqa: E402
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--model", default="sim-6dof-v8", help="checkpoint folder or shipped model")
-    parser.add_argument("--mode", choices=["6dof", "planar"], help="controller mode (default: the one the model was trained for)")
+    parser.add_argument(
+        "--mode", choices=["6dof", "planar"], help="controller mode (default: the one the model was trained for)"
+    )
     parser.add_argument("--scenes", type=int, default=60)
     parser.add_argument("--objects", default="train", help="object set or mesh folder")
     parser.add_argument("--first-seed", type=int, default=5_000_000)
@@ -55,8 +57,10 @@ def main() -> None:
         row["picked"] += result.successes
         row["attempts"] += result.attempts
         if not result.successes:
-            print(f"  seed {seed}: {target.name} not picked in {result.attempts} attempts ({result.stopped_because})",
-                  flush=True)
+            print(
+                f"  seed {seed}: {target.name} not picked in {result.attempts} attempts ({result.stopped_because})",
+                flush=True,
+            )
     print(f"{'family':10s} {'scenes':>6s} {'picked':>6s} {'attempts':>8s} {'grasp rate':>10s}")
     for family, row in sorted(families.items()):
         rate = row["picked"] / row["attempts"] if row["attempts"] else float("nan")
@@ -64,8 +68,17 @@ def main() -> None:
         print(f"{family:10s} {row['scenes']:6d} {row['picked']:6d} {row['attempts']:8d} {100 * rate:9.1f}%")
     if args.json:
         with open(args.json, "w") as handle:
-            json.dump({"model": args.model, "objects": args.objects, "first_seed": args.first_seed,
-                       "scenes": args.scenes, "families": families}, handle, indent=2)
+            json.dump(
+                {
+                    "model": args.model,
+                    "objects": args.objects,
+                    "first_seed": args.first_seed,
+                    "scenes": args.scenes,
+                    "families": families,
+                },
+                handle,
+                indent=2,
+            )
 
 
 if __name__ == "__main__":

@@ -15,7 +15,9 @@ def test_bin_facing_camera_puts_the_whole_floor_above_a_plane_square_to_the_came
     from binpick.camera import look_at
 
     bin = Bin()
-    T_world_cam = look_at((0.0, -0.45 * np.sin(0.4), 0.45 * np.cos(0.4)), (0.0, 0.0, 0.0), image_up_world=(0.0, 1.0, 0.0))
+    T_world_cam = look_at(
+        (0.0, -0.45 * np.sin(0.4), 0.45 * np.cos(0.4)), (0.0, 0.0, 0.0), image_up_world=(0.0, 1.0, 0.0)
+    )
     facing = bin.facing_camera(T_world_cam, clearance=0.005)
     R = facing.T_world_bin[:3, :3]
     np.testing.assert_allclose(R.T @ R, np.eye(3), atol=1e-12)
@@ -40,24 +42,30 @@ def test_bin_facing_camera_puts_the_whole_floor_above_a_plane_square_to_the_came
 def test_lateral_histogram_by_hand():
     from binpick.eval.report import lateral_histogram
 
-    rows = lateral_histogram(np.array([0.0, 0.01, 0.3, 2.0]), np.array([0.0, 0.0, 0.0, -0.02]), np.array([1, 0, 1, 1]),
-                             edges=np.array([-0.5, 0.0, 0.25, 0.5]))
+    rows = lateral_histogram(
+        np.array([0.0, 0.01, 0.3, 2.0]),
+        np.array([0.0, 0.0, 0.0, -0.02]),
+        np.array([1, 0, 1, 1]),
+        edges=np.array([-0.5, 0.0, 0.25, 0.5]),
+    )
     assert [r["count_b"] for r in rows] == [0, 2, 2]  # 2.0 rad is counted in the last bin
     assert [r["count_c"] for r in rows] == [1, 3, 0]
     assert rows[1]["success_b"] == 0.5 and rows[2]["success_b"] == 1.0 and np.isnan(rows[2]["success_c"])
 
 
 def _bench(*args, timeout=600):
-    return subprocess.run([sys.executable, "-m", "binpick", "bench", *args], capture_output=True, text=True,
-                          timeout=timeout)
+    return subprocess.run(
+        [sys.executable, "-m", "binpick", "bench", *args], capture_output=True, text=True, timeout=timeout
+    )
 
 
 @pytest.mark.slow
 def test_bench_runs_a_scenario_and_report_puts_it_in_table_one(tmp_path):
     mujoco = pytest.importorskip("mujoco")
     out = tmp_path / "results"
-    done = _bench("1-of-1", "--policy", "heuristic", "random", "--attempts", "3", "--out", str(out / "bench"),
-                  "--json", "-")
+    done = _bench(
+        "1-of-1", "--policy", "heuristic", "random", "--attempts", "3", "--out", str(out / "bench"), "--json", "-"
+    )
     assert done.returncode == 0, done.stderr
     payload = json.loads(done.stdout)
     assert [r["policy"] for r in payload["results"]] == ["heuristic", "random"]
@@ -72,8 +80,9 @@ def test_bench_runs_a_scenario_and_report_puts_it_in_table_one(tmp_path):
         assert result["config"]["packages"]["mujoco"] == mujoco.__version__  # chaotic physics: say which build
         assert [e["seed"] for e in result["episodes"]] == list(range(len(result["episodes"])))
     assert sorted(p.name for p in (out / "bench").iterdir()) == ["1-of-1.heuristic.json", "1-of-1.random.json"]
-    report = subprocess.run([sys.executable, "-m", "binpick", "report", "--results", str(out)],
-                            capture_output=True, text=True, timeout=300)
+    report = subprocess.run(
+        [sys.executable, "-m", "binpick", "report", "--results", str(out)], capture_output=True, text=True, timeout=300
+    )
     assert report.returncode == 0, report.stderr
     text = (out / "REPORT.md").read_text()
     heuristic = payload["results"][0]
@@ -93,8 +102,10 @@ def test_bench_refuses_bad_input_with_a_message():
 def test_table_one_counts_the_episodes_that_reached_their_target():
     from binpick.eval.report import _episodes_done
 
-    episodes = [{"stopped_because": reason} for reason in ("target reached", "attempt cap", "target reached",
-                                                           "no grasp proposed")]
+    episodes = [
+        {"stopped_because": reason}
+        for reason in ("target reached", "attempt cap", "target reached", "no grasp proposed")
+    ]
     assert _episodes_done({"episodes": episodes}) == "2/4 (1 without a grasp)"
     assert _episodes_done({"episodes": episodes[:3]}) == "2/3"
     lost = episodes + [{"stopped_because": "bin empty"}]
@@ -113,5 +124,7 @@ def test_report_states_the_share_of_near_planar_and_limit_angles(tmp_path):
         writer.writeheader()
         writer.writerows(rows)
     text = write_report(tmp_path, log=lambda *_: None).read_text()
-    assert ("4 training attempts. Near planar (|angle| < 0.1 rad): b 25 %, c 75 %; "
-            "at the controller's limit (|angle| > 0.45 rad): b 25 %, c 0 %.") in text
+    assert (
+        "4 training attempts. Near planar (|angle| < 0.1 rad): b 25 %, c 75 %; "
+        "at the controller's limit (|angle| > 0.45 rad): b 25 %, c 0 %."
+    ) in text

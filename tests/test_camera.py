@@ -3,7 +3,7 @@ import math
 import numpy as np
 import pytest
 
-from binpick.camera import D435_640x480, Camera, DepthUnitError, Intrinsics, depth_scale, depth_to_metres, look_at
+from binpick.camera import Camera, D435_640x480, DepthUnitError, Intrinsics, depth_scale, depth_to_metres, look_at
 
 
 def test_named_and_numeric_depth_units():

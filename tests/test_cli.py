@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from binpick import config
-from binpick.camera import D435_640x480, Camera, look_at
+from binpick.camera import Camera, D435_640x480, look_at
 from binpick.pretrained import model_path
 from binpick.synthetic import SyntheticScene
 from binpick.workspace import Bin
@@ -22,13 +22,26 @@ FIXTURES = Path(__file__).resolve().parent / "data"
 def arc_frame_arguments(camera: int) -> list:
     """Command-line arguments for a real ARC frame (RealSense SR300, 0.1 mm depth, oblique, posed)."""
     stem = REALDATA / "parallel-jaw-grasping_"
-    return ["--depth", f"{stem}input-{camera}.depth.png", "--depth-unit", "0.1mm",
-            "--intrinsics", f"{stem}camera-{camera}.intrinsics.txt", "--color", f"{stem}input-{camera}.color.png",
-            "--pose", f"{stem}camera-{camera}.pose.txt", "--bin", FIXTURES / f"arc_camera{camera}_bin.json"]
+    return [
+        "--depth",
+        f"{stem}input-{camera}.depth.png",
+        "--depth-unit",
+        "0.1mm",
+        "--intrinsics",
+        f"{stem}camera-{camera}.intrinsics.txt",
+        "--color",
+        f"{stem}input-{camera}.color.png",
+        "--pose",
+        f"{stem}camera-{camera}.pose.txt",
+        "--bin",
+        FIXTURES / f"arc_camera{camera}_bin.json",
+    ]
 
 
 def binpick(*args, check=True):
-    result = subprocess.run([sys.executable, "-m", "binpick", *map(str, args)], capture_output=True, text=True, timeout=300)
+    result = subprocess.run(
+        [sys.executable, "-m", "binpick", *map(str, args)], capture_output=True, text=True, timeout=300
+    )
     if check and result.returncode != 0:
         raise AssertionError(f"binpick {' '.join(map(str, args))} failed ({result.returncode}):\n{result.stderr}")
     return result
@@ -94,8 +107,24 @@ def write_frame(tmp_path, scene):
 
 def test_ortho_on_a_frame_on_disk(synthetic_frame):
     d = synthetic_frame
-    result = binpick("ortho", "--depth", d / "depth.png", "--depth-unit", "mm", "--intrinsics", d / "intrinsics.json",
-                     "--color", d / "color.png", "--pose", d / "pose.json", "--bin", d / "bin.json", "--out", d / "out", "--json")
+    result = binpick(
+        "ortho",
+        "--depth",
+        d / "depth.png",
+        "--depth-unit",
+        "mm",
+        "--intrinsics",
+        d / "intrinsics.json",
+        "--color",
+        d / "color.png",
+        "--pose",
+        d / "pose.json",
+        "--bin",
+        d / "bin.json",
+        "--out",
+        d / "out",
+        "--json",
+    )
     payload = json.loads(result.stdout)
     height = np.load(payload["height"])
     assert list(height.shape) == payload["shape"]
@@ -109,11 +138,15 @@ def test_ortho_on_a_frame_on_disk(synthetic_frame):
 
 def test_bad_input_is_one_clear_line_and_exit_code_2(synthetic_frame):
     d = synthetic_frame
-    result = binpick("ortho", "--depth", d / "depth.png", "--depth-unit", "m", "--intrinsics", d / "intrinsics.json", check=False)
+    result = binpick(
+        "ortho", "--depth", d / "depth.png", "--depth-unit", "m", "--intrinsics", d / "intrinsics.json", check=False
+    )
     assert result.returncode == 2
     assert "depth.png" in result.stderr and "integer depth" in result.stderr
     assert "Traceback" not in result.stderr
-    missing = binpick("ortho", "--depth", d / "nope.png", "--depth-unit", "mm", "--intrinsics", d / "intrinsics.json", check=False)
+    missing = binpick(
+        "ortho", "--depth", d / "nope.png", "--depth-unit", "mm", "--intrinsics", d / "intrinsics.json", check=False
+    )
     assert missing.returncode == 2 and "nope.png" in missing.stderr
 
 
@@ -137,7 +170,9 @@ def test_sim_writes_scene_pictures_config_and_a_grasp_video(tmp_path):
     pytest.importorskip("mujoco")
     gripper = tmp_path / "gripper.json"
     gripper.write_text(json.dumps({"finger_length": 0.09, "primitive_widths": [0.03, 0.06]}))
-    result = binpick("sim", "--seed", "2", "--objects", "4", "--gripper", gripper, "--out", tmp_path / "scene", "--video", "--json")
+    result = binpick(
+        "sim", "--seed", "2", "--objects", "4", "--gripper", gripper, "--out", tmp_path / "scene", "--video", "--json"
+    )
     summary = json.loads(result.stdout)
     assert summary["remaining"] + summary["lost"] == 4
     for name in ("rgb", "depth", "ortho"):
@@ -155,9 +190,24 @@ def test_sim_writes_scene_pictures_config_and_a_grasp_video(tmp_path):
 
 def test_plan_prints_valid_json_with_a_grasp_inside_the_bin(synthetic_frame):
     d = synthetic_frame
-    result = binpick("plan", "--depth", d / "depth.png", "--depth-unit", "mm", "--intrinsics", d / "intrinsics.json",
-                     "--color", d / "color.png", "--pose", d / "pose.json", "--bin", d / "bin.json",
-                     "--draw", d / "plan.png", "--json")
+    result = binpick(
+        "plan",
+        "--depth",
+        d / "depth.png",
+        "--depth-unit",
+        "mm",
+        "--intrinsics",
+        d / "intrinsics.json",
+        "--color",
+        d / "color.png",
+        "--pose",
+        d / "pose.json",
+        "--bin",
+        d / "bin.json",
+        "--draw",
+        d / "plan.png",
+        "--json",
+    )
     payload = json.loads(result.stdout)
     assert payload["grasps"], payload["rejections"]
     bin = config.load(__import__("binpick").Bin, d / "bin.json")
@@ -175,12 +225,39 @@ def test_plan_prints_valid_json_with_a_grasp_inside_the_bin(synthetic_frame):
 @pytest.mark.slow
 def test_plan_on_an_empty_bin_says_so(tmp_path):
     d = write_frame(tmp_path, SyntheticScene(Bin(), ()))
-    result = binpick("plan", "--depth", d / "depth.png", "--depth-unit", "mm", "--intrinsics", d / "intrinsics.json",
-                     "--color", d / "color.png", "--pose", d / "pose.json", "--bin", d / "bin.json", "--json")
+    result = binpick(
+        "plan",
+        "--depth",
+        d / "depth.png",
+        "--depth-unit",
+        "mm",
+        "--intrinsics",
+        d / "intrinsics.json",
+        "--color",
+        d / "color.png",
+        "--pose",
+        d / "pose.json",
+        "--bin",
+        d / "bin.json",
+        "--json",
+    )
     payload = json.loads(result.stdout)
     assert payload["grasps"] == [] and payload["rejections"] == {"bin_looks_empty": 1}
-    text = binpick("plan", "--depth", d / "depth.png", "--depth-unit", "mm", "--intrinsics", d / "intrinsics.json",
-                   "--color", d / "color.png", "--pose", d / "pose.json", "--bin", d / "bin.json").stdout
+    text = binpick(
+        "plan",
+        "--depth",
+        d / "depth.png",
+        "--depth-unit",
+        "mm",
+        "--intrinsics",
+        d / "intrinsics.json",
+        "--color",
+        d / "color.png",
+        "--pose",
+        d / "pose.json",
+        "--bin",
+        d / "bin.json",
+    ).stdout
     assert "bin looks empty" in text
 
 

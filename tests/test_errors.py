@@ -60,7 +60,10 @@ def frame_args(frame, **replace):
 FILE_CASES = {
     # case id: (file name, argv given the bad path, the frame folder and an output folder)
     "ortho --depth": ("depth.png", lambda p, f, o: ["ortho", *frame_args(f, **{"--depth": p}), "--out", o]),
-    "ortho --intrinsics": ("intrinsics.json", lambda p, f, o: ["ortho", *frame_args(f, **{"--intrinsics": p}), "--out", o]),
+    "ortho --intrinsics": (
+        "intrinsics.json",
+        lambda p, f, o: ["ortho", *frame_args(f, **{"--intrinsics": p}), "--out", o],
+    ),
     "ortho --color": ("color.png", lambda p, f, o: ["ortho", *frame_args(f), "--color", p, "--out", o]),
     "ortho --pose": ("pose.json", lambda p, f, o: ["ortho", *frame_args(f), "--pose", p, "--out", o]),
     "ortho --bin": ("bin.json", lambda p, f, o: ["ortho", *frame_args(f), "--bin", p, "--out", o]),

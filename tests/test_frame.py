@@ -87,8 +87,9 @@ def test_eight_bit_png_is_not_depth(files):
 def test_config_fields_replaced_from_text_as_strictly_as_from_json():
     from binpick.lateral import LateralConfig
 
-    got = config.replaced_from_text(LateralConfig(), {"slope_statistic": "median", "certainty": "0",
-                                                      "reject_planar_collisions": "true"})
+    got = config.replaced_from_text(
+        LateralConfig(), {"slope_statistic": "median", "certainty": "0", "reject_planar_collisions": "true"}
+    )
     assert (got.slope_statistic, got.certainty, got.reject_planar_collisions) == ("median", 0.0, True)
     assert got.grasp_depth == LateralConfig().grasp_depth  # the rest is kept
     with pytest.raises(ConfigError, match="unknown key"):

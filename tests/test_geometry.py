@@ -82,7 +82,9 @@ def test_pose_matrix_and_quaternion_round_trips(seed):
 
 def test_quaternion_of_hand_checked_rotation():
     # 90 deg about z: q = (cos 45, 0, 0, sin 45).
-    np.testing.assert_allclose(quaternion_from_matrix(rot_z(math.pi / 2)), [math.sqrt(0.5), 0, 0, math.sqrt(0.5)], atol=1e-12)
+    np.testing.assert_allclose(
+        quaternion_from_matrix(rot_z(math.pi / 2)), [math.sqrt(0.5), 0, 0, math.sqrt(0.5)], atol=1e-12
+    )
     # 180 deg about x (trace -1 branch): q = (0, 1, 0, 0).
     np.testing.assert_allclose(quaternion_from_matrix(rot_x(math.pi)), [0, 1, 0, 0], atol=1e-12)
 

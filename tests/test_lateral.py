@@ -35,6 +35,7 @@ def at_cell_centre(v: float) -> float:
 
 # ---------------------------------------------------------------- collision model oracle
 
+
 def _rectangle_polygon(alpha: float, near: float, far: float, half: float) -> np.ndarray:
     u = np.array([math.cos(alpha), math.sin(alpha)])
     n = np.array([math.sin(alpha), -math.cos(alpha)])
@@ -101,6 +102,7 @@ def test_contact_cases_by_hand():
 
 
 # ---------------------------------------------------------------- the controller
+
 
 def test_flat_floor():
     result = LateralController(GRIPPER, CFG).adapt(image(np.zeros_like(X)), 0.0, 0.0, 0.3, 1)
@@ -181,11 +183,13 @@ def test_zero_gains_tilt_only_as_far_as_collisions_require():
     # must not dig into the plane, so each leans by the least that keeps them clear of it.
     for angle, (lo, hi) in ((result.b, result.b_interval), (result.c, result.c_interval)):
         assert lo <= angle <= hi and math.isclose(abs(angle), min(abs(lo), abs(hi)) if lo > 0 or hi < 0 else 0.0)
-    walled = upright.adapt(image(_wall(at_cell_centre(0.0) + 6.5 * CELL)), at_cell_centre(0.0), at_cell_centre(0.0),
-                           0.0, 1)
+    walled = upright.adapt(
+        image(_wall(at_cell_centre(0.0) + 6.5 * CELL)), at_cell_centre(0.0), at_cell_centre(0.0), 0.0, 1
+    )
     short = LateralController(SHORT, LateralConfig(min_grasp_depth=0.0, b_gain=0.0, c_gain=0.0))
-    beside_wall = short.adapt(image(_wall(at_cell_centre(0.0) + 6.5 * CELL)), at_cell_centre(0.0), at_cell_centre(0.0),
-                              0.0, 1)
+    beside_wall = short.adapt(
+        image(_wall(at_cell_centre(0.0) + 6.5 * CELL)), at_cell_centre(0.0), at_cell_centre(0.0), 0.0, 1
+    )
     assert walled.b == 0.0  # normal fingers clear the wall upright
     assert beside_wall.accepted and math.isclose(beside_wall.b, beside_wall.b_interval[0]) and beside_wall.b > 0
     with pytest.raises(ValueError, match="gain"):
@@ -217,20 +221,23 @@ def _box_with_neighbour_under_a_pad(neighbour_height: float) -> np.ndarray:
 
 @pytest.mark.parametrize("neighbour", [0.035, 0.04, 0.05])
 def test_finger_landing_near_the_grasp_points_height_is_rejected_as_too_shallow(neighbour):
-    result = LateralController(GRIPPER, DEPTH_CHECKED).adapt(image(_box_with_neighbour_under_a_pad(neighbour)), 0.0, 0.0, 0.0, 2)
+    result = LateralController(GRIPPER, DEPTH_CHECKED).adapt(
+        image(_box_with_neighbour_under_a_pad(neighbour)), 0.0, 0.0, 0.0, 2
+    )
     assert result.rejection is Rejection.TOO_SHALLOW
     assert math.isclose(result.stop_height, neighbour + DEPTH_CHECKED.floor_clearance, abs_tol=1e-6)
     assert result.surface_height - result.stop_height < DEPTH_CHECKED.min_grasp_depth
     # Off, the same grasp is accepted (the jaws would close over the box's top).
-    off = LateralController(GRIPPER, CFG).adapt(
-        image(_box_with_neighbour_under_a_pad(neighbour)), 0.0, 0.0, 0.0, 2)
+    off = LateralController(GRIPPER, CFG).adapt(image(_box_with_neighbour_under_a_pad(neighbour)), 0.0, 0.0, 0.0, 2)
     assert off.rejection is not Rejection.TOO_SHALLOW
 
 
 def test_finger_landing_well_below_the_grasp_point_is_accepted():
     # The neighbour raises the stop (1 cm + clearance above the floor) but the fingertips still end
     # 4 cm - 1.3 cm below the box's top.
-    result = LateralController(GRIPPER, DEPTH_CHECKED).adapt(image(_box_with_neighbour_under_a_pad(0.01)), 0.0, 0.0, 0.0, 2)
+    result = LateralController(GRIPPER, DEPTH_CHECKED).adapt(
+        image(_box_with_neighbour_under_a_pad(0.01)), 0.0, 0.0, 0.0, 2
+    )
     assert result.accepted
     assert result.surface_height - result.stop_height > DEPTH_CHECKED.min_grasp_depth
 
@@ -247,7 +254,10 @@ def test_flat_object_kept_shallow_by_the_floor_is_not_rejected_as_too_shallow():
     assert result.accepted
     # A 3 mm bump leaves no depth at all: rejected.
     height[(X >= 0.029) & (X <= 0.06) & (np.abs(Y) <= 0.03)] = 0.003
-    assert LateralController(GRIPPER, DEPTH_CHECKED).adapt(image(height), 0.0, 0.0, 0.0, 2).rejection is Rejection.TOO_SHALLOW
+    assert (
+        LateralController(GRIPPER, DEPTH_CHECKED).adapt(image(height), 0.0, 0.0, 0.0, 2).rejection
+        is Rejection.TOO_SHALLOW
+    )
 
 
 def test_flat_object_on_a_floor_tilted_against_the_image_plane_is_kept_above_the_floor():
@@ -342,7 +352,8 @@ def test_slot_too_narrow_for_any_tilt_is_rejected_with_a_reason():
     planar = LateralController(SHORT, CFG).adapt(image(height), x0, y0, 0.0, 1, mode="planar")
     assert planar.accepted and not planar.collision_free and planar.b == 0 and planar.c == 0
     strict = LateralController(SHORT, LateralConfig(reject_planar_collisions=True)).adapt(
-        image(height), x0, y0, 0.0, 1, mode=ControllerMode.PLANAR)
+        image(height), x0, y0, 0.0, 1, mode=ControllerMode.PLANAR
+    )
     assert strict.rejection is Rejection.NO_COLLISION_FREE_B
 
 
@@ -412,7 +423,8 @@ def test_grasp_near_the_bin_edge_is_rejected_as_outside_bin():
 
 def test_angles_are_clipped_to_the_maximum_lateral_angle():
     result = LateralController(GRIPPER, LateralConfig(max_lateral_angle=0.1, min_grasp_depth=0.0)).adapt(
-        image(0.1 - math.tan(0.3) * X), 0.0, 0.0, 0.0, 1)
+        image(0.1 - math.tan(0.3) * X), 0.0, 0.0, 0.0, 1
+    )
     assert math.isclose(result.gamma, 0.3, abs_tol=1e-5)
     assert result.c <= 0.1 + 1e-12
 

@@ -33,8 +33,10 @@ def image(height) -> OrthoImage:
 def bumps(seed: int) -> np.ndarray:
     """(ROWS, COLS) heights [m]: six Gaussian bumps of 1-4 cm on the floor, drawn from ``seed``."""
     rng = np.random.default_rng(seed)
-    return sum(rng.uniform(0.01, 0.04) * np.exp(-((X - cx) ** 2 + (Y - cy) ** 2) / (2 * s**2))
-               for cx, cy, s in rng.uniform([-0.06, -0.06, 0.008], [0.06, 0.06, 0.03], (6, 3)))
+    return sum(
+        rng.uniform(0.01, 0.04) * np.exp(-((X - cx) ** 2 + (Y - cy) ** 2) / (2 * s**2))
+        for cx, cy, s in rng.uniform([-0.06, -0.06, 0.008], [0.06, 0.06, 0.03], (6, 3))
+    )
 
 
 @PROPERTY
@@ -74,8 +76,16 @@ def test_small_noise_gives_a_small_change(seed, a, noise):
     assert abs(result.gamma - reference.gamma) < 100 * noise + 1e-3
 
 
-COMPILED = ("_point_contact", "_contact", "_contacts", "_section_limits", "_centre_and_pads", "_slope_across",
-            "_strip_slopes", "_window_statistics")
+COMPILED = (
+    "_point_contact",
+    "_contact",
+    "_contacts",
+    "_section_limits",
+    "_centre_and_pads",
+    "_slope_across",
+    "_strip_slopes",
+    "_window_statistics",
+)
 """The compiled kernels; each has a pure-Python definition ``NAME_py``."""
 
 
@@ -88,10 +98,25 @@ def kernel_outputs(seed: int) -> list:
     statistics = kernels._window_statistics(window, 1 / P, 0.004, 0.0275, 0.0375, 0.01, 0.03, 0.02, 0.0375, 0.035)
     x_near = rng.uniform(0.0, 0.1, 50)
     contacts = np.empty(50)
-    kernels._contacts(x_near, x_near + rng.uniform(0.001, 0.02, 50), rng.uniform(-0.02, 0.12, 50), 0.0, 0.06, 0.02,
-                      contacts)
-    limits = kernels._section_limits(np.ascontiguousarray(window[:, :25]), 1 / P, 0.01, 0.1, True, 0.05, 0.03, 0.006,
-                                     0.012, 0.0125, 0.06, 0.12, 0.012, 0.025)
+    kernels._contacts(
+        x_near, x_near + rng.uniform(0.001, 0.02, 50), rng.uniform(-0.02, 0.12, 50), 0.0, 0.06, 0.02, contacts
+    )
+    limits = kernels._section_limits(
+        np.ascontiguousarray(window[:, :25]),
+        1 / P,
+        0.01,
+        0.1,
+        True,
+        0.05,
+        0.03,
+        0.006,
+        0.012,
+        0.0125,
+        0.06,
+        0.12,
+        0.012,
+        0.025,
+    )
     return [np.asarray(statistics), contacts, np.asarray(limits)]
 
 

@@ -4,9 +4,23 @@ import subprocess
 import sys
 import textwrap
 
-CORE_MODULES = ["binpick", "binpick.geometry", "binpick.camera", "binpick.frame", "binpick.workspace",
-                "binpick.ortho", "binpick.window", "binpick.draw", "binpick.synthetic", "binpick.config",
-                "binpick.lateral", "binpick.gripper", "binpick.cli", "binpick.eval.demo", "binpick.info"]
+CORE_MODULES = [
+    "binpick",
+    "binpick.geometry",
+    "binpick.camera",
+    "binpick.frame",
+    "binpick.workspace",
+    "binpick.ortho",
+    "binpick.window",
+    "binpick.draw",
+    "binpick.synthetic",
+    "binpick.config",
+    "binpick.lateral",
+    "binpick.gripper",
+    "binpick.cli",
+    "binpick.eval.demo",
+    "binpick.info",
+]
 
 
 def _run_with_blocked(blocked: list[str], code: str) -> subprocess.CompletedProcess:
@@ -22,7 +36,10 @@ def _run_with_blocked(blocked: list[str], code: str) -> subprocess.CompletedProc
 
 
 def test_core_imports_and_runs_without_mujoco_or_torch():
-    code = "import importlib\n" + "".join(f"importlib.import_module({m!r})\n" for m in CORE_MODULES) + textwrap.dedent("""
+    code = (
+        "import importlib\n"
+        + "".join(f"importlib.import_module({m!r})\n" for m in CORE_MODULES)
+        + textwrap.dedent("""
         import numpy as np
         from binpick import Bin, OrthoSpec, render_points
         image = render_points(np.array([[0.0, 0.0, 0.01]]), OrthoSpec.for_bin(Bin()))
@@ -30,13 +47,16 @@ def test_core_imports_and_runs_without_mujoco_or_torch():
         assert not any(name.split(".")[0] in ("mujoco", "torch", "onnxruntime") for name in sys.modules)
         print("ok")
     """)
+    )
     result = _run_with_blocked(["mujoco", "torch", "onnxruntime"], code)
     assert result.returncode == 0, result.stderr
     assert result.stdout.strip() == "ok"
 
 
 def test_info_works_without_optional_packages():
-    result = _run_with_blocked(["mujoco", "torch", "onnxruntime"], "from binpick.cli import main; sys.exit(main(['info', '--json']))")
+    result = _run_with_blocked(
+        ["mujoco", "torch", "onnxruntime"], "from binpick.cli import main; sys.exit(main(['info', '--json']))"
+    )
     assert result.returncode == 0, result.stderr
 
 
@@ -53,6 +73,7 @@ def test_simulator_never_imports_torch():
     result = _run_with_blocked(["torch"], code)
     if "No module named 'mujoco'" in result.stderr:
         import pytest
+
         pytest.skip("mujoco is not installed")
     assert result.returncode == 0, result.stderr
 

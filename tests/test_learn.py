@@ -15,8 +15,14 @@ from binpick.learn.windows import Augmentation, augment, split_by_scene
 
 
 def test_schedule_methods_and_temperatures_at_given_counts():
-    schedule = Schedule(random_attempts=4000, boltzmann_until=18000, temperature_start=0.3, temperature_end=0.03,
-                        epsilon=0.1, retrain_every=200)
+    schedule = Schedule(
+        random_attempts=4000,
+        boltzmann_until=18000,
+        temperature_start=0.3,
+        temperature_end=0.03,
+        epsilon=0.1,
+        retrain_every=200,
+    )
     assert schedule.selection(0) == ("uniform", {}) and schedule.selection(3999) == ("uniform", {})
     method, params = schedule.selection(4000)
     assert method == "boltzmann" and math.isclose(params["temperature"], 0.3)
@@ -38,7 +44,7 @@ def test_augmentations_keep_shapes_and_ranges():
     assert y.min() >= 0.0 and y.max() <= 1.0
     assert (y[:, :, :4, :4] == 0).all()  # unknown stays unknown
     assert not np.allclose(y, x) and np.isfinite(y).all()
-    assert ((y == 0).mean() > (x == 0).mean())  # black noise added
+    assert (y == 0).mean() > (x == 0).mean()  # black noise added
 
 
 def test_split_never_puts_one_scene_on_both_sides():
@@ -56,10 +62,16 @@ def _tiny_config(tmp_path, attempts):
     from binpick.learn.train import TrainConfig
     from binpick.model.network import LayerSpec, architecture
 
-    tiny = architecture("fast", layers=(LayerSpec(4, 4, 1, 2), LayerSpec(4, 5), LayerSpec(4, 3, 2), LayerSpec(4, 3, 2), LayerSpec(4, 3)))
-    learn_config = LearnConfig(attempts=attempts, network=tiny, rotations=6, train=TrainConfig(steps=5, batch_size=8),
-                               schedule=Schedule(random_attempts=6, boltzmann_until=12, retrain_every=6,
-                                                 curriculum=((0, 1), (6, 3))))
+    tiny = architecture(
+        "fast", layers=(LayerSpec(4, 4, 1, 2), LayerSpec(4, 5), LayerSpec(4, 3, 2), LayerSpec(4, 3, 2), LayerSpec(4, 3))
+    )
+    learn_config = LearnConfig(
+        attempts=attempts,
+        network=tiny,
+        rotations=6,
+        train=TrainConfig(steps=5, batch_size=8),
+        schedule=Schedule(random_attempts=6, boltzmann_until=12, retrain_every=6, curriculum=((0, 1), (6, 3))),
+    )
     path = tmp_path / "learn.json"
     config.save(learn_config, path)
     return path
@@ -86,8 +98,12 @@ def test_toy_learn_run_end_to_end_and_resume(tmp_path):
     # Resuming: a run interrupted at 12 attempts of 12 continues from the store and the checkpoint.
     again = subprocess.run(command + ["--attempts", "12"], capture_output=True, text=True, timeout=600)
     assert again.returncode == 0
-    validate = subprocess.run([sys.executable, "-m", "binpick", "validate", str(run / "attempts.sqlite"), "--json"],
-                              capture_output=True, text=True, timeout=120)
+    validate = subprocess.run(
+        [sys.executable, "-m", "binpick", "validate", str(run / "attempts.sqlite"), "--json"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     report = json.loads(validate.stdout)
     assert report["attempts"] == 12 and report["integrity"] == "ok"
     # A run started before a setting was added to the library (its config.json lacks it) resumes
@@ -202,12 +218,44 @@ def test_train_command_trains_from_a_store(tmp_path):
     with AttemptStore(tmp_path / "a.sqlite", create=True) as store:
         for i in range(40):
             height = np.where(rng.random((48, 48)) < 0.5, 0.03, 0.0).astype(np.float32)
-            store.add(Attempt(f"s{i % 10}", i % 10, i % 10, i, 0.0, 0.0, 0.0, i % 4, 0.01, 0.0, 0.0, "uniform",
-                              int(height[24, 24] > 0), 0.02, crop_height=height,
-                              crop_color=rng.integers(0, 255, (48, 48, 3), dtype=np.uint8)))
-    result = subprocess.run([sys.executable, "-m", "binpick", "train", "--store", str(tmp_path / "a.sqlite"),
-                             "--out", str(tmp_path / "ckpt"), "--steps", "20", "--json"],
-                            capture_output=True, text=True, timeout=300)
+            store.add(
+                Attempt(
+                    f"s{i % 10}",
+                    i % 10,
+                    i % 10,
+                    i,
+                    0.0,
+                    0.0,
+                    0.0,
+                    i % 4,
+                    0.01,
+                    0.0,
+                    0.0,
+                    "uniform",
+                    int(height[24, 24] > 0),
+                    0.02,
+                    crop_height=height,
+                    crop_color=rng.integers(0, 255, (48, 48, 3), dtype=np.uint8),
+                )
+            )
+    result = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "binpick",
+            "train",
+            "--store",
+            str(tmp_path / "a.sqlite"),
+            "--out",
+            str(tmp_path / "ckpt"),
+            "--steps",
+            "20",
+            "--json",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert result.returncode == 0, result.stderr
     report = json.loads(result.stdout)
     assert report["train_windows"] + report["validation_windows"] == 40

@@ -11,11 +11,13 @@ from binpick.model.checkpoint import CheckpointMismatch, ModelCard, check_compat
 from binpick.model.inputs import InputConfig, network_input  # noqa: E402
 from binpick.model.loss import class_weights, grasp_loss  # noqa: E402
 from binpick.model.network import GraspNetwork, LayerSpec, architecture  # noqa: E402
-from binpick.pretrained import SHIPPED  # noqa: E402
 from binpick.model.selection import non_maximum_suppression, select  # noqa: E402
+from binpick.pretrained import SHIPPED  # noqa: E402
 from binpick.window import PlanarGrid, default_angles  # noqa: E402
 
-TINY = architecture("fast", layers=(LayerSpec(4, 4, 1, 2), LayerSpec(4, 5), LayerSpec(4, 3, 2), LayerSpec(4, 3, 2), LayerSpec(4, 3)))
+TINY = architecture(
+    "fast", layers=(LayerSpec(4, 4, 1, 2), LayerSpec(4, 5), LayerSpec(4, 3, 2), LayerSpec(4, 3, 2), LayerSpec(4, 3))
+)
 
 
 @pytest.mark.parametrize("name", ["paper", "fast"])

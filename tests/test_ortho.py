@@ -3,8 +3,8 @@ import math
 import numpy as np
 import pytest
 
-from binpick.camera import D435_640x480, Camera, look_at
-from binpick.geometry import Pose, invert_transform, rot_x, make_transform
+from binpick.camera import Camera, D435_640x480, look_at
+from binpick.geometry import Pose, invert_transform, make_transform, rot_x
 from binpick.ortho import OrthoSpec, plane_pose_from_points, render_depth, render_points, zbuffer_reference
 from binpick.synthetic import Box, SyntheticScene
 from binpick.workspace import Bin
@@ -40,14 +40,16 @@ def test_zbuffer_keeps_the_top_of_two_overlapping_surfaces_and_its_colour():
 
 def test_points_outside_rectangle_or_height_range_are_dropped_and_cells_stay_unknown():
     spec = OrthoSpec((0.1, 0.1), 100.0, height_range=(0.0, 0.1))
-    points = np.array([
-        [0.003, 0.004, 0.05], # kept (inside cell row 4, col 5)
-        [0.2, 0.0, 0.05],     # outside in x
-        [0.0, -0.051, 0.05],  # outside in y (just past the edge)
-        [0.02, 0.02, 0.5],    # above the range
-        [0.03, 0.03, -0.01],  # below the range
-        [np.nan, 0.0, 0.0],   # invalid
-    ])
+    points = np.array(
+        [
+            [0.003, 0.004, 0.05],  # kept (inside cell row 4, col 5)
+            [0.2, 0.0, 0.05],  # outside in x
+            [0.0, -0.051, 0.05],  # outside in y (just past the edge)
+            [0.02, 0.02, 0.5],  # above the range
+            [0.03, 0.03, -0.01],  # below the range
+            [np.nan, 0.0, 0.0],  # invalid
+        ]
+    )
     image = render_points(points, spec)
     assert image.known.sum() == 1
     assert image.known[4, 5]
@@ -88,7 +90,9 @@ def test_depth_path_matches_points_path_for_a_tilted_camera():
     # float64 back-projection, so that both paths see the same numbers up to rounding.
     valid = np.isfinite(frame.depth)
     rays = camera.intrinsics.rays().astype(np.float64)[valid]
-    points = (rays * frame.depth[valid].astype(np.float64)[:, None]) @ camera.T_world_cam[:3, :3].T + camera.T_world_cam[:3, 3]
+    points = (rays * frame.depth[valid].astype(np.float64)[:, None]) @ camera.T_world_cam[
+        :3, :3
+    ].T + camera.T_world_cam[:3, 3]
     from_depth = render_depth(frame.depth, camera, spec)
     height, _ = zbuffer_reference(points, spec)
     disagree = np.isnan(from_depth.height) != np.isnan(height)

@@ -6,7 +6,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from binpick.camera import D435_640x480, Camera, look_at
+from binpick.camera import Camera, D435_640x480, look_at
 from binpick.frame import RGBDFrame
 from binpick.geometry import invert_transform
 from binpick.gripper import Gripper
@@ -36,8 +36,12 @@ def test_plan_returns_ranked_grasps_inside_the_bin_with_consistent_frames(clutte
     assert all(a.reward >= b.reward for a, b in zip(result.grasps, result.grasps[1:]))
     for grasp in result.grasps:
         assert cluttered.bin.contains(grasp.T_world_grasp[:3, 3][None])[0]
-        np.testing.assert_allclose(grasp.T_world_grasp, planner.spec.T_world_plane @ grasp.pose_plane.to_matrix(), atol=1e-12)
-        np.testing.assert_allclose(grasp.T_cam_grasp, invert_transform(frame.camera.T_world_cam) @ grasp.T_world_grasp, atol=1e-9)
+        np.testing.assert_allclose(
+            grasp.T_world_grasp, planner.spec.T_world_plane @ grasp.pose_plane.to_matrix(), atol=1e-12
+        )
+        np.testing.assert_allclose(
+            grasp.T_cam_grasp, invert_transform(frame.camera.T_world_cam) @ grasp.T_world_grasp, atol=1e-9
+        )
         np.testing.assert_allclose(grasp.pose_world.to_matrix(), grasp.T_world_grasp, atol=1e-9)
         assert abs(grasp.pose_plane.b) <= 0.5 + 1e-9 and abs(grasp.pose_plane.c) <= 0.5 + 1e-9
     assert set(result.timing_ms) == {"processing", "inference", "adaption", "overall"}
@@ -76,7 +80,9 @@ def test_the_episode_policy_avoids_the_failures_since_the_last_success(cluttered
         assert np.hypot(*(third.T_world_grasp[:2, 3] - earlier.T_world_grasp[:2, 3])) > planner.config.avoid_radius
     # after a success, the old failures no longer count: the best grasp is allowed again
     history.append((third, outcome(1)))
-    assert np.allclose(policy(frame, history).T_world_grasp, PlannerPolicy(planner, np.random.default_rng(0))(frame, []).T_world_grasp)
+    assert np.allclose(
+        policy(frame, history).T_world_grasp, PlannerPolicy(planner, np.random.default_rng(0))(frame, []).T_world_grasp
+    )
     assert isinstance(first, GraspCommand)
 
 
@@ -107,14 +113,17 @@ def test_a_box_too_wide_for_the_jaws_gives_fallback_grasps_marked_too_shallow():
     assert json.loads(json.dumps(result.to_dict()))["grasps"][0]["relaxed"] == "too_shallow"
     # With the check off the same frame gives grasps that passed every check.
     planner = Planner(model, GRIPPER, scene.bin)
-    off = Planner(model, GRIPPER, scene.bin, PlannerConfig(lateral=replace(planner.config.lateral, min_grasp_depth=0.0)))
+    off = Planner(
+        model, GRIPPER, scene.bin, PlannerConfig(lateral=replace(planner.config.lateral, min_grasp_depth=0.0))
+    )
     result = off.plan(frame_of(scene))
     assert result.grasps and all(g.relaxed is None for g in result.grasps) and "too_shallow" not in result.rejections
 
 
 def test_planar_mode_keeps_b_and_c_zero(cluttered):
-    result = Planner(HeightHeuristic(GRIPPER.primitive_widths), GRIPPER, cluttered.bin,
-                     PlannerConfig(mode="planar")).plan(frame_of(cluttered))
+    result = Planner(
+        HeightHeuristic(GRIPPER.primitive_widths), GRIPPER, cluttered.bin, PlannerConfig(mode="planar")
+    ).plan(frame_of(cluttered))
     assert result.grasps and all(g.pose_plane.b == 0 and g.pose_plane.c == 0 for g in result.grasps)
 
 
@@ -169,7 +178,9 @@ def test_planner_runs_a_tiny_network_and_refuses_a_mismatched_one(cluttered):
     from binpick.model.checkpoint import CheckpointMismatch, ModelCard
     from binpick.model.network import GraspNetwork, LayerSpec, architecture
 
-    config = architecture("fast", layers=(LayerSpec(4, 4, 1, 2), LayerSpec(4, 5), LayerSpec(4, 3, 2), LayerSpec(4, 3, 2), LayerSpec(4, 3)))
+    config = architecture(
+        "fast", layers=(LayerSpec(4, 4, 1, 2), LayerSpec(4, 5), LayerSpec(4, 3, 2), LayerSpec(4, 3, 2), LayerSpec(4, 3))
+    )
     torch.manual_seed(0)
     model = RewardModel(TorchBackend(GraspNetwork(config), "cpu"), ModelCard(config, rotations=6))
     result = Planner(model, GRIPPER, cluttered.bin).plan(frame_of(cluttered))
@@ -222,8 +233,8 @@ def test_planner_warns_when_planning_with_other_controller_settings_than_trained
 
 def test_shipped_6dof_model_plans_with_the_median_slope_controller_it_was_trained_with():
     from binpick.model.checkpoint import read_card
-    from binpick.pretrained import DEFAULT_FOR_KIND, model_folder
     from binpick.planner import card_controller
+    from binpick.pretrained import DEFAULT_FOR_KIND, model_folder
 
     card = read_card(model_folder(DEFAULT_FOR_KIND["6dof"]))
     assert card_controller(card).slope_statistic == "median" and card_controller(card).certainty == 0.0
@@ -293,8 +304,12 @@ def test_refinement_rerates_the_top_candidates_between_grid_cells_and_reranks_th
     # Without refinement, the cell's window gives the grid's reward: the crops match the rotated images.
     top = before.grasps[0]
     k, m, i, j = top.index
-    window = crop_window(channels, plain.spec, top.pose_plane.x, top.pose_plane.y, top.pose_plane.a, card.window_size, fill=0.0)
-    assert model.rewards(np.moveaxis(window, -1, 0)[None].astype(np.float32))[0, m, 0, 0] == pytest.approx(top.reward, abs=2e-3)
+    window = crop_window(
+        channels, plain.spec, top.pose_plane.x, top.pose_plane.y, top.pose_plane.a, card.window_size, fill=0.0
+    )
+    assert model.rewards(np.moveaxis(window, -1, 0)[None].astype(np.float32))[0, m, 0, 0] == pytest.approx(
+        top.reward, abs=2e-3
+    )
     with pytest.raises(ValueError, match="refine"):
         PlannerConfig(refine=-1)
 
@@ -309,7 +324,7 @@ def test_smoothing_passes_over_an_isolated_spike_of_the_reward_map(cluttered):
     class Spiked(HeightHeuristic):
         def rewards(self, batch):
             rewards = super().rewards(batch).copy()
-            rewards[k, :, i - 2:i + 3, j - 2:j + 3] = 0.0
+            rewards[k, :, i - 2 : i + 3, j - 2 : j + 3] = 0.0
             rewards[k, m, i, j] = 1.0
             return rewards
 

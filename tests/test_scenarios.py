@@ -32,8 +32,7 @@ def test_every_scenario_builds_observes_and_plans(name, models):
     assert frame.depth.shape == (frame.camera.intrinsics.height, frame.camera.intrinsics.width)
     assert valid.mean() > 0.5 and (frame.depth[valid] > 0).all()
     assert frame.color is not None and frame.color.dtype == np.uint8 and frame.color.shape[:2] == frame.depth.shape
-    planner = Planner(models[scenario.model_kind], cell.config.gripper, planning_bin,
-                      PlannerConfig(mode=scenario.mode))
+    planner = Planner(models[scenario.model_kind], cell.config.gripper, planning_bin, PlannerConfig(mode=scenario.mode))
     result = planner.plan(frame)
     assert result.grasps or result.rejections, "no grasp and no reason"
     for grasp in result.grasps:

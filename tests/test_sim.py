@@ -52,7 +52,9 @@ def test_scene_contract(config, objects, mesh_folder):
     valid = np.isfinite(frame.depth)
     assert valid.mean() > 0.95 and (frame.depth[valid] > 0.2).all() and (frame.depth[valid] < 0.6).all()
     again = SimCell(config, source, count=6, seed=5)
-    np.testing.assert_array_equal([again.object_position(i) for i in range(6)], [cell.object_position(i) for i in range(6)])
+    np.testing.assert_array_equal(
+        [again.object_position(i) for i in range(6)], [cell.object_position(i) for i in range(6)]
+    )
 
 
 def test_train_and_test_objects_never_overlap():
@@ -231,7 +233,9 @@ def test_same_seed_and_actions_give_the_same_outcomes():
             frame = cell.observe()
             x, y = rng.uniform(-0.1, 0.1), rng.uniform(-0.06, 0.06)
             outcome = cell.execute(grasp(x, y, FLOOR + 0.01, a=rng.uniform(-1.5, 1.5), width=0.055))
-            run.append((outcome.reward, round(outcome.final_width, 9), outcome.collisions, float(np.nansum(frame.depth))))
+            run.append(
+                (outcome.reward, round(outcome.final_width, 9), outcome.collisions, float(np.nansum(frame.depth)))
+            )
         outcomes.append(run)
     assert outcomes[0] == outcomes[1]
 
@@ -245,8 +249,15 @@ def test_restored_snapshot_repeats_observation_and_outcome_of_a_grasp():
     for _ in range(2):
         frame = cell.observe()
         outcome = cell.execute(command)
-        runs.append((float(np.nansum(frame.depth)), outcome.reward, round(outcome.final_width, 9), cell.remaining(),
-                     tuple(np.round(cell.object_position(0), 9))))
+        runs.append(
+            (
+                float(np.nansum(frame.depth)),
+                outcome.reward,
+                round(outcome.final_width, 9),
+                cell.remaining(),
+                tuple(np.round(cell.object_position(0), 9)),
+            )
+        )
         cell.restore(snapshot)
     assert runs[0] == runs[1]
     assert runs[0][1] == 1 and runs[0][3] == 0  # a successful grasp: the restore brought the box back
@@ -266,6 +277,7 @@ def test_unstable_physics_is_detected_and_reset():
 
 def _oracle_policy(cell):
     """Grasp the highest remaining object from above, jaws along its yaw (needs the simulator's state)."""
+
     def policy(frame, history):
         inside = [i for i, flag in enumerate(cell.state.in_pick_bin) if flag]
         if not inside:
@@ -273,6 +285,7 @@ def _oracle_policy(cell):
         i = max(inside, key=lambda k: cell.object_position(k)[2])
         x, y, z = cell.object_position(i)
         return grasp(x, y, max(z - 0.01, FLOOR + 0.004), a=0.3 * len(history), width=0.07)
+
     return policy
 
 

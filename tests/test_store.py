@@ -18,12 +18,30 @@ def attempt(i: int, crop: bool = True) -> Attempt:
     rng = np.random.default_rng(i)
     height = rng.uniform(0, 0.05, (48, 48)).astype(np.float32)
     height[0, 0] = np.nan
-    return Attempt(scene_id=f"s{i // 3}", scene_seed=i // 3, episode=i // 3, step=i % 3, x=0.01 * i, y=-0.01, a=0.3,
-                   primitive=i % 4, z=0.02, b=0.1, c=-0.2, method="boltzmann", reward=i % 2, final_width=0.03,
-                   estimated_reward=0.7, method_params={"temperature": 0.5}, controller={"beta": 0.1},
-                   timings={"execute": 0.2}, collisions=["object"], object_count=5,
-                   crop_height=height if crop else None,
-                   crop_color=rng.integers(0, 255, (48, 48, 3), dtype=np.uint8) if crop else None)
+    return Attempt(
+        scene_id=f"s{i // 3}",
+        scene_seed=i // 3,
+        episode=i // 3,
+        step=i % 3,
+        x=0.01 * i,
+        y=-0.01,
+        a=0.3,
+        primitive=i % 4,
+        z=0.02,
+        b=0.1,
+        c=-0.2,
+        method="boltzmann",
+        reward=i % 2,
+        final_width=0.03,
+        estimated_reward=0.7,
+        method_params={"temperature": 0.5},
+        controller={"beta": 0.1},
+        timings={"execute": 0.2},
+        collisions=["object"],
+        object_count=5,
+        crop_height=height if crop else None,
+        crop_color=rng.integers(0, 255, (48, 48, 3), dtype=np.uint8) if crop else None,
+    )
 
 
 def test_round_trip_summary_validate_and_export(tmp_path):
@@ -36,7 +54,11 @@ def test_round_trip_summary_validate_and_export(tmp_path):
         assert len(store) == 7 and store.get_meta("config") == {"a": 1}
         rows = store.attempts()
         original = attempt(5)
-        assert rows[5].x == original.x and rows[5].method_params == {"temperature": 0.5} and rows[5].collisions == ["object"]
+        assert (
+            rows[5].x == original.x
+            and rows[5].method_params == {"temperature": 0.5}
+            and rows[5].collisions == ["object"]
+        )
         np.testing.assert_allclose(rows[5].crop_height, original.crop_height, atol=1e-4, equal_nan=True)  # float16
         np.testing.assert_array_equal(rows[5].crop_color, original.crop_color)
         assert rows[3].crop_height is None

@@ -154,6 +154,7 @@ def replaced(config: T, changes: dict, where: str | None = None) -> T:
 def replaced_from_text(config: T, items: dict[str, str], where: str | None = None) -> T:
     """:func:`replaced` with values given as text (``KEY=VALUE`` options of a script): each value is
     read as JSON where it parses (``0.1``, ``true``), else taken as a string (``median``)."""
+
     def value(text: str) -> Any:
         try:
             return json.loads(text)

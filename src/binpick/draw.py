@@ -18,7 +18,9 @@ from .ortho import OrthoImage
 __all__ = ["colorize", "ortho_panel", "write_png", "hstack_panels", "reward_heatmap", "draw_grasps", "plan_picture"]
 
 
-def colorize(values: np.ndarray, value_range: tuple[float, float] | None = None, colormap: int = cv2.COLORMAP_TURBO) -> np.ndarray:
+def colorize(
+    values: np.ndarray, value_range: tuple[float, float] | None = None, colormap: int = cv2.COLORMAP_TURBO
+) -> np.ndarray:
     """(H, W) float values -> (H, W, 3) uint8 RGB; high values bright, NaN black.
 
     ``value_range`` (low, high) fixes the mapping; by default the finite values' 1st-99th
@@ -73,7 +75,9 @@ def write_png(path: str | os.PathLike, rgb: np.ndarray, scale: int = 1) -> Path:
         rgb = cv2.resize(rgb, (rgb.shape[1] * scale, rgb.shape[0] * scale), interpolation=cv2.INTER_NEAREST)
     bgr = cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR) if rgb.ndim == 3 else rgb
     if not cv2.imwrite(str(path), bgr):
-        raise UsageError(f"{path}: could not write the picture (check that its folder is writable and the name ends in .png)")
+        raise UsageError(
+            f"{path}: could not write the picture (check that its folder is writable and the name ends in .png)"
+        )
     return path
 
 
@@ -110,9 +114,11 @@ def draw_grasps(picture: np.ndarray, result, scale: int, count: int | None = Non
         colour = (230, 30, 30) if grasp.rank == 0 else (250, 160, 40)
         rotation = pose.rotation
         jaw, across = rotation[:, 0], rotation[:, 1]
+
         def pixel(point):
             row, col = spec.plane_to_pixel(point[0], point[1])
             return int(round((col + 0.5) * scale - 0.5)), int(round((row + 0.5) * scale - 0.5))
+
         centre = pose.translation
         half = 0.5 * grasp.width
         jaw_face = 0.5 * 0.02

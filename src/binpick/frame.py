@@ -139,8 +139,14 @@ def read_intrinsics(path: str | os.PathLike, image_shape: tuple[int, int] | None
         try:
             if "K" in data:
                 return Intrinsics.from_matrix(data["K"], data["width"], data["height"])
-            return Intrinsics(int(data["width"]), int(data["height"]), float(data["fx"]), float(data["fy"]),
-                              float(data["cx"]), float(data["cy"]))
+            return Intrinsics(
+                int(data["width"]),
+                int(data["height"]),
+                float(data["fx"]),
+                float(data["fy"]),
+                float(data["cx"]),
+                float(data["cy"]),
+            )
         except KeyError as error:
             raise FrameError(f"{path}: missing key {error}; need width, height and fx, fy, cx, cy (or K)") from None
         except (TypeError, ValueError) as error:  # null, text or a nested value where a number belongs

@@ -61,8 +61,13 @@ class SectionModel:
 
     def inflated(self, margin: float) -> "SectionModel":
         """The same outline grown by ``margin`` [m] outwards (a safety margin for collisions)."""
-        return SectionModel(self.finger_half_width + margin, self.palm_half_width + margin,
-                            self.finger_length, self.considered_height, self.enclosed_half_width)
+        return SectionModel(
+            self.finger_half_width + margin,
+            self.palm_half_width + margin,
+            self.finger_length,
+            self.considered_height,
+            self.enclosed_half_width,
+        )
 
 
 @dataclass(frozen=True)
@@ -101,8 +106,15 @@ class Gripper:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "primitive_widths", tuple(float(w) for w in self.primitive_widths))
-        for name in ("finger_length", "palm_height", "palm_half_length", "palm_half_depth",
-                     "finger_width", "finger_thickness", "max_stroke"):
+        for name in (
+            "finger_length",
+            "palm_height",
+            "palm_half_length",
+            "palm_half_depth",
+            "finger_width",
+            "finger_thickness",
+            "max_stroke",
+        ):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
                 raise ConfigError(f"{name} must be a positive length [m], got {value!r}")
@@ -111,7 +123,9 @@ class Gripper:
         if not self.primitive_widths:
             raise ConfigError("need at least one primitive width")
         if any(not 0 < w <= self.max_stroke for w in self.primitive_widths):
-            raise ConfigError(f"primitive widths {self.primitive_widths} must lie in (0, max_stroke = {self.max_stroke}]")
+            raise ConfigError(
+                f"primitive widths {self.primitive_widths} must lie in (0, max_stroke = {self.max_stroke}]"
+            )
         if list(self.primitive_widths) != sorted(self.primitive_widths):
             raise ConfigError("primitive widths must be sorted, narrowest first")
         self.section_c(len(self.primitive_widths) - 1)  # validates the widest opening's model
@@ -139,8 +153,9 @@ class Gripper:
     def section_c(self, primitive: int) -> SectionModel:
         """Outline along the jaws (the x-z plane) at the opening of ``primitive``: rotation c."""
         inner = 0.5 * self.width(primitive)
-        return SectionModel(inner + self.finger_thickness, self.palm_half_length, self.finger_length,
-                            self.considered_height, inner)
+        return SectionModel(
+            inner + self.finger_thickness, self.palm_half_length, self.finger_length, self.considered_height, inner
+        )
 
     def with_short_fingers(self, finger_length: float = SHORT_FINGER_LENGTH) -> "Gripper":
         """The paper's "short fingers" variant: fingers shorter than the bin walls are high."""

@@ -117,7 +117,9 @@ class OrthoSpec:
         """Plane coordinates (x, y) [m] of pixel positions (float, any shape)."""
         rows, cols = self.shape
         p = self.pixels_per_metre
-        return (np.asarray(col, dtype=float) - (cols - 1) / 2.0) / p, ((rows - 1) / 2.0 - np.asarray(row, dtype=float)) / p
+        return (np.asarray(col, dtype=float) - (cols - 1) / 2.0) / p, (
+            (rows - 1) / 2.0 - np.asarray(row, dtype=float)
+        ) / p
 
     def plane_to_pixel(self, x, y) -> tuple[np.ndarray, np.ndarray]:
         """Continuous pixel position (row, col) of plane coordinates (x, y) [m]."""
@@ -205,6 +207,7 @@ class OrthoImage:
 # tie) and its index.  A single fused loop avoids materialising the transformed cloud, and the
 # plane -> pixel scaling is folded into the rotation rows (``projection``: row 0 gives the column,
 # row 1 the row, row 2 the height), which is what keeps a 640x480 frame well under 2 ms.
+
 
 def _projection(T_plane_src: np.ndarray, spec: "OrthoSpec") -> np.ndarray:
     """(3, 4) float64 map from source-frame points to (continuous col, continuous row, height)."""
@@ -370,8 +373,20 @@ def render_depth(depth_m: np.ndarray, camera: Camera, spec: OrthoSpec, color: np
     best, winner = _buffers(spec)
     rows, cols = spec.shape
     low, high = spec.height_range
-    _zbuffer_depth(np.ascontiguousarray(depth_m, dtype=np.float32), intr.fx, intr.fy, intr.cx, intr.cy,
-                   projection, rows, cols, low, high, best, winner)
+    _zbuffer_depth(
+        np.ascontiguousarray(depth_m, dtype=np.float32),
+        intr.fx,
+        intr.fy,
+        intr.cx,
+        intr.cy,
+        projection,
+        rows,
+        cols,
+        low,
+        high,
+        best,
+        winner,
+    )
     if winner.max() < 0 and not np.any(depth_m > 0):
         raise FrameError("depth image has no valid pixel: nothing to render")
     return _finish(spec, best, winner, colors)
@@ -390,8 +405,12 @@ def zbuffer_reference(points_world: np.ndarray, spec: OrthoSpec) -> tuple[np.nda
     row = np.floor(rows / 2.0 - y * spec.pixels_per_metre)
     with np.errstate(invalid="ignore"):
         keep = (
-            (z >= spec.height_range[0]) & (z <= spec.height_range[1])
-            & (col >= 0) & (col < cols) & (row >= 0) & (row < rows)
+            (z >= spec.height_range[0])
+            & (z <= spec.height_range[1])
+            & (col >= 0)
+            & (col < cols)
+            & (row >= 0)
+            & (row < rows)
         )
     index = np.flatnonzero(keep)
     cell = (row[keep] * cols + col[keep]).astype(np.int64)

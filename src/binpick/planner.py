@@ -150,11 +150,17 @@ class PlannedGrasp:
 
     def to_dict(self) -> dict:
         return {
-            "rank": self.rank, "reward": self.reward, "primitive": self.primitive, "width": self.width,
+            "rank": self.rank,
+            "reward": self.reward,
+            "primitive": self.primitive,
+            "width": self.width,
             "relaxed": self.relaxed,
-            "pose_plane": self.pose_plane.to_dict(), "pose_world": self.pose_world.to_dict(),
-            "pose_camera": self.pose_camera.to_dict(), "T_world_grasp": self.T_world_grasp.tolist(),
-            "T_cam_grasp": self.T_cam_grasp.tolist(), "index": list(self.index),
+            "pose_plane": self.pose_plane.to_dict(),
+            "pose_world": self.pose_world.to_dict(),
+            "pose_camera": self.pose_camera.to_dict(),
+            "T_world_grasp": self.T_world_grasp.tolist(),
+            "T_cam_grasp": self.T_cam_grasp.tolist(),
+            "index": list(self.index),
         }
 
 
@@ -173,7 +179,11 @@ class PlanResult:
     """(N, H', W') bool: output cells whose grasp centre lies over the bin floor."""
 
     def to_dict(self) -> dict:
-        return {"grasps": [g.to_dict() for g in self.grasps], "rejections": self.rejections, "timing_ms": self.timing_ms}
+        return {
+            "grasps": [g.to_dict() for g in self.grasps],
+            "rejections": self.rejections,
+            "timing_ms": self.timing_ms,
+        }
 
 
 def raised_cells(height_above_floor: np.ndarray, threshold: float) -> np.ndarray:
@@ -225,11 +235,14 @@ def _warn_if_other_controller(card, lateral: LateralConfig) -> None:
     trained = _trained_controller(card)
     if trained is None or trained == lateral:
         return
-    differing = [f.name for f in dataclasses.fields(LateralConfig)
-                 if getattr(trained, f.name) != getattr(lateral, f.name)]
-    warnings.warn("the model was trained with other controller settings: "
-                  + ", ".join(f"{k} {getattr(trained, k)} (trained) vs {getattr(lateral, k)} (now)" for k in differing),
-                  stacklevel=3)
+    differing = [
+        f.name for f in dataclasses.fields(LateralConfig) if getattr(trained, f.name) != getattr(lateral, f.name)
+    ]
+    warnings.warn(
+        "the model was trained with other controller settings: "
+        + ", ".join(f"{k} {getattr(trained, k)} (trained) vs {getattr(lateral, k)} (now)" for k in differing),
+        stacklevel=3,
+    )
 
 
 class Planner:
@@ -254,8 +267,9 @@ class Planner:
         size = self.config.image_size or self._covering_size()
         stride = card.network.stride
         size = card.window_size + stride * ((size - card.window_size + stride - 1) // stride)
-        self.grid = PlanarGrid(default_angles(card.rotations), size, card.network.receptive_field, card.pixels_per_metre,
-                               stride)
+        self.grid = PlanarGrid(
+            default_angles(card.rotations), size, card.network.receptive_field, card.pixels_per_metre, stride
+        )
         k, i, j = np.indices(self.grid.shape)
         x, y, a = self.grid.pose(k, i, j)
         points = self.spec.plane_to_world(np.stack([x, y, np.zeros_like(x)], axis=-1).reshape(-1, 3))
@@ -263,8 +277,10 @@ class Planner:
         self.allowed = bin.contains(points, margin=0.005).reshape(self.grid.shape)
         # ... and both fingertips inside the bin, per primitive (the controller's ``outside_bin``
         # check for the whole grid at once: near the walls most top-rated candidates fail it).
-        self.fingers_inside = np.stack([self.controller.fingers_inside_bin(self.spec, bin, x, y, a, width)
-                                        for width in gripper.primitive_widths], axis=1)
+        self.fingers_inside = np.stack(
+            [self.controller.fingers_inside_bin(self.spec, bin, x, y, a, width) for width in gripper.primitive_widths],
+            axis=1,
+        )
         """(rotations, primitives, rows, columns) bool."""
         floor = bin.floor_height(*self.spec.pixel_to_plane(*np.indices(self.spec.shape)))
         self._image_floor = floor.astype(np.float32)
@@ -273,8 +289,10 @@ class Planner:
         """Whether the network is shown heights above ``_image_floor`` (False: above the image plane,
         for ``network_heights="above_plane"`` or where the two are the same, a level floor)."""
         rows, cols = self.spec.plane_to_pixel(x, y)
-        self._centre_pixel = (np.clip(np.rint(rows).astype(int), 0, self.spec.shape[0] - 1),
-                              np.clip(np.rint(cols).astype(int), 0, self.spec.shape[1] - 1))
+        self._centre_pixel = (
+            np.clip(np.rint(rows).astype(int), 0, self.spec.shape[0] - 1),
+            np.clip(np.rint(cols).astype(int), 0, self.spec.shape[1] - 1),
+        )
 
     def _covering_size(self) -> int:
         half_diagonal = 0.5 * math.hypot(*self.bin.inner_size)
@@ -286,10 +304,20 @@ class Planner:
             return rewards
         sigma = self.config.smoothing * self.grid.pixels_per_metre / self.grid.stride  # [output cells]
         maps = rewards.reshape(-1, *rewards.shape[2:])
-        return np.stack([cv2.GaussianBlur(r, (0, 0), sigma, borderType=cv2.BORDER_REPLICATE) for r in maps]).reshape(rewards.shape)
+        return np.stack([cv2.GaussianBlur(r, (0, 0), sigma, borderType=cv2.BORDER_REPLICATE) for r in maps]).reshape(
+            rewards.shape
+        )
 
-    def _refined(self, channels: np.ndarray, x: np.ndarray, y: np.ndarray, a: np.ndarray, m: np.ndarray,
-                 estimate: np.ndarray, count: int):
+    def _refined(
+        self,
+        channels: np.ndarray,
+        x: np.ndarray,
+        y: np.ndarray,
+        a: np.ndarray,
+        m: np.ndarray,
+        estimate: np.ndarray,
+        count: int,
+    ):
         """The first ``count`` candidates moved to the best of 27 poses around their output cell.
 
         ``channels``: (H, W, C) float32 network input laid out by ``self.spec``; ``x``, ``y`` [m],
@@ -304,13 +332,24 @@ class Planner:
         half_step = 0.5 * self.grid.stride / self.grid.pixels_per_metre  # [m]
         angles = self.grid.angles
         half_turn = 0.5 * (angles[1] - angles[0]) if len(angles) > 1 else 0.0  # [rad]
-        along, across, turn = (np.stack(np.meshgrid(*[(-1.0, 0.0, 1.0)] * 3, indexing="ij")).reshape(3, -1)
-                               * np.array([[half_step], [half_step], [half_turn]]))  # (27,) each, grasp frame
+        along, across, turn = np.stack(np.meshgrid(*[(-1.0, 0.0, 1.0)] * 3, indexing="ij")).reshape(3, -1) * np.array(
+            [[half_step], [half_step], [half_turn]]
+        )  # (27,) each, grasp frame
         ca, sa = np.cos(a[:count, None]), np.sin(a[:count, None])
-        poses = np.stack([x[:count, None] + ca * along - sa * across, y[:count, None] + sa * along + ca * across,
-                          a[:count, None] + turn], axis=-1)  # (count, 27, 3)
-        windows = np.stack([crop_window(channels, self.spec, px, py, pa, self.model.card.window_size, fill=0.0)
-                            for px, py, pa in poses.reshape(-1, 3)])
+        poses = np.stack(
+            [
+                x[:count, None] + ca * along - sa * across,
+                y[:count, None] + sa * along + ca * across,
+                a[:count, None] + turn,
+            ],
+            axis=-1,
+        )  # (count, 27, 3)
+        windows = np.stack(
+            [
+                crop_window(channels, self.spec, px, py, pa, self.model.card.window_size, fill=0.0)
+                for px, py, pa in poses.reshape(-1, 3)
+            ]
+        )
         rated = self.model.rewards(np.ascontiguousarray(np.moveaxis(windows, -1, 1)))[:, :, 0, 0]
         rated = rated.reshape(count, along.size, -1)[np.arange(count), :, m[:count]]  # (count, 27), own primitive
         best = rated.argmax(axis=1)
@@ -338,8 +377,9 @@ class Planner:
         known = np.isfinite(image.height)[self._centre_pixel][self.allowed]
         return bool(known.size and known.mean() >= 0.5 and not allowed.any())
 
-    def plan(self, frame: RGBDFrame, rng: np.random.Generator | None = None, selection: str | None = None,
-             avoid=()) -> PlanResult:
+    def plan(
+        self, frame: RGBDFrame, rng: np.random.Generator | None = None, selection: str | None = None, avoid=()
+    ) -> PlanResult:
         """Ranked collision-free 6-DoF grasps for ``frame`` (see the module docstring).
 
         ``avoid``: points (3,) in the world frame [m], e.g. the TCPs of grasps that just failed on
@@ -364,8 +404,12 @@ class Planner:
         if not grasps:
             grasps = self._fallback(image, candidates, shallow, to_grasp)
         adapted = time.perf_counter()
-        timing = {"processing": 1e3 * (processed - started), "inference": 1e3 * (inferred - processed + refining),
-                  "adaption": 1e3 * (adapted - inferred - refining), "overall": 1e3 * (adapted - started)}
+        timing = {
+            "processing": 1e3 * (processed - started),
+            "inference": 1e3 * (inferred - processed + refining),
+            "adaption": 1e3 * (adapted - inferred - refining),
+            "overall": 1e3 * (adapted - started),
+        }
         return PlanResult(grasps, dict(rejections), timing, image, rewards, self.grid, allowed)
 
     def _network_input(self, frame: RGBDFrame):
@@ -381,8 +425,9 @@ class Planner:
         stack = rotate_stack(channels, self.spec, self.grid, fill=0.0)
         return image, above_floor, channels, np.ascontiguousarray(np.moveaxis(stack, -1, 1))
 
-    def _candidates(self, image: OrthoImage, above_floor: np.ndarray, rewards: np.ndarray, rng, selection,
-                    rejections: Counter) -> tuple[_Candidates, np.ndarray]:
+    def _candidates(
+        self, image: OrthoImage, above_floor: np.ndarray, rewards: np.ndarray, rng, selection, rejections: Counter
+    ) -> tuple[_Candidates, np.ndarray]:
         """(candidates in selection order, the (N, H', W') bool centres allowed); an empty order
         is counted in ``rejections`` as an empty bin or as nothing over the bin."""
         cfg = self.config
@@ -390,8 +435,16 @@ class Planner:
         if cfg.min_centre_height is not None:
             allowed = allowed & raised_cells(above_floor, cfg.min_centre_height)[self._centre_pixel]
         mask = allowed[:, None] & self.fingers_inside
-        order = select(self._smoothed(rewards), selection or cfg.selection, rng, mask, count=cfg.max_candidates,
-                       temperature=cfg.temperature, epsilon=cfg.epsilon, k=cfg.top_k)
+        order = select(
+            self._smoothed(rewards),
+            selection or cfg.selection,
+            rng,
+            mask,
+            count=cfg.max_candidates,
+            temperature=cfg.temperature,
+            epsilon=cfg.epsilon,
+            k=cfg.top_k,
+        )
         if order.size == 0:
             empty = cfg.min_centre_height is not None and self._looks_empty(image, allowed)
             rejections["bin_looks_empty" if empty else "no_candidate_over_the_bin"] += 1
@@ -406,8 +459,9 @@ class Planner:
         reorder = np.concatenate([np.argsort(-estimate[:head], kind="stable"), np.arange(head, len(c))])
         return _Candidates(c.k, c.m, c.i, c.j, x, y, a, estimate).reordered(reorder)
 
-    def _adapt_in_order(self, image: OrthoImage, c: _Candidates, avoid, rejections: Counter,
-                        to_grasp: _GraspFrames) -> tuple[list[PlannedGrasp], list[int]]:
+    def _adapt_in_order(
+        self, image: OrthoImage, c: _Candidates, avoid, rejections: Counter, to_grasp: _GraspFrames
+    ) -> tuple[list[PlannedGrasp], list[int]]:
         """Candidates through NMS, the points to avoid and the controller, in order, until
         ``config.grasps`` are accepted.  Returns (accepted grasps, indices of candidates rejected only
         as too shallow, kept ``nms_radius`` apart: the fallback)."""
@@ -429,8 +483,11 @@ class Planner:
             result = self.controller.adapt(image, *centre, float(c.a[n]), int(c.m[n]), cfg.mode, self.bin)
             if not result.accepted:
                 rejections[result.rejection.value] += 1
-                if (result.rejection is Rejection.TOO_SHALLOW and len(shallow) < _FALLBACK_CANDIDATES * cfg.grasps
-                        and not (cfg.nms_radius > 0 and near_any(centre, shallow_xy, cfg.nms_radius))):
+                if (
+                    result.rejection is Rejection.TOO_SHALLOW
+                    and len(shallow) < _FALLBACK_CANDIDATES * cfg.grasps
+                    and not (cfg.nms_radius > 0 and near_any(centre, shallow_xy, cfg.nms_radius))
+                ):
                     shallow.append(n)
                     shallow_xy.append(centre)
                 continue
@@ -440,13 +497,22 @@ class Planner:
                 break
         return grasps, shallow
 
-    def _fallback(self, image: OrthoImage, c: _Candidates, shallow: list[int],
-                  to_grasp: _GraspFrames) -> list[PlannedGrasp]:
+    def _fallback(
+        self, image: OrthoImage, c: _Candidates, shallow: list[int], to_grasp: _GraspFrames
+    ) -> list[PlannedGrasp]:
         """The too-shallow candidates adapted again without the depth check (for b and c), marked relaxed."""
         grasps: list[PlannedGrasp] = []
         for n in shallow:
-            result = self.controller.adapt(image, float(c.x[n]), float(c.y[n]), float(c.a[n]), int(c.m[n]),
-                                           self.config.mode, self.bin, check_depth=False)
+            result = self.controller.adapt(
+                image,
+                float(c.x[n]),
+                float(c.y[n]),
+                float(c.a[n]),
+                int(c.m[n]),
+                self.config.mode,
+                self.bin,
+                check_depth=False,
+            )
             if result.accepted:
                 grasps.append(to_grasp(len(grasps), c, n, result, Rejection.TOO_SHALLOW.value))
                 if len(grasps) >= self.config.grasps:
@@ -490,6 +556,16 @@ class _GraspFrames:
         T_world = self.T_world_plane @ T_plane
         T_cam = self.T_cam_plane @ T_plane
         primitive = int(c.m[n])
-        return PlannedGrasp(rank, float(c.estimate[n]), primitive, self.gripper.width(primitive), pose_plane,
-                            Pose.from_matrix(T_world), Pose.from_matrix(T_cam), T_world, T_cam,
-                            (int(c.k[n]), int(c.m[n]), int(c.i[n]), int(c.j[n])), relaxed)
+        return PlannedGrasp(
+            rank,
+            float(c.estimate[n]),
+            primitive,
+            self.gripper.width(primitive),
+            pose_plane,
+            Pose.from_matrix(T_world),
+            Pose.from_matrix(T_cam),
+            T_world,
+            T_cam,
+            (int(c.k[n]), int(c.m[n]), int(c.i[n]), int(c.j[n])),
+            relaxed,
+        )

@@ -105,7 +105,11 @@ class SyntheticScene:
         best = np.full(directions.shape[0], np.inf)
         owner = np.full(directions.shape[0], -1)
         for index, shape in enumerate(shapes):
-            t = _ray_box(origin, directions, shape) if isinstance(shape, Box) else _ray_sphere(origin, directions, shape)
+            t = (
+                _ray_box(origin, directions, shape)
+                if isinstance(shape, Box)
+                else _ray_sphere(origin, directions, shape)
+            )
             closer = t < best
             best[closer] = t[closer]
             owner[closer] = index
@@ -126,10 +130,19 @@ class SyntheticScene:
             if rng.random() < 0.75:
                 half = rng.uniform([0.01, 0.01, 0.008], [0.035, 0.02, 0.03])
                 color = tuple(int(v) for v in rng.integers(60, 255, 3))
-                boxes.append(Box((float(x), float(y), float(half[2])), tuple(float(h) for h in half), float(rng.uniform(-np.pi, np.pi)), color))
+                boxes.append(
+                    Box(
+                        (float(x), float(y), float(half[2])),
+                        tuple(float(h) for h in half),
+                        float(rng.uniform(-np.pi, np.pi)),
+                        color,
+                    )
+                )
             else:
                 radius = float(rng.uniform(0.012, 0.025))
-                spheres.append(Sphere((float(x), float(y), radius), radius, tuple(int(v) for v in rng.integers(60, 255, 3))))
+                spheres.append(
+                    Sphere((float(x), float(y), radius), radius, tuple(int(v) for v in rng.integers(60, 255, 3)))
+                )
         return cls(bin, tuple(boxes), tuple(spheres))
 
     def top_surface(self, points_bin: np.ndarray) -> np.ndarray:
@@ -141,7 +154,10 @@ class SyntheticScene:
         for i, (x, y) in enumerate(points[:, :2]):
             origin = np.array([x, y, origin_height])
             for shape in [*self._structure(), *self.boxes, *self.spheres]:
-                hit = _ray_box(origin, down[None], shape) if isinstance(shape, Box) else _ray_sphere(origin, down[None], shape)
+                hit = (
+                    _ray_box(origin, down[None], shape)
+                    if isinstance(shape, Box)
+                    else _ray_sphere(origin, down[None], shape)
+                )
                 heights[i] = max(heights[i], origin_height - hit[0])
         return heights
-

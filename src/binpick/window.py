@@ -268,6 +268,8 @@ def rotate_stack(
     row0, col0 = spec.plane_to_pixel(*grid.centre)
     mode = _interpolation(interpolation)
     return np.stack(
-        [_warp(image, window_affine(float(row0), float(col0), a, grid.image_size), grid.image_size, mode, fill)
-         for a in grid.angles]
+        [
+            _warp(image, window_affine(float(row0), float(col0), a, grid.image_size), grid.image_size, mode, fill)
+            for a in grid.angles
+        ]
     )

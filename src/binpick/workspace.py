@@ -95,7 +95,9 @@ class Bin:
         x_axis /= np.linalg.norm(x_axis)
         rotation = np.column_stack([x_axis, np.cross(z_axis, x_axis), z_axis])
         hx, hy = self.half_extents
-        corners = transform_points(self.T_world_bin, np.array([[sx * hx, sy * hy, 0.0] for sx in (-1, 1) for sy in (-1, 1)]))
+        corners = transform_points(
+            self.T_world_bin, np.array([[sx * hx, sy * hy, 0.0] for sx in (-1, 1) for sy in (-1, 1)])
+        )
         centre = self.T_world_bin[:3, 3]
         depth = float(np.min((corners - centre) @ z_axis))
         transform = np.eye(4)

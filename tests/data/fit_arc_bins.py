@@ -48,15 +48,20 @@ def main() -> None:
     rng = np.random.default_rng(0)
     for camera in (0, 1):
         stem = "parallel-jaw-grasping_"
-        frame = load_frame(REALDATA / f"{stem}background-{camera}.depth.png",
-                           REALDATA / f"{stem}camera-{camera}.intrinsics.txt", "0.1mm",
-                           pose_path=REALDATA / f"{stem}camera-{camera}.pose.txt")
+        frame = load_frame(
+            REALDATA / f"{stem}background-{camera}.depth.png",
+            REALDATA / f"{stem}camera-{camera}.intrinsics.txt",
+            "0.1mm",
+            pose_path=REALDATA / f"{stem}camera-{camera}.pose.txt",
+        )
         points, _ = frame.camera.depth_to_points(frame.depth)
         centroid, normal = fit_plane(points.astype(float), rng)
         T_world_plane = plane_pose_from_points(centroid, normal)
         spec = OrthoSpec((0.9, 0.9), 200.0, (-0.05, 0.4), T_world_plane)
         image = render_depth(frame.depth, frame.camera, spec)
-        floor = cv2.morphologyEx((np.abs(image.height) < 0.015).astype(np.uint8), cv2.MORPH_CLOSE, np.ones((5, 5), np.uint8))
+        floor = cv2.morphologyEx(
+            (np.abs(image.height) < 0.015).astype(np.uint8), cv2.MORPH_CLOSE, np.ones((5, 5), np.uint8)
+        )
         _, labels, stats, _ = cv2.connectedComponentsWithStats(floor)
         patch = labels == 1 + np.argmax(stats[1:, cv2.CC_STAT_AREA])
         x, y = spec.pixel_to_plane(*np.nonzero(patch))

@@ -26,7 +26,8 @@ COMMAND_MODULES = (info, frames, timing, learn, bench, sim)
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
-        prog="binpick", description="Learned 6-DoF bin picking with model-based adaptive primitives.")
+        prog="binpick", description="Learned 6-DoF bin picking with model-based adaptive primitives."
+    )
     parser.add_argument("--version", action="version", version=f"binpick {__version__}")
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND")
     for module in COMMAND_MODULES:

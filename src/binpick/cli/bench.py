@@ -18,12 +18,19 @@ __all__ = ["register"]
 def register(subparsers) -> None:
     _register_bench(subparsers)
     _register_compare(subparsers)
-    report = subparsers.add_parser("report", help="Markdown report with the paper's tables and figures from measured results")
+    report = subparsers.add_parser(
+        "report", help="Markdown report with the paper's tables and figures from measured results"
+    )
     report.add_argument("--results", default="results", help="results folder to read and write (default: results)")
     report.add_argument("--store", help="a 6-DoF run's attempts.sqlite: (re)compute the Fig. 6 data from it")
-    report.add_argument("--aux-store", help="a run's attempts.sqlite: (re)compute the Fig. 7 data from it (trains "
-                        "4 networks per size: minutes to hours)")
-    report.add_argument("--aux-sizes", type=int, nargs="+", default=[1000, 3000, 9000], help="Fig. 7 training-set sizes")
+    report.add_argument(
+        "--aux-store",
+        help="a run's attempts.sqlite: (re)compute the Fig. 7 data from it (trains "
+        "4 networks per size: minutes to hours)",
+    )
+    report.add_argument(
+        "--aux-sizes", type=int, nargs="+", default=[1000, 3000, 9000], help="Fig. 7 training-set sizes"
+    )
     report.add_argument("--aux-steps", type=int, default=1500, help="Fig. 7 optimizer steps per network")
     report.add_argument("--json", action="store_true")
     report.set_defaults(handler=run_report)
@@ -32,8 +39,13 @@ def register(subparsers) -> None:
 def _register_bench(subparsers) -> None:
     bench = subparsers.add_parser("bench", help="grasp rate of a named scenario in the simulator (paper Table I)")
     bench.add_argument("scenario", nargs="+", help=f"scenario name(s), or 'all': {', '.join(SCENARIOS)}")
-    bench.add_argument("--policy", nargs="+", default=["model"], choices=POLICIES,
-                       help="model (default), and/or the baselines random and heuristic")
+    bench.add_argument(
+        "--policy",
+        nargs="+",
+        default=["model"],
+        choices=POLICIES,
+        help="model (default), and/or the baselines random and heuristic",
+    )
     bench.add_argument("--model", help="checkpoint folder or shipped model (default: the scenario's shipped model)")
     bench.add_argument("--seed", type=int, default=0, help="first episode's scene seed (default 0)")
     bench.add_argument("--attempts", type=int, default=100, help="at least this many attempts (default 100)")
@@ -49,12 +61,22 @@ def _register_bench(subparsers) -> None:
 
 def _register_compare(subparsers) -> None:
     compare = subparsers.add_parser("compare", help="planner variants grasp by grasp on the same development scenes")
-    compare.add_argument("variants", nargs="+", metavar="VARIANT",
-                         help="LABEL[:KEY=VALUE,...], e.g. base planar:mode=planar upright:b_gain=0,c_gain=0; "
-                         "the first drives the episodes (see binpick.eval.compare)")
-    compare.add_argument("--model", default="sim-6dof-v8", help="checkpoint folder or shipped model (default sim-6dof-v8)")
-    compare.add_argument("--scenario", default="20-of-30", choices=list(SCENARIOS),
-                         help="the scenario whose cell, objects, n and m to use (default 20-of-30)")
+    compare.add_argument(
+        "variants",
+        nargs="+",
+        metavar="VARIANT",
+        help="LABEL[:KEY=VALUE,...], e.g. base planar:mode=planar upright:b_gain=0,c_gain=0; "
+        "the first drives the episodes (see binpick.eval.compare)",
+    )
+    compare.add_argument(
+        "--model", default="sim-6dof-v8", help="checkpoint folder or shipped model (default sim-6dof-v8)"
+    )
+    compare.add_argument(
+        "--scenario",
+        default="20-of-30",
+        choices=list(SCENARIOS),
+        help="the scenario whose cell, objects, n and m to use (default 20-of-30)",
+    )
     compare.add_argument("--episodes", type=int, default=10, help="episodes (default 10)")
     compare.add_argument("--first-seed", type=int, default=5_100_000, help="first development scene seed")
     compare.add_argument("--objects", help="object set or mesh folder (default: the scenario's)")
@@ -66,7 +88,8 @@ def _register_compare(subparsers) -> None:
 
 def run_bench(args: argparse.Namespace) -> int:
     from ..errors import UsageError
-    from ..eval.bench import BenchConfig, run_bench as bench
+    from ..eval.bench import BenchConfig
+    from ..eval.bench import run_bench as bench
 
     names = list(SCENARIOS) if args.scenario == ["all"] else args.scenario
     unknown = [name for name in names if name not in SCENARIOS]
@@ -79,13 +102,17 @@ def run_bench(args: argparse.Namespace) -> int:
     results = []
     for name in names:
         for policy in args.policy:
-            settings = BenchConfig(name, policy, args.model, args.seed, args.attempts, args.objects, args.backend,
-                                   args.rotations)
+            settings = BenchConfig(
+                name, policy, args.model, args.seed, args.attempts, args.objects, args.backend, args.rotations
+            )
             result = bench(settings, log, gripper, bin)
             results.append(result)
-            log(f"{name} [{policy}]: grasp rate {100 * result['grasp_rate']:.1f} +- {100 * result['standard_error']:.1f} % "
+            log(
+                f"{name} [{policy}]: grasp rate {100 * result['grasp_rate']:.1f} "
+                f"+- {100 * result['standard_error']:.1f} % "
                 f"({result['successes']}/{result['attempts']}, {result['episodes_run']} episodes, "
-                f"declutter {100 * result['declutter_rate']:.1f} %; {result['seconds']:.0f} s)")
+                f"declutter {100 * result['declutter_rate']:.1f} %; {result['seconds']:.0f} s)"
+            )
             if args.out:
                 folder = Path(args.out)
                 folder.mkdir(parents=True, exist_ok=True)
@@ -101,16 +128,20 @@ def run_bench(args: argparse.Namespace) -> int:
 
 
 def run_compare(args: argparse.Namespace) -> int:
-    from ..eval.compare import CompareConfig, run_compare as compare
+    from ..eval.compare import CompareConfig
+    from ..eval.compare import run_compare as compare
 
-    settings = CompareConfig(tuple(args.variants), args.model, args.scenario, args.episodes, args.first_seed,
-                             args.objects, args.remember)
+    settings = CompareConfig(
+        tuple(args.variants), args.model, args.scenario, args.episodes, args.first_seed, args.objects, args.remember
+    )
     result = compare(settings, log=progress(args))
     if args.out:
         Path(args.out).write_text(json.dumps(result, indent=1, default=str) + "\n")
     summary = result["summary"]
-    lines = [f"{summary['scenes']} scenes on which every variant attempted a grasp (of {summary['attempts']})",
-             f"{'variant':16s} {'grasp rate':>14s} {'vs ' + summary['variants'][0]['variant']:>22s} {'sign test p':>12s}"]
+    lines = [
+        f"{summary['scenes']} scenes on which every variant attempted a grasp (of {summary['attempts']})",
+        f"{'variant':16s} {'grasp rate':>14s} {'vs ' + summary['variants'][0]['variant']:>22s} {'sign test p':>12s}",
+    ]
     for row in summary["variants"]:
         rate = f"{row['successes']}/{row['scenes']} {100 * row['successes'] / max(row['scenes'], 1):.1f}%"
         against = f"+{row['wins']} / -{row['losses']}"

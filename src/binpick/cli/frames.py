@@ -30,8 +30,11 @@ def register(subparsers) -> None:
     plan = subparsers.add_parser("plan", help="plan 6-DoF grasps for an RGBD frame on disk")
     add_frame_arguments(plan)
     plan.add_argument("--gripper", help="gripper JSON (see binpick.gripper.Gripper)")
-    plan.add_argument("--model", default=DEFAULT_MODEL, help=f"checkpoint folder, a shipped model (default: "
-                      f"{DEFAULT_MODEL}), or 'heuristic' (model-free baseline)")
+    plan.add_argument(
+        "--model",
+        default=DEFAULT_MODEL,
+        help=f"checkpoint folder, a shipped model (default: {DEFAULT_MODEL}), or 'heuristic' (model-free baseline)",
+    )
     plan.add_argument("--backend", default="auto", choices=BACKENDS)
     plan.add_argument("--mode", default=ControllerMode.SIX_DOF.value, choices=[m.value for m in ControllerMode])
     plan.add_argument("--selection", default="greedy", choices=METHODS)
@@ -56,8 +59,12 @@ def run_ortho(args: argparse.Namespace) -> int:
     out.mkdir(parents=True, exist_ok=True)
     picture = write_png(out / "ortho.png", ortho_panel(image), scale=args.scale)
     np.save(out / "ortho_height.npy", image.height)
-    resolved = {"bin": config.to_dict(bin), "ortho": config.to_dict(spec), "camera": config.to_dict(frame.camera),
-                "depth_unit": args.depth_unit}
+    resolved = {
+        "bin": config.to_dict(bin),
+        "ortho": config.to_dict(spec),
+        "camera": config.to_dict(frame.camera),
+        "depth_unit": args.depth_unit,
+    }
     (out / "config.json").write_text(json.dumps(resolved, indent=2) + "\n")
     payload = {
         "picture": str(picture),
@@ -68,8 +75,12 @@ def run_ortho(args: argparse.Namespace) -> int:
         "depth_valid_fraction": frame.valid_fraction,
         "render_ms": elapsed_ms,
     }
-    emit(args, payload, f"orthographic image {spec.shape[1]}x{spec.shape[0]} px, "
-         f"{100 * image.known_fraction:.1f} % known (depth {100 * frame.valid_fraction:.1f} % valid): {picture}")
+    emit(
+        args,
+        payload,
+        f"orthographic image {spec.shape[1]}x{spec.shape[0]} px, "
+        f"{100 * image.known_fraction:.1f} % known (depth {100 * frame.valid_fraction:.1f} % valid): {picture}",
+    )
     return 0
 
 
@@ -82,8 +93,14 @@ def run_plan(args: argparse.Namespace) -> int:
     model = load_reward_model(args.model, args.backend, gripper)
     planner = Planner(model, gripper, bin, PlannerConfig(mode=args.mode, selection=args.selection, grasps=args.grasps))
     result = planner.plan(frame)
-    payload = {**result.to_dict(), "model": args.model, "mode": args.mode, "gripper": config.to_dict(gripper),
-               "bin": config.to_dict(bin), "planner": config.to_dict(planner.config)}
+    payload = {
+        **result.to_dict(),
+        "model": args.model,
+        "mode": args.mode,
+        "gripper": config.to_dict(gripper),
+        "bin": config.to_dict(bin),
+        "planner": config.to_dict(planner.config),
+    }
     if args.draw:
         payload["drawing"] = str(write_png(args.draw, plan_picture(result)))
     emit(args, payload, _plan_summary(result, planner))
@@ -95,10 +112,14 @@ def _plan_summary(result, planner) -> str:
     if result.grasps:
         best = result.grasps[0]
         p = best.pose_world
-        return (f"{len(result.grasps)} grasp(s); best: reward {best.reward:.3f}, primitive {best.primitive} "
-                f"({best.width * 100:.1f} cm), world x={p.x:.4f} y={p.y:.4f} z={p.z:.4f} m, "
-                f"a={p.a:.3f} b={p.b:.3f} c={p.c:.3f} rad; {result.timing_ms['overall']:.1f} ms")
+        return (
+            f"{len(result.grasps)} grasp(s); best: reward {best.reward:.3f}, primitive {best.primitive} "
+            f"({best.width * 100:.1f} cm), world x={p.x:.4f} y={p.y:.4f} z={p.z:.4f} m, "
+            f"a={p.a:.3f} b={p.b:.3f} c={p.c:.3f} rad; {result.timing_ms['overall']:.1f} ms"
+        )
     if result.rejections == {"bin_looks_empty": 1}:
-        return (f"no grasp: the bin looks empty (its floor is seen and nothing on it stands "
-                f"{planner.config.min_centre_height * 1000:.0f} mm high)")
+        return (
+            f"no grasp: the bin looks empty (its floor is seen and nothing on it stands "
+            f"{planner.config.min_centre_height * 1000:.0f} mm high)"
+        )
     return f"no grasp found; rejections: {result.rejections}"

@@ -33,8 +33,12 @@ def run_info(args: argparse.Namespace) -> int:
     lines = [f"binpick {__version__} on Python {info['python']} ({info['platform']})", "packages:"]
     lines += [f"  {name:24s} {version or '-'}" for name, version in info["packages"].items()]
     rendering = info["rendering"]
-    lines.append("rendering backends (MuJoCo): " + ", ".join(
-        f"{name}={'yes' if rendering[name]['available'] else 'no'}" for name in ("egl", "osmesa", "raycast")))
+    lines.append(
+        "rendering backends (MuJoCo): "
+        + ", ".join(
+            f"{name}={'yes' if rendering[name]['available'] else 'no'}" for name in ("egl", "osmesa", "raycast")
+        )
+    )
     devices = info["devices"]
     lines.append(f"devices: {devices['cpu_count']} CPU cores")
     if devices["torch"]:

@@ -8,8 +8,7 @@ import importlib.util
 from .. import config
 from ..errors import UsageError
 
-__all__ = ["add_frame_arguments", "load_frame_and_bin", "load_gripper", "load_bin", "load_reward_model",
-           "BACKENDS"]
+__all__ = ["add_frame_arguments", "load_frame_and_bin", "load_gripper", "load_bin", "load_reward_model", "BACKENDS"]
 
 BACKENDS = ("auto", "torch", "onnx")
 """Inference backends (:func:`binpick.model.backend.load_model`)."""
@@ -18,8 +17,11 @@ BACKENDS = ("auto", "torch", "onnx")
 def add_frame_arguments(parser: argparse.ArgumentParser) -> None:
     """--depth, --depth-unit, --intrinsics, --color, --pose, --bin."""
     parser.add_argument("--depth", required=True, help="depth image (.png uint16, .npy, .npz)")
-    parser.add_argument("--depth-unit", required=True,
-                        help="unit of the depth values: m, mm, 0.1mm, um, or metres per count (e.g. 0.00025)")
+    parser.add_argument(
+        "--depth-unit",
+        required=True,
+        help="unit of the depth values: m, mm, 0.1mm, um, or metres per count (e.g. 0.00025)",
+    )
     parser.add_argument("--intrinsics", required=True, help="intrinsics JSON (or a 3x3 matrix text file)")
     parser.add_argument("--color", help="colour image (PNG/JPEG) registered to the depth")
     parser.add_argument("--pose", help="camera pose T_world_cam (JSON or 4x4 text); default: world = camera")
@@ -53,8 +55,9 @@ def load_reward_model(name: str, backend: str, gripper):
     if name == "heuristic":
         from ..model.heuristic import HeightHeuristic
 
-        return HeightHeuristic(gripper.primitive_widths, finger_thickness=gripper.finger_thickness,
-                               finger_width=gripper.finger_width)
+        return HeightHeuristic(
+            gripper.primitive_widths, finger_thickness=gripper.finger_thickness, finger_width=gripper.finger_width
+        )
     from ..model.backend import load_model
     from ..pretrained import model_folder
 

@@ -17,12 +17,19 @@ __all__ = ["register"]
 def register(subparsers) -> None:
     learn = subparsers.add_parser("learn", help="start or resume a self-supervised learning run in the simulator")
     learn.add_argument("--out", required=True, help="run folder (the same command resumes an interrupted run)")
-    learn.add_argument("--config", help="LearnConfig JSON (schedule, network, training, objects; default: the "
-                       "run's own config.json when --out holds one, else the defaults)")
+    learn.add_argument(
+        "--config",
+        help="LearnConfig JSON (schedule, network, training, objects; default: the "
+        "run's own config.json when --out holds one, else the defaults)",
+    )
     learn.add_argument("--attempts", type=int, help="stop after this many attempts (overrides the config)")
     learn.add_argument("--mode", choices=[m.value for m in ControllerMode], help="controller mode while collecting")
-    learn.add_argument("--workers", type=int, help="collector processes (0: collect and train alternately in one "
-                       "process, reproducible; N: N collectors, training beside them); may change on resume")
+    learn.add_argument(
+        "--workers",
+        type=int,
+        help="collector processes (0: collect and train alternately in one "
+        "process, reproducible; N: N collectors, training beside them); may change on resume",
+    )
     learn.add_argument("--json", action="store_true", help="print one JSON object at the end")
     learn.set_defaults(handler=run_learn)
 
@@ -59,7 +66,9 @@ def _learn_config(args: argparse.Namespace):
         learn_config = config.load(LearnConfig, saved)
     else:
         learn_config = LearnConfig()
-    overrides = {name: getattr(args, name) for name in ("attempts", "mode", "workers") if getattr(args, name) is not None}
+    overrides = {
+        name: getattr(args, name) for name in ("attempts", "mode", "workers") if getattr(args, name) is not None
+    }
     return dataclasses.replace(learn_config, **overrides)
 
 
@@ -67,8 +76,12 @@ def run_learn(args: argparse.Namespace) -> int:
     from ..learn.loop import learn
 
     summary = learn(Path(args.out), _learn_config(args), log=progress(args))
-    emit(args, summary, f"done: {summary['attempts']} attempts, {summary['successes']} successes; newest model "
-         f"{summary['newest_checkpoint']}")
+    emit(
+        args,
+        summary,
+        f"done: {summary['attempts']} attempts, {summary['successes']} successes; newest model "
+        f"{summary['newest_checkpoint']}",
+    )
     return 0
 
 
@@ -80,8 +93,9 @@ def run_train(args: argparse.Namespace) -> int:
     from ..model.inputs import InputConfig
     from ..model.network import architecture
 
-    network_config = architecture(args.architecture, aux_lateral=args.aux_lateral, aux_width=args.aux_width,
-                                  input_channels=args.channels)
+    network_config = architecture(
+        args.architecture, aux_lateral=args.aux_lateral, aux_width=args.aux_width, input_channels=args.channels
+    )
     inputs = InputConfig(channels=args.channels)
     with AttemptStore(args.store, readonly=True) as store:
         attempts = store.attempts()
@@ -90,12 +104,18 @@ def run_train(args: argparse.Namespace) -> int:
     windows = windows_from_attempts(attempts, network_config.receptive_field, inputs)
     train_config = TrainConfig(learning_rate=args.learning_rate, steps=args.steps, seed=args.seed)
     network, report = train_network(windows, network_config, train_config, log=progress(args))
-    card = ModelCard(network_config, inputs, rotations=args.rotations,
-                     provenance={"command": "binpick train", "store": str(args.store), "attempts": len(attempts),
-                                 "train": report})
+    card = ModelCard(
+        network_config,
+        inputs,
+        rotations=args.rotations,
+        provenance={"command": "binpick train", "store": str(args.store), "attempts": len(attempts), "train": report},
+    )
     save_checkpoint(args.out, network, card)
-    emit(args, {"checkpoint": str(args.out), **report},
-         f"checkpoint {args.out}: validation BCE {report['validation_bce']:.4f}")
+    emit(
+        args,
+        {"checkpoint": str(args.out), **report},
+        f"checkpoint {args.out}: validation BCE {report['validation_bce']:.4f}",
+    )
     return 0
 
 
@@ -106,6 +126,10 @@ def run_validate(args: argparse.Namespace) -> int:
         report = store.validate()
         if args.export:
             report["export"] = str(store.export(args.export))
-    emit(args, report, f"{args.store}: ok, {report['attempts']} attempts ({report['successes']} successes) "
-         f"in {report['scenes']} scenes, schema version {report['schema_version']}")
+    emit(
+        args,
+        report,
+        f"{args.store}: ok, {report['attempts']} attempts ({report['successes']} successes) "
+        f"in {report['scenes']} scenes, schema version {report['schema_version']}",
+    )
     return 0

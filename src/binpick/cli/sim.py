@@ -13,6 +13,7 @@ from .output import emit, progress
 
 __all__ = ["register"]
 
+
 def register(subparsers) -> None:
     sim = subparsers.add_parser("sim", help="build a simulated scene from a seed; write its images (and a grasp video)")
     sim.add_argument("--seed", type=int, default=0, help="scene seed (default 0)")
@@ -39,9 +40,15 @@ def run(args: argparse.Namespace) -> int:
     gripper = load_gripper(args.gripper)
     if args.short_fingers:
         gripper = gripper.with_short_fingers()
-    sim_config = SimConfig(bin=load_bin(args.bin), gripper=gripper, camera_tilt=args.camera_tilt,
-                           noise=DepthNoise(enabled=not args.no_noise), camera_backend=args.camera_backend)
-    summary = view_scene(Path(args.out), sim_config, args.object_set, args.objects, args.seed, args.video,
-                         log=progress(args))
+    sim_config = SimConfig(
+        bin=load_bin(args.bin),
+        gripper=gripper,
+        camera_tilt=args.camera_tilt,
+        noise=DepthNoise(enabled=not args.no_noise),
+        camera_backend=args.camera_backend,
+    )
+    summary = view_scene(
+        Path(args.out), sim_config, args.object_set, args.objects, args.seed, args.video, log=progress(args)
+    )
     emit(args, summary, f"done: pictures in {args.out}/")
     return 0

@@ -34,13 +34,30 @@ SCHEMA_VERSION = 1
 _APPLICATION_ID = 0x42504B31  # "BPK1": marks the file as a binpick attempt store
 
 _COLUMNS = (
-    ("scene_id", "TEXT"), ("scene_seed", "INTEGER"), ("episode", "INTEGER"), ("step", "INTEGER"),
-    ("x", "REAL"), ("y", "REAL"), ("a", "REAL"), ("primitive", "INTEGER"),
-    ("z", "REAL"), ("b", "REAL"), ("c", "REAL"),
-    ("method", "TEXT"), ("method_params", "TEXT"), ("estimated_reward", "REAL"),
-    ("reward", "INTEGER"), ("final_width", "REAL"), ("controller", "TEXT"), ("timings", "TEXT"),
-    ("collisions", "TEXT"), ("mode", "TEXT"), ("object_count", "INTEGER"), ("model_version", "INTEGER"),
-    ("crop", "BLOB"), ("created", "REAL"),
+    ("scene_id", "TEXT"),
+    ("scene_seed", "INTEGER"),
+    ("episode", "INTEGER"),
+    ("step", "INTEGER"),
+    ("x", "REAL"),
+    ("y", "REAL"),
+    ("a", "REAL"),
+    ("primitive", "INTEGER"),
+    ("z", "REAL"),
+    ("b", "REAL"),
+    ("c", "REAL"),
+    ("method", "TEXT"),
+    ("method_params", "TEXT"),
+    ("estimated_reward", "REAL"),
+    ("reward", "INTEGER"),
+    ("final_width", "REAL"),
+    ("controller", "TEXT"),
+    ("timings", "TEXT"),
+    ("collisions", "TEXT"),
+    ("mode", "TEXT"),
+    ("object_count", "INTEGER"),
+    ("model_version", "INTEGER"),
+    ("crop", "BLOB"),
+    ("created", "REAL"),
 )
 
 
@@ -153,8 +170,10 @@ class AttemptStore:
         if application != _APPLICATION_ID:
             raise StoreError(f"{self.path}: not a binpick attempt store (an SQLite file of something else)")
         if version != SCHEMA_VERSION:
-            raise StoreError(f"{self.path}: attempt store schema version {version}, this binpick reads version "
-                             f"{SCHEMA_VERSION}; convert it or use the matching binpick version")
+            raise StoreError(
+                f"{self.path}: attempt store schema version {version}, this binpick reads version "
+                f"{SCHEMA_VERSION}; convert it or use the matching binpick version"
+            )
 
     def _transaction(self):
         connection = self.connection
@@ -197,7 +216,8 @@ class AttemptStore:
         try:
             with self._transaction():
                 cursor = self.connection.execute(
-                    f"INSERT INTO attempts ({', '.join(names)}) VALUES ({', '.join('?' * len(names))})", values)
+                    f"INSERT INTO attempts ({', '.join(names)}) VALUES ({', '.join('?' * len(names))})", values
+                )
             return int(cursor.lastrowid)
         except sqlite3.Error as error:
             raise StoreError(f"{self.path}: {self._explain(error)}") from None
@@ -219,8 +239,10 @@ class AttemptStore:
         """Attempts with ``start < id <= end`` (``end`` None: all after ``start``), oldest first."""
         names = [name for name, _ in _COLUMNS]
         end = -1 if end is None else end
-        rows = self.connection.execute(f"SELECT id, {', '.join(names)} FROM attempts WHERE id > ? AND (? < 0 OR id <= ?)"
-                                       " ORDER BY id", (start, end, end))
+        rows = self.connection.execute(
+            f"SELECT id, {', '.join(names)} FROM attempts WHERE id > ? AND (? < 0 OR id <= ?) ORDER BY id",
+            (start, end, end),
+        )
         result = []
         for row in rows:
             record = dict(zip(["id", *names], row))
@@ -236,8 +258,13 @@ class AttemptStore:
         total, successes = self.connection.execute("SELECT COUNT(*), COALESCE(SUM(reward), 0) FROM attempts").fetchone()
         methods = dict(self.connection.execute("SELECT method, COUNT(*) FROM attempts GROUP BY method").fetchall())
         scenes = self.connection.execute("SELECT COUNT(DISTINCT scene_id) FROM attempts").fetchone()[0]
-        return {"attempts": int(total), "successes": int(successes), "scenes": int(scenes), "methods": methods,
-                "schema_version": SCHEMA_VERSION}
+        return {
+            "attempts": int(total),
+            "successes": int(successes),
+            "scenes": int(scenes),
+            "methods": methods,
+            "schema_version": SCHEMA_VERSION,
+        }
 
     def validate(self) -> dict:
         """Integrity check, schema, and every crop decodable; raises StoreError on a problem."""
@@ -258,9 +285,26 @@ class AttemptStore:
         """Write all attempts as NumPy arrays into one ``.npz`` (crops stacked; NaN where missing)."""
         attempts = self.attempts()
         path = Path(path)
-        arrays = {name: np.array([getattr(a, name) for a in attempts])
-                  for name in ("id", "scene_seed", "episode", "step", "x", "y", "a", "primitive", "z", "b", "c",
-                               "reward", "final_width", "estimated_reward", "object_count")}
+        arrays = {
+            name: np.array([getattr(a, name) for a in attempts])
+            for name in (
+                "id",
+                "scene_seed",
+                "episode",
+                "step",
+                "x",
+                "y",
+                "a",
+                "primitive",
+                "z",
+                "b",
+                "c",
+                "reward",
+                "final_width",
+                "estimated_reward",
+                "object_count",
+            )
+        }
         arrays["scene_id"] = np.array([a.scene_id for a in attempts])
         arrays["method"] = np.array([a.method for a in attempts])
         with_crops = [a for a in attempts if a.crop_height is not None]

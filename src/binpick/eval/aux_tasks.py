@@ -63,11 +63,22 @@ def aux_task_rows(store_path: str | Path, config: AuxTasksConfig = AuxTasksConfi
             network, _ = train_network(subset, network_config, train)
             bce = validation_bce(network, validation)
             auc = ranking_auc(executed_rewards(network, validation), validation.reward)
-            rows.append({"variant": variant, "attempts": size, "train_windows": len(subset),
-                         "validation_windows": len(validation), "validation_bce": bce, "validation_auc": auc,
-                         "steps": config.steps, "seconds": time.perf_counter() - started})
-            log(f"  {size:6d} attempts, {variant:8s}: validation BCE {bce:.4f}, AUC {auc:.3f} "
-                f"({rows[-1]['seconds']:.0f} s)")
+            rows.append(
+                {
+                    "variant": variant,
+                    "attempts": size,
+                    "train_windows": len(subset),
+                    "validation_windows": len(validation),
+                    "validation_bce": bce,
+                    "validation_auc": auc,
+                    "steps": config.steps,
+                    "seconds": time.perf_counter() - started,
+                }
+            )
+            log(
+                f"  {size:6d} attempts, {variant:8s}: validation BCE {bce:.4f}, AUC {auc:.3f} "
+                f"({rows[-1]['seconds']:.0f} s)"
+            )
     return rows
 
 

@@ -76,8 +76,9 @@ def _reward_model(config: BenchConfig, scenario: Scenario, gripper):
     from ..model.heuristic import HeightHeuristic
 
     if config.policy != "model":
-        return HeightHeuristic(gripper.primitive_widths, finger_thickness=gripper.finger_thickness,
-                               finger_width=gripper.finger_width), config.policy
+        return HeightHeuristic(
+            gripper.primitive_widths, finger_thickness=gripper.finger_thickness, finger_width=gripper.finger_width
+        ), config.policy
     from ..model.backend import load_model
     from ..pretrained import DEFAULT_FOR_KIND, model_folder
 
@@ -88,6 +89,39 @@ def _reward_model(config: BenchConfig, scenario: Scenario, gripper):
     return model, name
 
 
+def _run_episodes(config: BenchConfig, scenario: Scenario, cell, planner, log) -> tuple[list[dict], list[float]]:
+    """Episodes on consecutive benchmark seeds until ``config.attempts`` attempts were made: (one row
+    per episode, every plan's time [ms])."""
+    from .episode import PlannerPolicy, run_episode
+
+    selection = "uniform" if config.policy == "random" else "greedy"
+    episodes, successes, attempts, plan_ms = [], 0, 0, []
+    seed, empty_in_a_row = config.seed, 0
+    while attempts < config.attempts:
+        if seed >= BENCHMARK_SEED_LIMIT:
+            raise UsageError("ran out of benchmark seeds")
+        policy = PlannerPolicy(planner, np.random.default_rng(seed), selection)
+        result = run_episode(
+            cell, policy, scenario.n, scenario.m, seed, max_consecutive_failures=scenario.max_consecutive_failures
+        )
+        seed += 1
+        successes += result.successes
+        attempts += result.attempts
+        plan_ms += policy.plan_ms
+        row = result.to_dict()
+        row["collisions"] = sum(bool(r["collisions"]) for r in row.pop("rows"))
+        episodes.append(row)
+        log(
+            f"  episode {len(episodes):3d} (seed {result.seed}): {result.successes}/{result.attempts} "
+            f"({result.stopped_because}); total {successes}/{attempts} = {100 * successes / max(attempts, 1):.1f}%"
+        )
+        empty_in_a_row = empty_in_a_row + 1 if result.attempts == 0 else 0
+        if empty_in_a_row >= 20:
+            log("  20 episodes in a row without a single attempt: the policy proposes nothing; stopping")
+            break
+    return episodes, plan_ms
+
+
 def run_bench(config: BenchConfig, log=print, gripper=None, bin=None) -> dict:
     """Run a scenario (see the module docstring); returns the JSON-ready result.
 
@@ -95,7 +129,6 @@ def run_bench(config: BenchConfig, log=print, gripper=None, bin=None) -> dict:
     are in the result's ``config.sim``.
     """
     from ..planner import Planner, PlannerConfig
-    from .episode import PlannerPolicy, run_episode
 
     scenario = SCENARIOS[config.scenario]
     objects = config.objects or scenario.objects
@@ -104,45 +137,36 @@ def run_bench(config: BenchConfig, log=print, gripper=None, bin=None) -> dict:
     model, model_name = _reward_model(config, scenario, gripper)
     planner_config = PlannerConfig(mode=scenario.mode, grasps=1)
     planner = Planner(model, gripper, planning_bin, planner_config)
-    selection = "uniform" if config.policy == "random" else "greedy"
     started = time.perf_counter()
-    episodes, successes, attempts, plan_ms = [], 0, 0, []
-    seed, empty_in_a_row = config.seed, 0
     log(f"{scenario.name}: {scenario.description}; policy {config.policy} ({model_name}), objects '{objects}'")
-    while attempts < config.attempts:
-        if seed >= BENCHMARK_SEED_LIMIT:
-            raise UsageError("ran out of benchmark seeds")
-        policy = PlannerPolicy(planner, np.random.default_rng(seed), selection)
-        result = run_episode(cell, policy, scenario.n, scenario.m, seed,
-                             max_consecutive_failures=scenario.max_consecutive_failures)
-        seed += 1
-        successes += result.successes
-        attempts += result.attempts
-        plan_ms += policy.plan_ms
-        row = result.to_dict()
-        row["collisions"] = sum(bool(r["collisions"]) for r in row.pop("rows"))
-        episodes.append(row)
-        log(f"  episode {len(episodes):3d} (seed {result.seed}): {result.successes}/{result.attempts} "
-            f"({result.stopped_because}); total {successes}/{attempts} = {100 * successes / max(attempts, 1):.1f}%")
-        empty_in_a_row = empty_in_a_row + 1 if result.attempts == 0 else 0
-        if empty_in_a_row >= 20:
-            log("  20 episodes in a row without a single attempt: the policy proposes nothing; stopping")
-            break
+    episodes, plan_ms = _run_episodes(config, scenario, cell, planner, log)
+    successes, attempts = sum(e["successes"] for e in episodes), sum(e["attempts"] for e in episodes)
     objects_total = sum(e["objects"] for e in episodes)
     card = getattr(model, "card", None)
     return {
-        "scenario": scenario.name, "description": scenario.description, "policy": config.policy, "model": model_name,
+        "scenario": scenario.name,
+        "description": scenario.description,
+        "policy": config.policy,
+        "model": model_name,
         "grasp_rate": successes / attempts if attempts else math.nan,
         "standard_error": _standard_error(successes, attempts),
-        "successes": successes, "attempts": attempts, "episodes_run": len(episodes),
+        "successes": successes,
+        "attempts": attempts,
+        "episodes_run": len(episodes),
         "declutter_rate": successes / objects_total if objects_total else math.nan,
         "lost_objects": sum(e["lost"] for e in episodes),
         "plan_ms_median": float(np.median(plan_ms)) if plan_ms else math.nan,
         "seconds": time.perf_counter() - started,
         "paper": {"grasp_rate": scenario.paper_rate, "attempts": scenario.paper_attempts},
         "episodes": episodes,
-        "config": {"bench": config_io.to_dict(config), "scenario": config_io.to_dict(scenario),
-                   "planner": config_io.to_dict(planner.config), "sim": config_io.to_dict(sim_config),
-                   "model_card": config_io.to_dict(card) if card is not None and config.policy == "model" else None,
-                   "binpick": __version__, "python": platform.python_version(), "packages": package_versions()},
+        "config": {
+            "bench": config_io.to_dict(config),
+            "scenario": config_io.to_dict(scenario),
+            "planner": config_io.to_dict(planner.config),
+            "sim": config_io.to_dict(sim_config),
+            "model_card": config_io.to_dict(card) if card is not None and config.policy == "model" else None,
+            "binpick": __version__,
+            "python": platform.python_version(),
+            "packages": package_versions(),
+        },
     }

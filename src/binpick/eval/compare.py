@@ -66,8 +66,10 @@ class CompareConfig:
             raise ConfigError("episodes must be at least 1")
         low, high = DEVELOPMENT_SEEDS
         if not low <= self.first_seed <= high - self.episodes:
-            raise ConfigError(f"development scene seeds lie in [{low:,}, {high:,}): below are benchmark scenes, "
-                              f"above training scenes; got first seed {self.first_seed:,} for {self.episodes} episodes")
+            raise ConfigError(
+                f"development scene seeds lie in [{low:,}, {high:,}): below are benchmark scenes, "
+                f"above training scenes; got first seed {self.first_seed:,} for {self.episodes} episodes"
+            )
 
 
 class MeanOfModels:
@@ -118,7 +120,7 @@ def sign_test(wins: int, losses: int) -> float:
     n = wins + losses
     if n == 0:
         return 1.0
-    tail = sum(math.comb(n, k) for k in range(0, min(wins, losses) + 1)) / 2.0 ** n
+    tail = sum(math.comb(n, k) for k in range(0, min(wins, losses) + 1)) / 2.0**n
     return min(1.0, 2.0 * tail)
 
 
@@ -130,8 +132,9 @@ def _paired_episode(cell, variants, scenario, seed: int, remember: int, rows: li
     from .episode import PlannerPolicy, run_episode
 
     labels = [label for label, _ in variants]
-    policies = [PlannerPolicy(planner, np.random.default_rng(seed), "greedy", remember=remember)
-                for _, planner in variants]
+    policies = [
+        PlannerPolicy(planner, np.random.default_rng(seed), "greedy", remember=remember) for _, planner in variants
+    ]
 
     def driver(frame, history):
         snapshot = cell.snapshot()
@@ -152,8 +155,15 @@ def _paired_episode(cell, variants, scenario, seed: int, remember: int, rows: li
     def record(result, outcome):
         rows[-1][labels[0]] = None if outcome.unstable else int(outcome.reward)
 
-    return run_episode(cell, driver, scenario.n, scenario.m, seed, on_attempt=record,
-                       max_consecutive_failures=scenario.max_consecutive_failures)
+    return run_episode(
+        cell,
+        driver,
+        scenario.n,
+        scenario.m,
+        seed,
+        on_attempt=record,
+        max_consecutive_failures=scenario.max_consecutive_failures,
+    )
 
 
 def summarize(rows: list[dict], labels: list[str]) -> dict:
@@ -165,9 +175,17 @@ def summarize(rows: list[dict], labels: list[str]) -> dict:
         wins = sum(r[label] > r[labels[0]] for r in complete)
         losses = sum(r[label] < r[labels[0]] for r in complete)
         successes = sum(r[label] for r in complete)
-        table.append({"variant": label, "successes": successes, "scenes": len(complete),
-                      "grasp_rate": successes / len(complete) if complete else math.nan,
-                      "wins": wins, "losses": losses, "sign_test_p": sign_test(wins, losses)})
+        table.append(
+            {
+                "variant": label,
+                "successes": successes,
+                "scenes": len(complete),
+                "grasp_rate": successes / len(complete) if complete else math.nan,
+                "wins": wins,
+                "losses": losses,
+                "sign_test_p": sign_test(wins, losses),
+            }
+        )
     return {"scenes": len(complete), "attempts": len(rows), "variants": table}
 
 
@@ -181,6 +199,12 @@ def run_compare(config: CompareConfig, log=print) -> dict:
     for seed in range(config.first_seed, config.first_seed + config.episodes):
         result = _paired_episode(cell, variants, scenario, seed, config.remember, rows)
         log(f"seed {seed}: {labels[0]} {result.successes}/{result.attempts} ({result.stopped_because})")
-    return {"summary": summarize(rows, labels), "rows": rows,
-            "config": {"compare": config_io.to_dict(config), "sim": config_io.to_dict(cell.config),
-                       "planners": {label: config_io.to_dict(planner.config) for label, planner in variants}}}
+    return {
+        "summary": summarize(rows, labels),
+        "rows": rows,
+        "config": {
+            "compare": config_io.to_dict(config),
+            "sim": config_io.to_dict(cell.config),
+            "planners": {label: config_io.to_dict(planner.config) for label, planner in variants},
+        },
+    }

@@ -5,8 +5,8 @@ until n have been removed, or until the attempt cap is reached (default ``max(2 
 policy that keeps failing must not run forever), or until the policy has nothing to propose, or
 until the pick bin is empty (cells that can count their objects, like the simulator, offer
 ``remaining()``).  Objects that fall out of the bin are counted as ``lost``, not hidden; when the
-last one leaves, the episode ends ("bin empty") instead of grasping at a bare floor until the cap.  Attempts whose physics went
-unstable are recorded but count neither as attempts nor as results (the scene was rebuilt).
+last one leaves, the episode ends ("bin empty") instead of grasping at a bare floor until the cap.
+Attempts whose physics went unstable are recorded but count neither as attempts nor as results (the scene was rebuilt).
 The clutter protocol common in the grasping literature (e.g. VGN's) also ends a round after a
 number of consecutive failures (``max_consecutive_failures``).
 
@@ -102,9 +102,45 @@ class PlannerPolicy:
         return GraspCommand(grasp.T_world_grasp, grasp.width, grasp.primitive)
 
 
-def run_episode(cell: Cell, policy: Policy, n: int, m: int, seed: int, max_attempts: int | None = None,
-                on_attempt: Callable[[EpisodeResult, GraspOutcome], None] | None = None,
-                max_consecutive_failures: int | None = None) -> EpisodeResult:
+def _stop_reason(
+    result: EpisodeResult, cell: Cell, cap: int, failures_in_a_row: int, max_consecutive_failures: int | None
+) -> str | None:
+    """Why the episode ends before its next attempt, or None to go on."""
+    if result.successes >= result.target:
+        return "target reached"
+    if result.attempts >= cap:
+        return "attempt cap"
+    if max_consecutive_failures is not None and failures_in_a_row >= max_consecutive_failures:
+        return f"{failures_in_a_row} failures in a row"
+    remaining = getattr(cell, "remaining", None)
+    if callable(remaining) and remaining() == 0:
+        return "bin empty"
+    return None
+
+
+def _attempt_row(command: GraspCommand, outcome: GraspOutcome) -> dict:
+    """What an episode records of one attempt."""
+    return {
+        "reward": outcome.reward,
+        "final_width": outcome.final_width,
+        "object": outcome.object_id,
+        "collisions": list(outcome.collisions),
+        "unstable": outcome.unstable,
+        "primitive": command.primitive,
+        "duration_s": outcome.duration,
+    }
+
+
+def run_episode(
+    cell: Cell,
+    policy: Policy,
+    n: int,
+    m: int,
+    seed: int,
+    max_attempts: int | None = None,
+    on_attempt: Callable[[EpisodeResult, GraspOutcome], None] | None = None,
+    max_consecutive_failures: int | None = None,
+) -> EpisodeResult:
     """Run one "n out of m" episode on ``cell`` (reset with ``seed`` and ``m`` objects)."""
     if not 0 < n <= m:
         raise ConfigError(f"need 0 < n <= m, got n={n}, m={m}")
@@ -116,24 +152,11 @@ def run_episode(cell: Cell, policy: Policy, n: int, m: int, seed: int, max_attem
     result = EpisodeResult(seed, n, m if present is None else present)
     history: list = []
     failures_in_a_row = 0
-    while True:
-        if result.successes >= n:
-            result.stopped_because = "target reached"
-            break
-        if result.attempts >= cap:
-            result.stopped_because = "attempt cap"
-            break
-        if max_consecutive_failures is not None and failures_in_a_row >= max_consecutive_failures:
-            result.stopped_because = f"{failures_in_a_row} failures in a row"
-            break
-        remaining = getattr(cell, "remaining", None)
-        if callable(remaining) and remaining() == 0:
-            result.stopped_because = "bin empty"
-            break
+    while (reason := _stop_reason(result, cell, cap, failures_in_a_row, max_consecutive_failures)) is None:
         frame = cell.observe()
         command = policy(frame, history)
         if command is None:
-            result.stopped_because = "no grasp proposed"
+            reason = "no grasp proposed"
             break
         outcome = cell.execute(command)
         history.append((command, outcome))
@@ -143,11 +166,10 @@ def run_episode(cell: Cell, policy: Policy, n: int, m: int, seed: int, max_attem
             result.attempts += 1
             result.successes += outcome.reward
             failures_in_a_row = 0 if outcome.reward else failures_in_a_row + 1
-        result.rows.append({"reward": outcome.reward, "final_width": outcome.final_width, "object": outcome.object_id,
-                            "collisions": list(outcome.collisions), "unstable": outcome.unstable,
-                            "primitive": command.primitive, "duration_s": outcome.duration})
+        result.rows.append(_attempt_row(command, outcome))
         if on_attempt is not None:
             on_attempt(result, outcome)
+    result.stopped_because = reason
     state = getattr(cell, "state", None)
     result.lost = getattr(state, "lost", 0)
     return result

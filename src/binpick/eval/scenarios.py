@@ -64,30 +64,97 @@ class Scenario:
     paper_attempts: int | None = None
 
 
-SCENARIOS: dict[str, Scenario] = {s.name: s for s in (
-    Scenario("1-of-1", "one known object", 1, 1, paper_rate=1.0, paper_attempts=100),
-    Scenario("1-of-5", "1 of 5 known objects", 1, 5, paper_rate=0.990, paper_attempts=101),
-    Scenario("5-of-20", "5 of 20 known objects", 5, 20, paper_rate=0.963, paper_attempts=108),
-    Scenario("20-of-30", "20 of 30 known objects (dense clutter)", 20, 30, paper_rate=0.921, paper_attempts=152),
-    Scenario("planar", "20 of 30, planar model, planar grasps", 20, 30, mode="planar", model_kind="planar",
-             paper_rate=0.952, paper_attempts=126),
-    Scenario("planar+model", "20 of 30, planar model with the 6-DoF controller", 20, 30, model_kind="planar",
-             paper_rate=0.735, paper_attempts=136),
-    Scenario("short-fingers", "5 of 20, short fingers (4 cm < 8 cm walls), 6-DoF", 5, 20, short_fingers=True,
-             paper_rate=0.909, paper_attempts=110),
-    Scenario("short-fingers-planar", "5 of 20, short fingers, planar model and grasps", 5, 20, mode="planar",
-             model_kind="planar", short_fingers=True, paper_rate=0.370, paper_attempts=108),
-    Scenario("unknown-1-of-1", "one object of the held-out families", 1, 1, objects="test", paper_rate=0.851,
-             paper_attempts=101),
-    Scenario("unknown-5-of-20", "5 of 20 held-out objects", 5, 20, objects="test", paper_rate=0.817,
-             paper_attempts=109),
-    Scenario("camera-tilt", "one flat object on a table, camera tilted 0.4 rad, with lateral adaption", 1, 1,
-             objects="flat", camera_tilt=0.4, walls=False, paper_rate=26 / 30, paper_attempts=30),
-    Scenario("camera-tilt-planar", "the same without lateral adaption (planar grasps in the camera frame)", 1, 1,
-             objects="flat", camera_tilt=0.4, walls=False, mode="planar", paper_rate=0.0, paper_attempts=30),
-    Scenario("clutter", "5 objects, no walls, a round ends after 2 failures in a row (VGN-style)", 5, 5,
-             walls=False, max_consecutive_failures=2),
-)}
+SCENARIOS: dict[str, Scenario] = {
+    s.name: s
+    for s in (
+        Scenario("1-of-1", "one known object", 1, 1, paper_rate=1.0, paper_attempts=100),
+        Scenario("1-of-5", "1 of 5 known objects", 1, 5, paper_rate=0.990, paper_attempts=101),
+        Scenario("5-of-20", "5 of 20 known objects", 5, 20, paper_rate=0.963, paper_attempts=108),
+        Scenario("20-of-30", "20 of 30 known objects (dense clutter)", 20, 30, paper_rate=0.921, paper_attempts=152),
+        Scenario(
+            "planar",
+            "20 of 30, planar model, planar grasps",
+            20,
+            30,
+            mode="planar",
+            model_kind="planar",
+            paper_rate=0.952,
+            paper_attempts=126,
+        ),
+        Scenario(
+            "planar+model",
+            "20 of 30, planar model with the 6-DoF controller",
+            20,
+            30,
+            model_kind="planar",
+            paper_rate=0.735,
+            paper_attempts=136,
+        ),
+        Scenario(
+            "short-fingers",
+            "5 of 20, short fingers (4 cm < 8 cm walls), 6-DoF",
+            5,
+            20,
+            short_fingers=True,
+            paper_rate=0.909,
+            paper_attempts=110,
+        ),
+        Scenario(
+            "short-fingers-planar",
+            "5 of 20, short fingers, planar model and grasps",
+            5,
+            20,
+            mode="planar",
+            model_kind="planar",
+            short_fingers=True,
+            paper_rate=0.370,
+            paper_attempts=108,
+        ),
+        Scenario(
+            "unknown-1-of-1",
+            "one object of the held-out families",
+            1,
+            1,
+            objects="test",
+            paper_rate=0.851,
+            paper_attempts=101,
+        ),
+        Scenario(
+            "unknown-5-of-20", "5 of 20 held-out objects", 5, 20, objects="test", paper_rate=0.817, paper_attempts=109
+        ),
+        Scenario(
+            "camera-tilt",
+            "one flat object on a table, camera tilted 0.4 rad, with lateral adaption",
+            1,
+            1,
+            objects="flat",
+            camera_tilt=0.4,
+            walls=False,
+            paper_rate=26 / 30,
+            paper_attempts=30,
+        ),
+        Scenario(
+            "camera-tilt-planar",
+            "the same without lateral adaption (planar grasps in the camera frame)",
+            1,
+            1,
+            objects="flat",
+            camera_tilt=0.4,
+            walls=False,
+            mode="planar",
+            paper_rate=0.0,
+            paper_attempts=30,
+        ),
+        Scenario(
+            "clutter",
+            "5 objects, no walls, a round ends after 2 failures in a row (VGN-style)",
+            5,
+            5,
+            walls=False,
+            max_consecutive_failures=2,
+        ),
+    )
+}
 
 
 def scenario_cell(scenario: Scenario, seed: int, objects: str | None = None, gripper=None, bin=None):

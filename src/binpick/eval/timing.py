@@ -37,8 +37,12 @@ def _untrained_model(architecture_name: str, rotations: int, gripper: Gripper, f
 
     config = architecture(architecture_name, primitives=gripper.primitive_count)
     network = GraspNetwork(config).eval()
-    card = ModelCard(config, rotations=rotations, primitive_widths=gripper.primitive_widths,
-                     provenance={"kind": "randomly initialised, for timing only"})
+    card = ModelCard(
+        config,
+        rotations=rotations,
+        primitive_widths=gripper.primitive_widths,
+        provenance={"kind": "randomly initialised, for timing only"},
+    )
     save_checkpoint(folder, network, card)
     if backend in ("auto", "onnx") and importlib.util.find_spec("onnxruntime"):
         export_onnx(network, card, folder / "model.onnx")
@@ -74,13 +78,18 @@ def run_timing(repeats: int = 20, backend: str = "auto", model_folder: str | Non
                         samples[key].append(timing[key])
                 key = f"{name}/{mode}"
                 report["configurations"][key] = {
-                    "architecture": arch, "rotations": rotations, "image_size": planner.grid.image_size,
-                    "stride": planner.grid.stride, "backend": type(model.backend).__name__,
+                    "architecture": arch,
+                    "rotations": rotations,
+                    "image_size": planner.grid.image_size,
+                    "stride": planner.grid.stride,
+                    "backend": type(model.backend).__name__,
                     "device": str(getattr(model.backend, "device", "cpu")),
                     **{k: _stats(v) for k, v in samples.items()},
                 }
-                log(f"{key:16s} overall {report['configurations'][key]['overall']['median']:7.1f} ms "
+                log(
+                    f"{key:16s} overall {report['configurations'][key]['overall']['median']:7.1f} ms "
                     f"(processing {report['configurations'][key]['processing']['median']:.1f}, "
                     f"inference {report['configurations'][key]['inference']['median']:.1f}, "
-                    f"adaption {report['configurations'][key]['adaption']['median']:.1f})")
+                    f"adaption {report['configurations'][key]['adaption']['median']:.1f})"
+                )
     return report

@@ -80,8 +80,9 @@ class LateralConfig:
     slope_statistic: str = "mean"
     """How the surface slopes behind beta and gamma_m are summarised: ``mean`` (the paper: the
     Gaussian-weighted mean across the jaws for b, the strip mean along them for c) or ``median``
-    (unweighted medians: of the cells within 2 sigma of the jaw axis for b, of the strip for c): a plane gives its slope either way, but in clutter
-    the median follows the surface most cells share instead of the steps between objects."""
+    (unweighted medians: of the cells within 2 sigma of the jaw axis for b, of the strip for c): a
+    plane gives its slope either way, but in clutter the median follows the surface most cells
+    share instead of the steps between objects."""
     b_gain: float = 1.0
     """The desired b is ``b_gain`` * beta before it is clipped into its collision-free interval
     (1: the paper; 0: b only where collisions require it)."""
@@ -104,8 +105,9 @@ class LateralConfig:
         if min(self.b_gain, self.c_gain) < 0:
             raise ConfigError("b_gain and c_gain must not be negative")
         if min(self.certainty, self.grasp_depth, self.floor_clearance, self.collision_margin, self.min_grasp_depth) < 0:
-            raise ConfigError("certainty, grasp_depth, floor_clearance, collision_margin and min_grasp_depth "
-                             "must not be negative")
+            raise ConfigError(
+                "certainty, grasp_depth, floor_clearance, collision_margin and min_grasp_depth must not be negative"
+            )
 
 
 @dataclass(frozen=True)
@@ -142,11 +144,31 @@ class Adaptation:
         return self.rejection is None
 
     @classmethod
-    def rejected(cls, rejection: Rejection, known_fraction: float, z: float = math.nan,
-                 surface_height: float = math.nan, stop_height: float = math.nan,
-                 collision_free: bool = True) -> Adaptation:
+    def rejected(
+        cls,
+        rejection: Rejection,
+        known_fraction: float,
+        z: float = math.nan,
+        surface_height: float = math.nan,
+        stop_height: float = math.nan,
+        collision_free: bool = True,
+    ) -> Adaptation:
         """A rejection before the angles were computed: b = c = 0, every angle and interval NaN."""
         nan = math.nan
-        return cls(z, 0.0, 0.0, nan, nan, (nan, nan), (nan, nan), nan, nan, nan, surface_height=surface_height,
-                   known_fraction=known_fraction, stop_height=stop_height, rejection=rejection,
-                   collision_free=collision_free)
+        return cls(
+            z,
+            0.0,
+            0.0,
+            nan,
+            nan,
+            (nan, nan),
+            (nan, nan),
+            nan,
+            nan,
+            nan,
+            surface_height=surface_height,
+            known_fraction=known_fraction,
+            stop_height=stop_height,
+            rejection=rejection,
+            collision_free=collision_free,
+        )

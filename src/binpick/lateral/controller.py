@@ -65,11 +65,14 @@ class LateralController:
 
     def _sizes(self, pixels_per_metre: float) -> dict:
         """Window sizes [px] (odd, so that the grasp point is a pixel centre) at a resolution."""
+
         def odd(length: float) -> int:
             return 2 * int(math.ceil(0.5 * length * pixels_per_metre)) + 1
 
         g = self.gripper
-        reach = math.hypot(g.considered_height, max(g.palm_half_length, g.palm_half_depth) + self.config.collision_margin)
+        reach = math.hypot(
+            g.considered_height, max(g.palm_half_length, g.palm_half_depth) + self.config.collision_margin
+        )
         span = 2.0 * (0.5 * g.primitive_widths[-1] + g.finger_thickness)
         # The other angle's tilt shifts the footprint along the rotation axis by up to this much.
         lean = g.considered_height * math.tan(self.config.max_lateral_angle)
@@ -111,8 +114,14 @@ class LateralController:
         # just above the highest known cell under the two finger pads.  Collisions are tested from there.
         stop_height = max(z, stats.pad_top + cfg.floor_clearance)
         if check_depth and cfg.min_grasp_depth > 0 and self._too_shallow(stats, z, x, y, a, width, bin):
-            return Adaptation.rejected(Rejection.TOO_SHALLOW, stats.known_fraction, z=z, surface_height=stats.surface,
-                                       stop_height=stop_height, collision_free=False)
+            return Adaptation.rejected(
+                Rejection.TOO_SHALLOW,
+                stats.known_fraction,
+                z=z,
+                surface_height=stats.surface,
+                stop_height=stop_height,
+                collision_free=False,
+            )
         desired = self._desired_angles(window, stats, width, image.spec.pixels_per_metre)
         wanted_b, wanted_c = cfg.b_gain * desired.beta, cfg.c_gain * desired.gamma
         intervals = self._intervals(image, x, y, a, primitive, stop_height, mode, wanted_b, wanted_c, sizes)
@@ -121,13 +130,27 @@ class LateralController:
             rejection = Rejection.OUT_OF_REACH
         if rejection is None and bin is not None and not self.fingers_inside_bin(image.spec, bin, x, y, a, width):
             rejection = Rejection.OUTSIDE_BIN
-        return Adaptation(z, b, c, desired.beta, desired.gamma, intervals.b, intervals.c, desired.gamma_l,
-                          desired.gamma_r, desired.gamma_m, surface_height=stats.surface,
-                          known_fraction=stats.known_fraction, stop_height=stop_height, rejection=rejection,
-                          collision_free=collision_free)
+        return Adaptation(
+            z,
+            b,
+            c,
+            desired.beta,
+            desired.gamma,
+            intervals.b,
+            intervals.c,
+            desired.gamma_l,
+            desired.gamma_r,
+            desired.gamma_m,
+            surface_height=stats.surface,
+            known_fraction=stats.known_fraction,
+            stop_height=stop_height,
+            rejection=rejection,
+            collision_free=collision_free,
+        )
 
-    def _measure(self, image: OrthoImage, x: float, y: float, a: float, width: float, bin: Bin | None,
-                 size: int) -> tuple[np.ndarray, WindowStatistics]:
+    def _measure(
+        self, image: OrthoImage, x: float, y: float, a: float, width: float, bin: Bin | None, size: int
+    ) -> tuple[np.ndarray, WindowStatistics]:
         """The gradient window s' (size, size) float64 [m] (NaN unknown) around the grasp, and its statistics."""
         cfg, gripper = self.config, self.gripper
         spacing = 1.0 / image.spec.pixels_per_metre
@@ -138,14 +161,23 @@ class LateralController:
         # overlap that paint by a cell without touching the wall.  Walls are the collision model's
         # business, so the depth check looks only at what is lower than the rim.
         rim = bin.wall_height - _RIM_TOLERANCE if bin is not None and bin.wall_height > 0 else math.inf
-        stats = window_statistics(window, spacing, max(cfg.centre_radius, spacing), pad_inner,
-                                  pad_inner + gripper.finger_thickness, 0.5 * gripper.finger_width,
-                                  cfg.gaussian_width_factor * gripper.finger_width, cfg.c_strip_half_width,
-                                  pad_inner + gripper.finger_thickness, rim)
+        stats = window_statistics(
+            window,
+            spacing,
+            max(cfg.centre_radius, spacing),
+            pad_inner,
+            pad_inner + gripper.finger_thickness,
+            0.5 * gripper.finger_width,
+            cfg.gaussian_width_factor * gripper.finger_width,
+            cfg.c_strip_half_width,
+            pad_inner + gripper.finger_thickness,
+            rim,
+        )
         return window, stats
 
-    def _too_shallow(self, stats: WindowStatistics, z: float, x: float, y: float, a: float, width: float,
-                     bin: Bin | None) -> bool:
+    def _too_shallow(
+        self, stats: WindowStatistics, z: float, x: float, y: float, a: float, width: float, bin: Bin | None
+    ) -> bool:
         """Whether a finger lands on something so high that the jaws would close over the object's
         top (or on a face too wide to grasp).  Only a raised stop counts: a flat object that the
         floor keeps shallow is not rejected."""
@@ -159,30 +191,48 @@ class LateralController:
             raised = landing > pad_floor + cfg.floor_clearance + _FLOOR_TOLERANCE
         return raised and stats.surface - landing < min(cfg.min_grasp_depth, 0.5 * (stats.surface - z))
 
-    def _desired_angles(self, window: np.ndarray, stats: WindowStatistics, width: float,
-                        pixels_per_metre: float) -> _DesiredAngles:
+    def _desired_angles(
+        self, window: np.ndarray, stats: WindowStatistics, width: float, pixels_per_metre: float
+    ) -> _DesiredAngles:
         """beta (the slope across the jaws) and gamma (jaw-side surfaces and the mean slope along
         them) before clipping, in the sections' angles [rad] (docs/controller.md)."""
         cfg, gripper = self.config, self.gripper
         slope_y, slope_x = stats.slope_y, stats.slope_x
         if cfg.slope_statistic == "median":
-            slope_y, slope_x = median_slopes(window, 1.0 / pixels_per_metre,
-                                             2.0 * cfg.gaussian_width_factor * gripper.finger_width,
-                                             cfg.c_strip_half_width, 0.5 * width + gripper.finger_thickness)
+            slope_y, slope_x = median_slopes(
+                window,
+                1.0 / pixels_per_metre,
+                2.0 * cfg.gaussian_width_factor * gripper.finger_width,
+                cfg.c_strip_half_width,
+                0.5 * width + gripper.finger_thickness,
+            )
         beta = math.atan(slope_y) if math.isfinite(slope_y) else 0.0
         gamma_m = -math.atan(slope_x) if math.isfinite(slope_x) else 0.0
         omega_l = math.atan(stats.left_max) if math.isfinite(stats.left_max) else math.pi / 2
         omega_r = math.atan(stats.right_min) if math.isfinite(stats.right_min) else -math.pi / 2
         gamma_l, gamma_r = -omega_l, -omega_r
-        v_l, v_r = (min(max((cfg.step_slope - abs(w)) / (cfg.step_slope - cfg.visible_slope), 0.0), 1.0)
-                    for w in (omega_l, omega_r))
+        v_l, v_r = (
+            min(max((cfg.step_slope - abs(w)) / (cfg.step_slope - cfg.visible_slope), 0.0), 1.0)
+            for w in (omega_l, omega_r)
+        )
         visible = max(v_l, v_r)
         gamma_side = (v_l * gamma_l + v_r * gamma_r) / (v_l + v_r) if visible > 0 else 0.0
         gamma = (gamma_m + cfg.certainty * visible * gamma_side) / (1.0 + cfg.certainty * visible)
         return _DesiredAngles(beta, gamma, gamma_l, gamma_r, gamma_m)
 
-    def _intervals(self, image: OrthoImage, x: float, y: float, a: float, primitive: int, stop_height: float,
-                   mode: ControllerMode, wanted_b: float, wanted_c: float, sizes: dict) -> _Intervals:
+    def _intervals(
+        self,
+        image: OrthoImage,
+        x: float,
+        y: float,
+        a: float,
+        primitive: int,
+        stop_height: float,
+        mode: ControllerMode,
+        wanted_b: float,
+        wanted_c: float,
+        sizes: dict,
+    ) -> _Intervals:
         """The collision-free intervals of b and c [rad], clipped to +-``max_lateral_angle``.
 
         The paper treats b and c separately; a wall along one axis then blocks the other angle's
@@ -197,8 +247,12 @@ class LateralController:
         c_upright = self._interval(patch_c, spacing, stop_height, primitive, 0.0, across_jaws=False)
         if mode is ControllerMode.PLANAR:  # the planar gripper stays upright: no coupling to compute
             b_upright = self._interval(patch_b, spacing, stop_height, primitive, 0.0, across_jaws=True)
-            return _Intervals(self._clipped(b_upright, limit), self._clipped(c_upright, limit),
-                              b_upright[0] <= 0.0 <= b_upright[1], c_upright[0] <= 0.0 <= c_upright[1])
+            return _Intervals(
+                self._clipped(b_upright, limit),
+                self._clipped(c_upright, limit),
+                b_upright[0] <= 0.0 <= b_upright[1],
+                c_upright[0] <= 0.0 <= c_upright[1],
+            )
         c_interval = self._clipped(c_upright, limit)
         # For the b pass, c stays a little inside its interval: at the interval's edge the palm
         # just touches the obstacle in the c section, and the b section's footprint model (a
@@ -210,14 +264,17 @@ class LateralController:
         c_interval = self._clipped(self._interval(patch_c, spacing, stop_height, primitive, b_chosen, False), limit)
         return _Intervals(b_interval, c_interval)
 
-    def _decide(self, mode: ControllerMode, wanted_b: float, wanted_c: float,
-                intervals: _Intervals) -> tuple[float, float, Rejection | None, bool]:
+    def _decide(
+        self, mode: ControllerMode, wanted_b: float, wanted_c: float, intervals: _Intervals
+    ) -> tuple[float, float, Rejection | None, bool]:
         """(b, c [rad] of the pose, the collision rejection or None, whether the grasp is collision-free)."""
         if mode is ControllerMode.PLANAR:
             collision_free = intervals.upright_b_free and intervals.upright_c_free
             rejection = None
             if self.config.reject_planar_collisions and not collision_free:
-                rejection = Rejection.NO_COLLISION_FREE_B if not intervals.upright_b_free else Rejection.NO_COLLISION_FREE_C
+                rejection = (
+                    Rejection.NO_COLLISION_FREE_B if not intervals.upright_b_free else Rejection.NO_COLLISION_FREE_C
+                )
             return 0.0, 0.0, rejection, collision_free
         (b_lo, b_hi), (c_lo, c_hi) = intervals.b, intervals.c
         if b_lo > b_hi:
@@ -233,8 +290,9 @@ class LateralController:
     def _clipped(interval: tuple[float, float], limit: float) -> tuple[float, float]:
         return (max(interval[0], -limit), min(interval[1], limit))
 
-    def _section_patch(self, image: OrthoImage, x: float, y: float, a: float, axis_cells: int, section_cells: int,
-                       across_jaws: bool) -> np.ndarray:
+    def _section_patch(
+        self, image: OrthoImage, x: float, y: float, a: float, axis_cells: int, section_cells: int, across_jaws: bool
+    ) -> np.ndarray:
         """Heights (axis_cells, section_cells) [m] around the grasp in section coordinates.
 
         Axis 0 runs along the rotation axis (x_grasp for b, y_grasp for c), axis 1 across it in the
@@ -246,8 +304,9 @@ class LateralController:
             patch = crop_window(image.height, image.spec, x, y, a, (axis_cells, section_cells))[::-1]
         return np.where(np.isfinite(patch), patch, np.nan)
 
-    def _interval(self, patch: np.ndarray, spacing: float, z: float, primitive: int, other_tilt: float,
-                  across_jaws: bool) -> tuple[float, float]:
+    def _interval(
+        self, patch: np.ndarray, spacing: float, z: float, primitive: int, other_tilt: float, across_jaws: bool
+    ) -> tuple[float, float]:
         """[lo, hi] of b (``across_jaws``) or c allowed by the collision model.
 
         ``patch`` comes from :meth:`_section_patch` with cells ``spacing`` [m] apart; ``z`` is the
@@ -269,10 +328,20 @@ class LateralController:
             pad_centre = 0.0
         lean = math.tan(other_tilt) * (1.0 if across_jaws else -1.0)
         alpha_plus, alpha_minus = section_limits(
-            np.ascontiguousarray(patch, dtype=np.float64), spacing, z, lean, across_jaws, palm_axis_half, pad_centre,
-            0.5 * g.finger_thickness + 0.5 * spacing, 0.5 * g.finger_width + 0.5 * spacing,
-            section.enclosed_half_width, section.finger_length, section.considered_height,
-            section.finger_half_width + margin, section.palm_half_width + margin,
+            np.ascontiguousarray(patch, dtype=np.float64),
+            spacing,
+            z,
+            lean,
+            across_jaws,
+            palm_axis_half,
+            pad_centre,
+            0.5 * g.finger_thickness + 0.5 * spacing,
+            0.5 * g.finger_width + 0.5 * spacing,
+            section.enclosed_half_width,
+            section.finger_length,
+            section.considered_height,
+            section.finger_half_width + margin,
+            section.palm_half_width + margin,
         )
         if across_jaws:  # b leans the palm towards -y: +y obstacles bound b from below
             return alpha_plus - math.pi / 2, math.pi / 2 - alpha_minus
@@ -285,6 +354,8 @@ class LateralController:
         ``x``, ``y``, ``a``: arrays of one shape (or scalars); returns a bool array of that shape.
         Vectorised so that the planner can mask a whole grid of candidates at once.
         """
-        xs, ys = rectangle_corners(x, y, a, 0.5 * width + self.gripper.finger_thickness, 0.5 * self.gripper.finger_width)
+        xs, ys = rectangle_corners(
+            x, y, a, 0.5 * width + self.gripper.finger_thickness, 0.5 * self.gripper.finger_width
+        )
         corners = np.stack([xs, ys, np.zeros_like(xs)], -1)
         return bin.contains(spec.plane_to_world(corners.reshape(-1, 3))).reshape(xs.shape).all(axis=0)

@@ -19,8 +19,15 @@ try:  # numba is a core dependency (see binpick.ortho)
 except ImportError:  # pragma: no cover
     numba = None
 
-__all__ = ["first_contact_angle", "window_statistics", "WindowStatistics", "median_slopes", "rectangle_corners",
-           "section_limits", "JIT_AVAILABLE"]
+__all__ = [
+    "first_contact_angle",
+    "window_statistics",
+    "WindowStatistics",
+    "median_slopes",
+    "rectangle_corners",
+    "section_limits",
+    "JIT_AVAILABLE",
+]
 
 JIT_AVAILABLE = numba is not None
 """Whether the kernels below are compiled (else the pure-Python versions run)."""
@@ -56,8 +63,22 @@ def _contacts_py(x_near, x_far, r_z, near, far, half, out):
         out[i] = _contact(x_near[i], x_far[i], r_z[i], near, far, half)
 
 
-def _section_limits_py(patch, spacing, z, lean, pads, palm_axis_half, pad_centre, pad_half, finger_axis_half,
-                       enclosed, finger_length, considered_height, finger_half, palm_half):
+def _section_limits_py(
+    patch,
+    spacing,
+    z,
+    lean,
+    pads,
+    palm_axis_half,
+    pad_centre,
+    pad_half,
+    finger_axis_half,
+    enclosed,
+    finger_length,
+    considered_height,
+    finger_half,
+    palm_half,
+):
     """(alpha_min on the + side, on the - side) of one section; see LateralController._interval."""
     cells, columns = patch.shape
     axis_half = (cells - 1) // 2
@@ -100,7 +121,12 @@ if numba is not None:
     _contacts = numba.njit(**_JIT)(_contacts_py)
     _section_limits = numba.njit(**_JIT)(_section_limits_py)
 else:  # pragma: no cover
-    _point_contact, _contact, _contacts, _section_limits = _point_contact_py, _contact_py, _contacts_py, _section_limits_py
+    _point_contact, _contact, _contacts, _section_limits = (
+        _point_contact_py,
+        _contact_py,
+        _contacts_py,
+        _section_limits_py,
+    )
 
 
 def first_contact_angle(x_near, x_far, r_z, near: float, far: float, half: float) -> np.ndarray:
@@ -209,17 +235,22 @@ def _strip_slopes_py(window, spacing, strip_half, span):
                 left_max = max(left_max, mean)
             if xj > 0:
                 right_min = min(right_min, mean)
-    return (left_max if left_max > -np.inf else np.nan, right_min if right_min < np.inf else np.nan,
-            strip_sum / strip_count if strip_count > 0 else np.nan)
+    return (
+        left_max if left_max > -np.inf else np.nan,
+        right_min if right_min < np.inf else np.nan,
+        strip_sum / strip_count if strip_count > 0 else np.nan,
+    )
 
 
-def _window_statistics_py(window, spacing, centre_radius, pad_inner, pad_outer, pad_half_y, sigma, strip_half,
-                          span, rim):
+def _window_statistics_py(
+    window, spacing, centre_radius, pad_inner, pad_outer, pad_half_y, sigma, strip_half, span, rim
+):
     """The eight fields of :class:`WindowStatistics` for a gradient window s' (rows along -y,
     columns along x; NaN unknown).  Gradients are central differences, NaN where a neighbour is
     unknown."""
-    known, surface, pad_top, pad_top_below_rim = _centre_and_pads(window, spacing, centre_radius, pad_inner,
-                                                                  pad_outer, pad_half_y, rim)
+    known, surface, pad_top, pad_top_below_rim = _centre_and_pads(
+        window, spacing, centre_radius, pad_inner, pad_outer, pad_half_y, rim
+    )
     slope_y = _slope_across(window, spacing, sigma)
     left_max, right_min, slope_x = _strip_slopes(window, spacing, strip_half, span)
     return known, surface, pad_top, pad_top_below_rim, slope_y, left_max, right_min, slope_x
@@ -235,8 +266,9 @@ else:  # pragma: no cover
     _window_statistics = _window_statistics_py
 
 
-def median_slopes(window: np.ndarray, spacing: float, across_half: float, strip_half: float,
-                   span: float) -> tuple[float, float]:
+def median_slopes(
+    window: np.ndarray, spacing: float, across_half: float, strip_half: float, span: float
+) -> tuple[float, float]:
     """(median d s/d y within ``across_half`` of the jaw axis, median d s/d x over the jaw strip
     |y| <= ``strip_half``, |x| <= ``span``) of the gradient window (rows along -y, NaN unknown),
     central differences [m/m]; NaN where no gradient is known."""
@@ -283,12 +315,25 @@ class WindowStatistics(NamedTuple):
     """Mean d s / d x over the jaw strip [m/m] (NaN if none)."""
 
 
-def window_statistics(window: np.ndarray, spacing: float, centre_radius: float, pad_inner: float, pad_outer: float,
-                      pad_half_y: float, sigma: float, strip_half: float, span: float, rim: float) -> WindowStatistics:
+def window_statistics(
+    window: np.ndarray,
+    spacing: float,
+    centre_radius: float,
+    pad_inner: float,
+    pad_outer: float,
+    pad_half_y: float,
+    sigma: float,
+    strip_half: float,
+    span: float,
+    rim: float,
+) -> WindowStatistics:
     """:class:`WindowStatistics` of a gradient window (rows along -y, columns along x, float64, NaN
     unknown; cells ``spacing`` [m] apart), computed by the compiled kernel."""
-    return WindowStatistics(*_window_statistics(window, spacing, centre_radius, pad_inner, pad_outer, pad_half_y,
-                                                sigma, strip_half, span, rim))
+    return WindowStatistics(
+        *_window_statistics(
+            window, spacing, centre_radius, pad_inner, pad_outer, pad_half_y, sigma, strip_half, span, rim
+        )
+    )
 
 
 def section_limits(*args) -> tuple[float, float]:

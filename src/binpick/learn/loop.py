@@ -72,9 +72,16 @@ TRAINING_SEED_OFFSET = 10_000_000
 class LearnConfig:
     attempts: int = 3000
     """Stop after this many stored attempts."""
-    schedule: Schedule = field(default_factory=lambda: Schedule(
-        random_attempts=600, boltzmann_until=2400, temperature_start=0.1, temperature_end=0.01, retrain_every=200,
-        curriculum=((0, 1), (300, 3), (800, 8), (1500, 15))))
+    schedule: Schedule = field(
+        default_factory=lambda: Schedule(
+            random_attempts=600,
+            boltzmann_until=2400,
+            temperature_start=0.1,
+            temperature_end=0.01,
+            retrain_every=200,
+            curriculum=((0, 1), (300, 3), (800, 8), (1500, 15)),
+        )
+    )
     network: NetworkConfig = field(default_factory=lambda: architecture("fast"))
     inputs: InputConfig = field(default_factory=InputConfig)
     rotations: int = 12
@@ -105,7 +112,6 @@ _EXECUTION_SETTINGS = ("attempts", "workers", "training_threads")
 """Settings a resumed run may change: they say how long and on what, not what is learned."""
 
 
-
 class _ConstantModel:
     """Rewards 0.5 everywhere, with a real network's output geometry (before the first model)."""
 
@@ -130,10 +136,20 @@ def _gripper(config: LearnConfig):
 
 
 def _initial_card(config: LearnConfig, out: Path) -> ModelCard:
-    return ModelCard(config.network, config.inputs, 320.0, config.network.receptive_field, config.rotations,
-                     _gripper(config).primitive_widths, config.mode,
-                     {"command": f"binpick learn --out {out}", "object_set": config.object_set,
-                      "controller": config_io.to_dict(config.lateral)})
+    return ModelCard(
+        config.network,
+        config.inputs,
+        320.0,
+        config.network.receptive_field,
+        config.rotations,
+        _gripper(config).primitive_widths,
+        config.mode,
+        {
+            "command": f"binpick learn --out {out}",
+            "object_set": config.object_set,
+            "controller": config_io.to_dict(config.lateral),
+        },
+    )
 
 
 class _Collector:
@@ -148,13 +164,20 @@ class _Collector:
         self.threads = threads
         """Inference threads (None: the runtime's default)."""
         gripper = _gripper(config)
-        self.cell = SimCell(SimConfig(gripper=gripper, noise=DepthNoise(enabled=config.noise)), config.object_set,
-                            count=0, seed=TRAINING_SEED_OFFSET)
+        self.cell = SimCell(
+            SimConfig(gripper=gripper, noise=DepthNoise(enabled=config.noise)),
+            config.object_set,
+            count=0,
+            seed=TRAINING_SEED_OFFSET,
+        )
         self.version = 0
         """Attempts the checkpoint in use was trained on; 0 before the first (uniform random grasps)."""
-        self.planner = Planner(_ConstantModel(_initial_card(config, out)), gripper, self.cell.bin,
-                               PlannerConfig(mode=config.mode, grasps=1, max_candidates=150,
-                                             lateral=config.lateral))
+        self.planner = Planner(
+            _ConstantModel(_initial_card(config, out)),
+            gripper,
+            self.cell.bin,
+            PlannerConfig(mode=config.mode, grasps=1, max_candidates=150, lateral=config.lateral),
+        )
 
     def refresh_model(self) -> None:
         """Switch to the newest complete checkpoint of the run, if it is not the one in use.
@@ -200,16 +223,37 @@ class _Collector:
                 continue  # the scene was rebuilt; nothing to learn from this attempt
             pose, spec = grasp.pose_plane, result.image.spec
             crop_height = crop_window(result.image.height, spec, pose.x, pose.y, pose.a, config.crop_size)
-            crop_color = None if result.image.color is None else crop_window(
-                result.image.color, spec, pose.x, pose.y, pose.a, config.crop_size, fill=0)
+            crop_color = (
+                None
+                if result.image.color is None
+                else crop_window(result.image.color, spec, pose.x, pose.y, pose.a, config.crop_size, fill=0)
+            )
             yield Attempt(
-                scene_id=f"{config.seed}-{episode}", scene_seed=self.cell.state.seed, episode=episode, step=step,
-                x=pose.x, y=pose.y, a=pose.a, primitive=grasp.primitive, z=pose.z, b=pose.b, c=pose.c,
-                method=method, method_params=params, estimated_reward=grasp.reward, reward=outcome.reward,
-                final_width=outcome.final_width, controller={},
+                scene_id=f"{config.seed}-{episode}",
+                scene_seed=self.cell.state.seed,
+                episode=episode,
+                step=step,
+                x=pose.x,
+                y=pose.y,
+                a=pose.a,
+                primitive=grasp.primitive,
+                z=pose.z,
+                b=pose.b,
+                c=pose.c,
+                method=method,
+                method_params=params,
+                estimated_reward=grasp.reward,
+                reward=outcome.reward,
+                final_width=outcome.final_width,
+                controller={},
                 timings={**result.timing_ms, "execute_ms": 1e3 * outcome.duration},
-                collisions=list(outcome.collisions), mode=config.mode, object_count=objects,
-                model_version=self.version, crop_height=crop_height, crop_color=crop_color)
+                collisions=list(outcome.collisions),
+                mode=config.mode,
+                object_count=objects,
+                model_version=self.version,
+                crop_height=crop_height,
+                crop_color=crop_color,
+            )
             count += 1
 
 
@@ -252,8 +296,9 @@ def retrain(out: Path, config: LearnConfig, attempts: int, threads: int = 0, log
     with AttemptStore(out / "attempts.sqlite", readonly=True) as store:
         stored = store.attempts(end=attempts)
     windows = windows_from_attempts(stored, card.window_size, config.inputs)
-    network, report = train_network(windows, config.network, replace(config.train, seed=config.train.seed + attempts),
-                                    network, log=log)
+    network, report = train_network(
+        windows, config.network, replace(config.train, seed=config.train.seed + attempts), network, log=log
+    )
     folder = out / "checkpoints" / f"{attempts:06d}"
     partial = out / "checkpoints" / f".partial-{attempts:06d}-{os.getpid()}"
     shutil.rmtree(partial, ignore_errors=True)
@@ -294,10 +339,12 @@ class _Run:
             eta = (self.config.attempts - done) / max(rate, 1e-9)
             params = attempt.method_params
             temperature = f" T={params['temperature']:.3f}" if "temperature" in params else ""
-            self.log(f"[{done:6d}/{self.config.attempts}] {100 * done / self.config.attempts:3.0f}%  "
-                     f"{self.config.schedule.phase(done)}{temperature}  objects {attempt.object_count}  "
-                     f"grasp rate (last {len(self.recent)}) {100 * np.mean(self.recent):5.1f}%  "
-                     f"model {attempt.model_version}  {3600 * rate:.0f} attempts/h  ETA {eta / 60:.1f} min")
+            self.log(
+                f"[{done:6d}/{self.config.attempts}] {100 * done / self.config.attempts:3.0f}%  "
+                f"{self.config.schedule.phase(done)}{temperature}  objects {attempt.object_count}  "
+                f"grasp rate (last {len(self.recent)}) {100 * np.mean(self.recent):5.1f}%  "
+                f"model {attempt.model_version}  {3600 * rate:.0f} attempts/h  ETA {eta / 60:.1f} min"
+            )
         return done
 
     def add_curve_row(self, checkpoint: Path) -> None:
@@ -305,13 +352,18 @@ class _Run:
         card = read_card(checkpoint)
         attempts, report = int(card.provenance["attempts"]), card.provenance["train"]
         rewards = [a.reward for a in self.store.attempts(0, False, end=attempts)]
-        since = rewards[-self.config.schedule.retrain_every:]
-        row = {"attempts": attempts, "phase": self.config.schedule.phase(attempts),
-               "grasp_rate_last_100": float(np.mean(rewards[-100:])) if rewards else math.nan,
-               "grasp_rate_since_last_model": float(np.mean(since)) if since else math.nan,
-               "validation_bce": report["validation_bce"], "validation_auc": report["validation_auc"],
-               "train_windows": report["train_windows"], "train_seconds": report["seconds"],
-               "wall_seconds": time.perf_counter() - self.started}
+        since = rewards[-self.config.schedule.retrain_every :]
+        row = {
+            "attempts": attempts,
+            "phase": self.config.schedule.phase(attempts),
+            "grasp_rate_last_100": float(np.mean(rewards[-100:])) if rewards else math.nan,
+            "grasp_rate_since_last_model": float(np.mean(since)) if since else math.nan,
+            "validation_bce": report["validation_bce"],
+            "validation_auc": report["validation_auc"],
+            "train_windows": report["train_windows"],
+            "train_seconds": report["seconds"],
+            "wall_seconds": time.perf_counter() - self.started,
+        }
         path = self.out / "curve.csv"
         new_file = not path.exists()
         with open(path, "a", newline="") as handle:
@@ -319,8 +371,10 @@ class _Run:
             if new_file:
                 writer.writeheader()
             writer.writerow(row)
-        self.log(f"model {attempts:06d}: validation BCE {report['validation_bce']:.4f}, "
-                 f"AUC {report['validation_auc']:.3f}, trained {report['seconds']:.0f} s")
+        self.log(
+            f"model {attempts:06d}: validation BCE {report['validation_bce']:.4f}, "
+            f"AUC {report['validation_auc']:.3f}, trained {report['seconds']:.0f} s"
+        )
 
     def next_episode(self) -> int:
         episode = int(self.store.get_meta("episode", 0)) + 1
@@ -337,14 +391,19 @@ def _check_resume(config_path: Path, config: LearnConfig) -> None:
     """
     if not config_path.exists():
         return
-    previous = {k: v for k, v in config_io.to_dict(config_io.load(LearnConfig, config_path)).items()
-                if k not in _EXECUTION_SETTINGS}
+    previous = {
+        k: v
+        for k, v in config_io.to_dict(config_io.load(LearnConfig, config_path)).items()
+        if k not in _EXECUTION_SETTINGS
+    }
     requested = {k: v for k, v in config_io.to_dict(config).items() if k not in _EXECUTION_SETTINGS}
     if previous != requested:
         different = sorted(k for k in set(previous) | set(requested) if previous.get(k) != requested.get(k))
-        raise ConfigError(f"{config_path}: this run was started with another configuration (differs in "
-                         f"{different}); use a new --out folder or the same settings (to resume it as it was "
-                         f"started: --config {config_path})")
+        raise ConfigError(
+            f"{config_path}: this run was started with another configuration (differs in "
+            f"{different}); use a new --out folder or the same settings (to resume it as it was "
+            f"started: --config {config_path})"
+        )
 
 
 def learn(out: str | Path, config: LearnConfig, log=print, progress_every: int = 25) -> dict:
@@ -407,8 +466,15 @@ class _Supervisor:
         self.tasks, self.results = self.context.Queue(), self.context.Queue()
         config = run.config
         self.threads = config.training_threads or max(1, (os.cpu_count() or 1) - config.workers)
-        self.workers = [self.context.Process(target=_collector_process, args=(config, run.out, self.tasks, self.results),
-                                             daemon=True, name=f"binpick-collector-{i}") for i in range(config.workers)]
+        self.workers = [
+            self.context.Process(
+                target=_collector_process,
+                args=(config, run.out, self.tasks, self.results),
+                daemon=True,
+                name=f"binpick-collector-{i}",
+            )
+            for i in range(config.workers)
+        ]
         self.trainer = None
         newest = newest_checkpoint(run.out)
         self.last_trained = int(newest.name) if newest is not None else 0
@@ -430,9 +496,17 @@ class _Supervisor:
 
     def maybe_retrain(self) -> None:
         done, config = len(self.run.store), self.run.config
-        if self.trainer is None and done - self.last_trained >= config.schedule.retrain_every and done < config.attempts:
-            self.trainer = self.context.Process(target=_retrain_process, args=(self.run.out, config, done, self.threads),
-                                                daemon=True, name="binpick-trainer")
+        if (
+            self.trainer is None
+            and done - self.last_trained >= config.schedule.retrain_every
+            and done < config.attempts
+        ):
+            self.trainer = self.context.Process(
+                target=_retrain_process,
+                args=(self.run.out, config, done, self.threads),
+                daemon=True,
+                name="binpick-trainer",
+            )
             self.trainer.start()
             self.last_trained = done
 
@@ -443,7 +517,9 @@ class _Supervisor:
         except queue.Empty:
             dead = [w.name for w in self.workers if not w.is_alive()]
             if dead:
-                raise RuntimeError(f"collector process(es) {dead} stopped unexpectedly; see the messages above") from None
+                raise RuntimeError(
+                    f"collector process(es) {dead} stopped unexpectedly; see the messages above"
+                ) from None
             return
         if kind == "attempt":
             self.run.record(payload)

@@ -56,7 +56,9 @@ def _executed_logits(network: GraspNetwork, windows: WindowSet, batch: int = 512
         for start in range(0, len(windows), batch):
             x = torch.from_numpy(windows.inputs[start : start + batch])
             logits = network(x).reshape(x.shape[0], -1)
-            out.append(logits[torch.arange(x.shape[0]), torch.from_numpy(windows.primitive[start : start + batch])].numpy())
+            out.append(
+                logits[torch.arange(x.shape[0]), torch.from_numpy(windows.primitive[start : start + batch])].numpy()
+            )
     return np.concatenate(out) if out else np.zeros(0, dtype=np.float32)
 
 
@@ -73,8 +75,13 @@ def validation_bce(network: GraspNetwork, windows: WindowSet) -> float:
     return float(F.binary_cross_entropy_with_logits(logits, torch.from_numpy(windows.reward)))
 
 
-def train_network(windows: WindowSet, network_config: NetworkConfig, config: TrainConfig,
-                  network: GraspNetwork | None = None, log=None) -> tuple[GraspNetwork, dict]:
+def train_network(
+    windows: WindowSet,
+    network_config: NetworkConfig,
+    config: TrainConfig,
+    network: GraspNetwork | None = None,
+    log=None,
+) -> tuple[GraspNetwork, dict]:
     """Train (or continue training) psi on ``windows``; returns the network and a report."""
     torch.manual_seed(config.seed)
     rng = np.random.default_rng(config.seed)
@@ -95,15 +102,23 @@ def train_network(windows: WindowSet, network_config: NetworkConfig, config: Tra
         x = torch.from_numpy(augment(train_set.inputs[index], rng, config.augmentation, config.height_scale))
         lateral = torch.from_numpy(train_set.lateral[index]) if network_config.aux_lateral else None
         width = torch.from_numpy(train_set.width[index]) if network_config.aux_width else None
-        loss, _ = grasp_loss(network(x), torch.from_numpy(train_set.primitive[index]),
-                             torch.from_numpy(train_set.reward[index]), primitives, weights, lateral, width,
-                             config.aux_weight)
+        loss, _ = grasp_loss(
+            network(x),
+            torch.from_numpy(train_set.primitive[index]),
+            torch.from_numpy(train_set.reward[index]),
+            primitives,
+            weights,
+            lateral,
+            width,
+            config.aux_weight,
+        )
         optimiser.zero_grad()
         loss.backward()
         optimiser.step()
         losses.append(loss.item())
     report = {
-        "train_windows": int(len(train_set)), "validation_windows": int(len(validation_set)),
+        "train_windows": int(len(train_set)),
+        "validation_windows": int(len(validation_set)),
         "train_loss_last": float(np.mean(losses[-20:])) if losses else float("nan"),
         "validation_bce": validation_bce(network, validation_set),
         "validation_auc": ranking_auc(executed_rewards(network, validation_set), validation_set.reward),
@@ -112,7 +127,9 @@ def train_network(windows: WindowSet, network_config: NetworkConfig, config: Tra
     }
     network.eval()
     if log:
-        log(f"trained {config.steps} steps on {report['train_windows']} windows in {report['seconds']:.1f} s: "
+        log(
+            f"trained {config.steps} steps on {report['train_windows']} windows in {report['seconds']:.1f} s: "
             f"validation BCE {report['validation_bce']:.4f}, AUC {report['validation_auc']:.3f} "
-            f"({report['validation_windows']} windows)")
+            f"({report['validation_windows']} windows)"
+        )
     return network, report

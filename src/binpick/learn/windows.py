@@ -46,8 +46,14 @@ class WindowSet:
         return len(self.reward)
 
     def subset(self, index: np.ndarray) -> "WindowSet":
-        return WindowSet(self.inputs[index], self.primitive[index], self.reward[index], self.lateral[index],
-                         self.width[index], self.scene[index])
+        return WindowSet(
+            self.inputs[index],
+            self.primitive[index],
+            self.reward[index],
+            self.lateral[index],
+            self.width[index],
+            self.scene[index],
+        )
 
 
 def windows_from_attempts(attempts, window: int, inputs: InputConfig) -> WindowSet:
@@ -74,9 +80,11 @@ def windows_from_attempts(attempts, window: int, inputs: InputConfig) -> WindowS
 
 def split_by_scene(scenes: np.ndarray, validation: float = 0.2) -> tuple[np.ndarray, np.ndarray]:
     """(train index, validation index): whole scenes go to one side, by a stable hash of their id."""
+
     def side(scene: str) -> bool:
         digest = hashlib.sha256(str(scene).encode()).digest()
         return int.from_bytes(digest[:4], "little") / 2**32 < validation
+
     is_validation = np.array([side(s) for s in scenes], dtype=bool)
     return np.flatnonzero(~is_validation), np.flatnonzero(is_validation)
 

@@ -82,8 +82,15 @@ class NetworkConfig:
 
 def _paper() -> tuple[LayerSpec, ...]:
     # 8 dilated valid convolutions (7 hidden + the 1x1 output), receptive field 32, ~300k parameters.
-    return (LayerSpec(32, 5), LayerSpec(32, 5), LayerSpec(48, 5, 2), LayerSpec(48, 5, 2),
-            LayerSpec(96, 3, 2), LayerSpec(96, 3), LayerSpec(128, 2))
+    return (
+        LayerSpec(32, 5),
+        LayerSpec(32, 5),
+        LayerSpec(48, 5, 2),
+        LayerSpec(48, 5, 2),
+        LayerSpec(96, 3, 2),
+        LayerSpec(96, 3),
+        LayerSpec(128, 2),
+    )
 
 
 def _fast() -> tuple[LayerSpec, ...]:

@@ -44,15 +44,21 @@ class OnnxBackend:
         options = onnxruntime.SessionOptions()
         if threads:
             options.intra_op_num_threads = threads
-        providers = [p for p in ("CUDAExecutionProvider", "CPUExecutionProvider") if p in onnxruntime.get_available_providers()]
+        providers = [
+            p for p in ("CUDAExecutionProvider", "CPUExecutionProvider") if p in onnxruntime.get_available_providers()
+        ]
         try:
             self.session = onnxruntime.InferenceSession(str(path), options, providers=providers)
-        except (onnxruntime.capi.onnxruntime_pybind11_state.Fail,
-                onnxruntime.capi.onnxruntime_pybind11_state.InvalidProtobuf,
-                onnxruntime.capi.onnxruntime_pybind11_state.NoSuchFile) as error:
+        except (
+            onnxruntime.capi.onnxruntime_pybind11_state.Fail,
+            onnxruntime.capi.onnxruntime_pybind11_state.InvalidProtobuf,
+            onnxruntime.capi.onnxruntime_pybind11_state.NoSuchFile,
+        ) as error:
             first_line = str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__
-            raise ModelError(f"{path}: not a readable ONNX model ({first_line}); export it again "
-                             "(binpick.model.backend.export_onnx) or delete it to plan with torch") from None
+            raise ModelError(
+                f"{path}: not a readable ONNX model ({first_line}); export it again "
+                "(binpick.model.backend.export_onnx) or delete it to plan with torch"
+            ) from None
         self.device = self.session.get_providers()[0]
         self._input = self.session.get_inputs()[0].name
 
@@ -83,10 +89,19 @@ def export_onnx(network, card: ModelCard, path: str | os.PathLike, image_size: i
     path = Path(path)
     network = network.cpu().eval()
     dummy = torch.zeros(1, card.inputs.channels, image_size, image_size)
-    torch.onnx.export(network, (dummy,), str(path), input_names=["images"], output_names=["outputs"],
-                      dynamic_axes={"images": {0: "batch", 2: "height", 3: "width"},
-                                    "outputs": {0: "batch", 2: "out_height", 3: "out_width"}},
-                      opset_version=17, dynamo=False)
+    torch.onnx.export(
+        network,
+        (dummy,),
+        str(path),
+        input_names=["images"],
+        output_names=["outputs"],
+        dynamic_axes={
+            "images": {0: "batch", 2: "height", 3: "width"},
+            "outputs": {0: "batch", 2: "out_height", 3: "out_width"},
+        },
+        opset_version=17,
+        dynamo=False,
+    )
     return path
 
 
@@ -105,8 +120,9 @@ def load_model(folder: str | os.PathLike, backend: str = "auto", device: str = "
         backend = "onnx" if onnx_path.is_file() and importlib.util.find_spec("onnxruntime") else "torch"
     if backend == "onnx":
         if not onnx_path.is_file():
-            raise ModelError(f"{onnx_path}: no such file; export it first (binpick.model.backend.export_onnx) "
-                             "or use --backend torch")
+            raise ModelError(
+                f"{onnx_path}: no such file; export it first (binpick.model.backend.export_onnx) or use --backend torch"
+            )
         return RewardModel(OnnxBackend(onnx_path), card)
     if backend == "torch":
         from .checkpoint import load_checkpoint

@@ -47,9 +47,13 @@ class ModelCard:
 
     def __post_init__(self) -> None:
         if self.network.input_channels != self.inputs.channels:
-            raise ConfigError(f"network has {self.network.input_channels} input channels, inputs say {self.inputs.channels}")
+            raise ConfigError(
+                f"network has {self.network.input_channels} input channels, inputs say {self.inputs.channels}"
+            )
         if self.network.primitives != len(self.primitive_widths):
-            raise ConfigError(f"network has {self.network.primitives} primitives, card lists {len(self.primitive_widths)} widths")
+            raise ConfigError(
+                f"network has {self.network.primitives} primitives, card lists {len(self.primitive_widths)} widths"
+            )
         if self.trained_for not in ("6dof", "planar"):
             raise ConfigError(f"trained_for must be 6dof or planar, got {self.trained_for!r}")
 
@@ -69,8 +73,10 @@ def save_checkpoint(folder: str | os.PathLike, network, card: ModelCard) -> Path
 def read_card(folder: str | os.PathLike) -> ModelCard:
     path = Path(folder) / CARD_FILE
     if not path.is_file():
-        raise ModelError(f"{path}: no such file; {Path(folder)} is not a binpick checkpoint folder "
-                         "(give a folder written by binpick learn or binpick train, or a shipped model's name)")
+        raise ModelError(
+            f"{path}: no such file; {Path(folder)} is not a binpick checkpoint folder "
+            "(give a folder written by binpick learn or binpick train, or a shipped model's name)"
+        )
     return config_io.load(ModelCard, path)
 
 
@@ -92,20 +98,28 @@ def load_checkpoint(folder: str | os.PathLike, device: str = "cpu"):
         raise ModelError(f"{weights}: not readable safetensors weights ({error}); copy the checkpoint again") from None
     missing, unexpected = network.load_state_dict(state, strict=False)
     if missing or unexpected:
-        raise CheckpointMismatch(f"{weights}: weights do not fit the card's architecture "
-                                 f"(missing {sorted(missing)[:5]}, unexpected {sorted(unexpected)[:5]})")
+        raise CheckpointMismatch(
+            f"{weights}: weights do not fit the card's architecture "
+            f"(missing {sorted(missing)[:5]}, unexpected {sorted(unexpected)[:5]})"
+        )
     return network.to(device).eval(), card
 
 
-def check_compatible(card: ModelCard, pixels_per_metre: float, primitive_widths, input_channels: int | None = None,
-                     where: str = "checkpoint") -> None:
+def check_compatible(
+    card: ModelCard,
+    pixels_per_metre: float,
+    primitive_widths,
+    input_channels: int | None = None,
+    where: str = "checkpoint",
+) -> None:
     """Raise CheckpointMismatch listing every setting in which the card differs from the use."""
     problems = []
     if not math.isclose(card.pixels_per_metre, pixels_per_metre, rel_tol=1e-6):
         problems.append(f"pixel size: trained at {card.pixels_per_metre} px/m, used at {pixels_per_metre} px/m")
     widths = tuple(float(w) for w in primitive_widths)
-    if len(widths) != len(card.primitive_widths) or any(not math.isclose(a, b, abs_tol=1e-6)
-                                                        for a, b in zip(widths, card.primitive_widths)):
+    if len(widths) != len(card.primitive_widths) or any(
+        not math.isclose(a, b, abs_tol=1e-6) for a, b in zip(widths, card.primitive_widths)
+    ):
         problems.append(f"primitive widths: trained with {list(card.primitive_widths)} m, gripper has {list(widths)} m")
     if input_channels is not None and input_channels != card.inputs.channels:
         problems.append(f"input channels: trained with {card.inputs.channels}, frame gives {input_channels}")

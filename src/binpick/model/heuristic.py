@@ -4,8 +4,9 @@ It has the interface of :class:`binpick.model.backend.RewardModel` and the outpu
 fully convolutional network with a 32 px receptive field and stride 2, so the planner, the
 benchmarks and ``binpick plan`` run with it before (or instead of) a trained model.  The reward of
 a planar grasp is how much the surface at its centre stands above the highest of the spots where the
-jaws come down (both ends and the middle of each jaw face), 1 - exp(-max(h_centre - max(h_left, h_right), 0) / 3 cm) (0 where any of the three is
-unknown): the highest point, taken across its narrow side.
+jaws come down (both ends and the middle of each jaw face),
+1 - exp(-max(h_centre - max(h_left, h_right), 0) / 3 cm) (0 where any of the three is unknown):
+the highest point, taken across its narrow side.
 """
 
 from __future__ import annotations
@@ -24,14 +25,28 @@ _CONTRAST = 0.03  # [m] scale of the height above the jaw spots
 class HeightHeuristic:
     """See the module docstring.  ``primitive_widths`` [m] and ``pixels_per_metre`` as the planner's."""
 
-    def __init__(self, primitive_widths, pixels_per_metre: float = 320.0, finger_thickness: float = 0.01,
-                 rotations: int = 20, finger_width: float = 0.02):
+    def __init__(
+        self,
+        primitive_widths,
+        pixels_per_metre: float = 320.0,
+        finger_thickness: float = 0.01,
+        rotations: int = 20,
+        finger_width: float = 0.02,
+    ):
         inputs = InputConfig(channels=1)
         # Stand-in architecture with the right receptive field (32) and stride (2); never run.
         layers = (LayerSpec(1, 4, 1, 2), LayerSpec(1, 5), LayerSpec(1, 3, 2), LayerSpec(1, 3, 2), LayerSpec(1, 3))
         network = NetworkConfig("height-heuristic", layers, input_channels=1, primitives=len(primitive_widths))
-        self.card = ModelCard(network, inputs, pixels_per_metre, 32, rotations, tuple(primitive_widths), "6dof",
-                              {"kind": "model-free baseline: highest point across its narrow side"})
+        self.card = ModelCard(
+            network,
+            inputs,
+            pixels_per_metre,
+            32,
+            rotations,
+            tuple(primitive_widths),
+            "6dof",
+            {"kind": "model-free baseline: highest point across its narrow side"},
+        )
         self.finger_thickness = finger_thickness
         self.finger_width = finger_width
 
@@ -44,7 +59,7 @@ class HeightHeuristic:
         height[batch[:, 0] <= 0] = np.nan
         size = batch.shape[-1]
         out = config.output_size(size)
-        centre = (np.arange(out) * stride + (window - 1) / 2.0)
+        centre = np.arange(out) * stride + (window - 1) / 2.0
         rows = np.rint(centre).astype(int)
         rewards = np.zeros((batch.shape[0], config.primitives, out, out), dtype=np.float32)
         mid = height[:, rows][:, :, rows]

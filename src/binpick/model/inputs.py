@@ -39,7 +39,9 @@ def network_input(height: np.ndarray, color: np.ndarray | None, config: InputCon
     height = np.asarray(height)
     known = np.isfinite(height)
     out = np.zeros(height.shape + (config.channels,), dtype=np.float32)
-    out[..., 0] = np.where(known, np.clip((np.nan_to_num(height) + config.height_offset) / config.height_scale, 0.0, 1.0), 0.0)
+    out[..., 0] = np.where(
+        known, np.clip((np.nan_to_num(height) + config.height_offset) / config.height_scale, 0.0, 1.0), 0.0
+    )
     if config.channels == 4:
         if color is None:
             raise FrameError("this network needs colour (4 input channels), but the frame has none")

@@ -32,9 +32,16 @@ def class_weights(primitives: np.ndarray, rewards: np.ndarray, count: int, floor
     return weights
 
 
-def grasp_loss(outputs: torch.Tensor, primitive: torch.Tensor, reward: torch.Tensor, primitives: int,
-               weights: torch.Tensor | None = None, lateral: torch.Tensor | None = None,
-               width: torch.Tensor | None = None, aux_weight: float = 1.0) -> tuple[torch.Tensor, dict]:
+def grasp_loss(
+    outputs: torch.Tensor,
+    primitive: torch.Tensor,
+    reward: torch.Tensor,
+    primitives: int,
+    weights: torch.Tensor | None = None,
+    lateral: torch.Tensor | None = None,
+    width: torch.Tensor | None = None,
+    aux_weight: float = 1.0,
+) -> tuple[torch.Tensor, dict]:
     """Loss of a batch of windows.
 
     Parameters

@@ -41,8 +41,16 @@ def _allowed(rewards: np.ndarray, mask: np.ndarray | None) -> tuple[np.ndarray, 
     return index, values
 
 
-def select(rewards: np.ndarray, method: str, rng: np.random.Generator, mask: np.ndarray | None = None,
-           count: int | None = None, temperature: float = 0.1, epsilon: float = 0.1, k: int = 5) -> np.ndarray:
+def select(
+    rewards: np.ndarray,
+    method: str,
+    rng: np.random.Generator,
+    mask: np.ndarray | None = None,
+    count: int | None = None,
+    temperature: float = 0.1,
+    epsilon: float = 0.1,
+    k: int = 5,
+) -> np.ndarray:
     """Flat indices (at most ``count``) in the order to try them (see the module docstring)."""
     index, values = _allowed(rewards, mask)
     count = index.size if count is None else min(count, index.size)
@@ -73,7 +81,9 @@ def near_any(point, points, radius: float) -> bool:
     return any(math.hypot(point[0] - px, point[1] - py) <= radius for px, py in points)
 
 
-def non_maximum_suppression(order: np.ndarray, positions: np.ndarray, radius: float, count: int | None = None) -> np.ndarray:
+def non_maximum_suppression(
+    order: np.ndarray, positions: np.ndarray, radius: float, count: int | None = None
+) -> np.ndarray:
     """Keep candidates (in ``order``) farther than ``radius`` [m] from every earlier kept one.
 
     ``positions`` (len(order), 2) are the candidates' plane coordinates (x, y) [m].  (The planner

@@ -22,9 +22,11 @@ __all__ = ["SimCamera", "apply_depth_noise"]
 
 
 def _gl_compatible(intrinsics: Intrinsics) -> bool:
-    return (math.isclose(intrinsics.fx, intrinsics.fy, rel_tol=1e-9)
-            and math.isclose(intrinsics.cx, (intrinsics.width - 1) / 2.0, abs_tol=1e-6)
-            and math.isclose(intrinsics.cy, (intrinsics.height - 1) / 2.0, abs_tol=1e-6))
+    return (
+        math.isclose(intrinsics.fx, intrinsics.fy, rel_tol=1e-9)
+        and math.isclose(intrinsics.cx, (intrinsics.width - 1) / 2.0, abs_tol=1e-6)
+        and math.isclose(intrinsics.cy, (intrinsics.height - 1) / 2.0, abs_tol=1e-6)
+    )
 
 
 def apply_depth_noise(depth: np.ndarray, fx: float, noise: DepthNoise, rng: np.random.Generator) -> np.ndarray:
@@ -71,8 +73,10 @@ class SimCamera:
         if backend in ("auto", "egl", "osmesa"):
             if not _gl_compatible(config.intrinsics):
                 if backend != "auto":
-                    raise ConfigError("OpenGL rendering needs fx == fy and a centred principal point; "
-                                     "use camera_backend='raycast' for these intrinsics")
+                    raise ConfigError(
+                        "OpenGL rendering needs fx == fy and a centred principal point; "
+                        "use camera_backend='raycast' for these intrinsics"
+                    )
             else:
                 try:
                     self._renderer = mujoco.Renderer(model, config.intrinsics.height, config.intrinsics.width)
@@ -121,8 +125,9 @@ class SimCamera:
         distance = np.empty(count)
         geom = np.empty(count, dtype=np.int32)
         # Only the camera's view matters: exclude nothing but the invisible mocap target.
-        mujoco.mj_multiRay(self.model, data, T[:3, 3].copy(), directions.ravel().copy(), None, 1, -1, geom, distance,
-                           None, count, 10.0)
+        mujoco.mj_multiRay(
+            self.model, data, T[:3, 3].copy(), directions.ravel().copy(), None, 1, -1, geom, distance, None, count, 10.0
+        )
         depth = np.where(distance >= 0, distance / self._ray_norm, np.nan).astype(np.float32)
         rgba = np.vstack([self.model.geom_rgba, [[0, 0, 0, 1]]])
         color = (np.clip(rgba[np.where(geom >= 0, geom, -1), :3], 0, 1) * 255).astype(np.uint8)

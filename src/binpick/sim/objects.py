@@ -32,8 +32,16 @@ import numpy as np
 
 from ..errors import ConfigError, MeshError, UsageError
 
-__all__ = ["Part", "ObjectSpec", "ObjectSet", "object_set", "load_mesh_object", "MeshError",
-           "TRAIN_FAMILIES", "TEST_ONLY_FAMILIES"]
+__all__ = [
+    "Part",
+    "ObjectSpec",
+    "ObjectSet",
+    "object_set",
+    "load_mesh_object",
+    "MeshError",
+    "TRAIN_FAMILIES",
+    "TEST_ONLY_FAMILIES",
+]
 
 TRAIN_FAMILIES = ("box", "cylinder", "sphere", "capsule", "ellipsoid", "l_piece", "t_piece", "flat")
 TEST_ONLY_FAMILIES = ("cross", "dumbbell", "wedge")
@@ -102,23 +110,36 @@ def _make(family: str, rng: np.random.Generator) -> tuple[Part, ...]:
         return (Part("box", (u(0.02, 0.04), u(0.015, 0.03), u(0.003, 0.006))),)
     if family == "l_piece":
         length, width, thick = u(0.025, 0.04), u(0.007, 0.012), u(0.008, 0.015)
-        return (Part("box", (length, width, thick), (0.0, 0.0, 0.0)),
-                Part("box", (width, 0.6 * length, thick), (length - width, 0.6 * length + width, 0.0)))
+        return (
+            Part("box", (length, width, thick), (0.0, 0.0, 0.0)),
+            Part("box", (width, 0.6 * length, thick), (length - width, 0.6 * length + width, 0.0)),
+        )
     if family == "t_piece":
         length, width, thick = u(0.025, 0.04), u(0.007, 0.012), u(0.008, 0.015)
-        return (Part("box", (length, width, thick), (0.0, 0.0, 0.0)),
-                Part("box", (width, 0.7 * length, thick), (0.0, -0.7 * length - width, 0.0)))
+        return (
+            Part("box", (length, width, thick), (0.0, 0.0, 0.0)),
+            Part("box", (width, 0.7 * length, thick), (0.0, -0.7 * length - width, 0.0)),
+        )
     if family == "cross":
         length, width, thick = u(0.025, 0.035), u(0.006, 0.01), u(0.008, 0.014)
         return (Part("box", (length, width, thick)), Part("box", (width, length, thick)))
     if family == "dumbbell":
         radius, half = u(0.012, 0.018), u(0.02, 0.03)
-        return (Part("sphere", (radius,), (-half, 0.0, 0.0)), Part("sphere", (radius,), (half, 0.0, 0.0)),
-                Part("cylinder", (0.45 * radius, half), quat=_quat_about("y", math.pi / 2)))
+        return (
+            Part("sphere", (radius,), (-half, 0.0, 0.0)),
+            Part("sphere", (radius,), (half, 0.0, 0.0)),
+            Part("cylinder", (0.45 * radius, half), quat=_quat_about("y", math.pi / 2)),
+        )
     if family == "wedge":
         length, width, height = u(0.02, 0.035), u(0.015, 0.025), u(0.015, 0.03)
-        vertices = [(-length, -width, 0.0), (length, -width, 0.0), (-length, width, 0.0), (length, width, 0.0),
-                    (-length, -width, height), (-length, width, height)]
+        vertices = [
+            (-length, -width, 0.0),
+            (length, -width, 0.0),
+            (-length, width, 0.0),
+            (length, width, 0.0),
+            (-length, -width, height),
+            (-length, width, height),
+        ]
         centroid = np.mean(vertices, axis=0)
         return (Part("mesh", vertices=tuple(tuple(float(c) for c in v - centroid) for v in vertices)),)
     raise ConfigError(f"unknown object family {family!r}")
@@ -168,7 +189,9 @@ def object_set(name: str | os.PathLike) -> ObjectSet:
         if not files:
             raise MeshError(f"{path}: no .obj or .stl files in this folder")
         return ObjectSet(f"meshes:{path}", fixed=tuple(load_mesh_object(f) for f in files))
-    raise ConfigError(f"unknown object set {name_str!r}: use train, test, flat, pybullet-train, pybullet-test or a folder of meshes")
+    raise ConfigError(
+        f"unknown object set {name_str!r}: use train, test, flat, pybullet-train, pybullet-test or a folder of meshes"
+    )
 
 
 # ------------------------------------------------------------------------------- user meshes
@@ -193,8 +216,9 @@ def _load_properties(path: Path) -> dict:
     return data
 
 
-def load_mesh_object(path: str | os.PathLike, unit: str = "m", density: float = 500.0,
-                     friction: float = 0.9, max_parts: int = 16) -> ObjectSpec:
+def load_mesh_object(
+    path: str | os.PathLike, unit: str = "m", density: float = 500.0, friction: float = 0.9, max_parts: int = 16
+) -> ObjectSpec:
     """A user mesh as an object of convex parts.
 
     The mesh must be watertight.  Its unit is ``unit`` (``m``, ``cm`` or ``mm``) unless the
@@ -220,24 +244,36 @@ def load_mesh_object(path: str | os.PathLike, unit: str = "m", density: float = 
     if mesh.vertices.size == 0 or len(mesh.faces) == 0:
         raise MeshError(f"{path}: the mesh is empty")
     if not mesh.is_watertight:
-        raise MeshError(f"{path}: the mesh is not watertight (it has holes or open edges); close it first, "
-                        "for example with trimesh.repair.fill_holes or a mesh editor")
+        raise MeshError(
+            f"{path}: the mesh is not watertight (it has holes or open edges); close it first, "
+            "for example with trimesh.repair.fill_holes or a mesh editor"
+        )
     mesh.apply_scale(MESH_UNITS[unit])
     extent = float(mesh.extents.max())
     low, high = _PLAUSIBLE_EXTENT
     if not low <= extent <= high:
-        raise MeshError(f"{path}: largest extent {extent:.4g} m in unit {unit!r} is implausible for a graspable "
-                        f"object ({low}-{high} m); is the unit right? (set it in {path.with_suffix('.json').name})")
+        raise MeshError(
+            f"{path}: largest extent {extent:.4g} m in unit {unit!r} is implausible for a graspable "
+            f"object ({low}-{high} m); is the unit right? (set it in {path.with_suffix('.json').name})"
+        )
     mesh.apply_translation(-mesh.center_mass)
     hulls = [h for component in mesh.split(only_watertight=False) for h in _convex_parts(component, path, max_parts)]
     if not hulls:
         raise MeshError(f"{path}: convex decomposition gave no parts")
-    parts = tuple(Part("mesh", vertices=tuple(tuple(float(c) for c in v) for v in np.asarray(h))) for h in hulls[:max_parts])
+    parts = tuple(
+        Part("mesh", vertices=tuple(tuple(float(c) for c in v) for v in np.asarray(h))) for h in hulls[:max_parts]
+    )
     mass = properties.get("mass")
     if mass is not None:
         density = float(mass) / max(mesh.volume, 1e-12)
-    return ObjectSpec(path.stem, "mesh", parts, float(properties.get("density", density)),
-                      float(properties.get("friction", friction)), (0.7, 0.7, 0.75, 1.0))
+    return ObjectSpec(
+        path.stem,
+        "mesh",
+        parts,
+        float(properties.get("density", density)),
+        float(properties.get("friction", friction)),
+        (0.7, 0.7, 0.75, 1.0),
+    )
 
 
 def _convex_parts(component, path: Path, max_parts: int) -> list[np.ndarray]:
@@ -251,8 +287,9 @@ def _convex_parts(component, path: Path, max_parts: int) -> list[np.ndarray]:
     except ImportError:
         return [hull.vertices]
     try:
-        pieces = coacd.run_coacd(coacd.Mesh(component.vertices, component.faces), threshold=0.05,
-                                 max_convex_hull=max_parts)
+        pieces = coacd.run_coacd(
+            coacd.Mesh(component.vertices, component.faces), threshold=0.05, max_convex_hull=max_parts
+        )
     except Exception as error:
         raise MeshError(f"{path}: convex decomposition failed ({type(error).__name__}: {error})") from None
     return [np.asarray(vertices) for vertices, _ in pieces]
@@ -284,10 +321,14 @@ def _pybullet_object(meshes: list[Path]) -> ObjectSpec:
             continue
         mesh = trimesh.load(mesh_path, force="mesh")
         for component in mesh.split(only_watertight=False):
-            parts.append(Part("mesh", vertices=tuple(tuple(float(c) for c in v) for v in component.convex_hull.vertices)))
+            parts.append(
+                Part("mesh", vertices=tuple(tuple(float(c) for c in v) for v in component.convex_hull.vertices))
+            )
     vertices = np.concatenate([np.asarray(p.vertices) for p in parts])
     scale = 0.06 / max(float(np.ptp(vertices, axis=0).max()), 1e-9)  # fit the gripper: 6 cm largest side
     centre = vertices.mean(axis=0)
-    parts = [Part("mesh", vertices=tuple(tuple(float(c) for c in (np.asarray(v) - centre) * scale) for v in p.vertices))
-             for p in parts]
+    parts = [
+        Part("mesh", vertices=tuple(tuple(float(c) for c in (np.asarray(v) - centre) * scale) for v in p.vertices))
+        for p in parts
+    ]
     return ObjectSpec(meshes[0].parent.name, "pybullet", tuple(parts))

@@ -128,13 +128,21 @@ def _bin_geoms(prefix: str, centre: np.ndarray, bin: Bin, floor: float, rgba: st
     lx, ly = bin.inner_size
     t, h = bin.wall_thickness, bin.wall_height
     cx, cy, cz = centre  # centre of the inner floor
-    geoms = [f'<geom name="{prefix}_floor" type="box" pos="{_vec((cx, cy, cz - floor / 2))}" '
-             f'size="{_vec((lx / 2 + t, ly / 2 + t, floor / 2))}" rgba="{rgba}"/>']
-    walls = [((cx + lx / 2 + t / 2, cy), (t / 2, ly / 2 + t)), ((cx - lx / 2 - t / 2, cy), (t / 2, ly / 2 + t)),
-             ((cx, cy + ly / 2 + t / 2), (lx / 2, t / 2)), ((cx, cy - ly / 2 - t / 2), (lx / 2, t / 2))]
+    geoms = [
+        f'<geom name="{prefix}_floor" type="box" pos="{_vec((cx, cy, cz - floor / 2))}" '
+        f'size="{_vec((lx / 2 + t, ly / 2 + t, floor / 2))}" rgba="{rgba}"/>'
+    ]
+    walls = [
+        ((cx + lx / 2 + t / 2, cy), (t / 2, ly / 2 + t)),
+        ((cx - lx / 2 - t / 2, cy), (t / 2, ly / 2 + t)),
+        ((cx, cy + ly / 2 + t / 2), (lx / 2, t / 2)),
+        ((cx, cy - ly / 2 - t / 2), (lx / 2, t / 2)),
+    ]
     for i, ((x, y), (sx, sy)) in enumerate(walls if h > 0 else []):  # no walls: a plate (the clutter protocol's table)
-        geoms.append(f'<geom name="{prefix}_wall{i}" type="box" pos="{_vec((x, y, cz + h / 2))}" '
-                     f'size="{_vec((sx, sy, h / 2))}" rgba="{rgba}"/>')
+        geoms.append(
+            f'<geom name="{prefix}_wall{i}" type="box" pos="{_vec((x, y, cz + h / 2))}" '
+            f'size="{_vec((sx, sy, h / 2))}" rgba="{rgba}"/>'
+        )
     return geoms
 
 
@@ -151,12 +159,14 @@ def _gripper_xml(gripper: Gripper, config: SimConfig) -> tuple[str, str]:
       <freejoint name="hand_free"/>
       <geom name="palm" type="box" pos="0 0 {d_l + palm[2]:.6g}" size="{_vec(palm)}" mass="0.7" rgba="0.85 0.85 0.9 1"/>
       <body name="finger_left" gravcomp="1">
-        <joint name="finger_left" type="slide" axis="-1 0 0" range="0 {half_stroke:.6g}" damping="{damping:.6g}" armature="0.05"/>
+        <joint name="finger_left" type="slide" axis="-1 0 0" range="0 {half_stroke:.6g}"
+               damping="{damping:.6g}" armature="0.05"/>
         <geom name="finger_left" type="box" pos="{-t / 2:.6g} 0 {d_l / 2:.6g}" size="{_vec(finger)}" mass="0.05"
               friction="1.2 0.02 0.001" condim="4" rgba="0.2 0.2 0.25 1"/>
       </body>
       <body name="finger_right" gravcomp="1">
-        <joint name="finger_right" type="slide" axis="1 0 0" range="0 {half_stroke:.6g}" damping="{damping:.6g}" armature="0.05"/>
+        <joint name="finger_right" type="slide" axis="1 0 0" range="0 {half_stroke:.6g}"
+               damping="{damping:.6g}" armature="0.05"/>
         <geom name="finger_right" type="box" pos="{t / 2:.6g} 0 {d_l / 2:.6g}" size="{_vec(finger)}" mass="0.05"
               friction="1.2 0.02 0.001" condim="4" rgba="0.2 0.2 0.25 1"/>
       </body>
@@ -175,16 +185,19 @@ def _object_xml(index: int, spec: ObjectSpec, pos, quat) -> tuple[str, list[str]
     assets, geoms = [], []
     rgba = _vec(spec.rgba)
     for k, part in enumerate(spec.parts):
-        common = f'pos="{_vec(part.pos)}" quat="{_vec(part.quat)}" rgba="{rgba}" density="{spec.density:.6g}" ' \
-                 f'friction="{spec.friction:.6g} 0.005 0.002" condim="6"'
+        common = (
+            f'pos="{_vec(part.pos)}" quat="{_vec(part.quat)}" rgba="{rgba}" density="{spec.density:.6g}" '
+            f'friction="{spec.friction:.6g} 0.005 0.002" condim="6"'
+        )
         if part.kind == "mesh":
             mesh_name = f"{OBJECT_PREFIX}{index}_mesh{k}"
             assets.append(f'<mesh name="{mesh_name}" vertex="{_vec(np.asarray(part.vertices).ravel())}"/>')
             geoms.append(f'<geom type="mesh" mesh="{mesh_name}" {common}/>')
         else:
             geoms.append(f'<geom type="{part.kind}" size="{_vec(part.size)}" {common}/>')
-    body = (f'<body name="{OBJECT_PREFIX}{index}" pos="{_vec(pos)}" quat="{_vec(quat)}">'
-            f'<freejoint/>{"".join(geoms)}</body>')
+    body = (
+        f'<body name="{OBJECT_PREFIX}{index}" pos="{_vec(pos)}" quat="{_vec(quat)}"><freejoint/>{"".join(geoms)}</body>'
+    )
     return body, assets
 
 
@@ -211,8 +224,9 @@ def build_mjcf(config: SimConfig, objects: list[ObjectSpec], poses: list[tuple[n
         bodies.append(body)
         assets.extend(mesh_assets)
     width, height = config.intrinsics.width, config.intrinsics.height
-    structure = _bin_geoms("bin", bin_centre, config.bin, config.floor_thickness, "0.3 0.4 0.7 1") + \
-        _bin_geoms("filing", filing_centre, config.bin, config.floor_thickness, "0.4 0.6 0.4 1")
+    structure = _bin_geoms("bin", bin_centre, config.bin, config.floor_thickness, "0.3 0.4 0.7 1") + _bin_geoms(
+        "filing", filing_centre, config.bin, config.floor_thickness, "0.4 0.6 0.4 1"
+    )
     newline = "\n    "
     return f'''<mujoco model="binpick">
   <compiler angle="radian" autolimits="true"/>

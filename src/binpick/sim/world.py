@@ -104,8 +104,9 @@ class SimCell:
         Seed of the first scene; later resets without a seed continue from it deterministically.
     """
 
-    def __init__(self, config: SimConfig | None = None, objects: str | ObjectSet = "train", count: int = 20,
-                 seed: int = 0):
+    def __init__(
+        self, config: SimConfig | None = None, objects: str | ObjectSet = "train", count: int = 20, seed: int = 0
+    ):
         self.config = config or SimConfig()
         self.object_set = objects if isinstance(objects, ObjectSet) else object_set(objects)
         if count < 0:
@@ -155,8 +156,13 @@ class SimCell:
         spec = mujoco.mjtState.mjSTATE_INTEGRATION
         physics = np.empty(mujoco.mj_stateSize(self.model, spec))
         mujoco.mj_getState(self.model, self.data, physics, spec)
-        return Snapshot(physics, self.model.body_gravcomp.copy(), copy.deepcopy(self.state),
-                        copy.deepcopy(self._noise_rng.bit_generator.state), self._observations)
+        return Snapshot(
+            physics,
+            self.model.body_gravcomp.copy(),
+            copy.deepcopy(self.state),
+            copy.deepcopy(self._noise_rng.bit_generator.state),
+            self._observations,
+        )
 
     def restore(self, snapshot: Snapshot) -> None:
         """Put the scene back as :meth:`snapshot` saw it (also after an unstable attempt rebuilt it):
@@ -202,10 +208,18 @@ class SimCell:
         self._target_mocap = m.body_mocapid[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "target")]
         self._hand_qpos = m.jnt_qposadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "hand_free")]
         self._hand_dof = m.jnt_dofadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "hand_free")]
-        self._finger_qpos = [m.jnt_qposadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, f)] for f in ("finger_left", "finger_right")]
-        self._finger_dof = [m.jnt_dofadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, f)] for f in ("finger_left", "finger_right")]
-        self._finger_act = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, f) for f in ("finger_left", "finger_right")]
-        self._finger_geoms = {mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, f) for f in ("finger_left", "finger_right")}
+        self._finger_qpos = [
+            m.jnt_qposadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, f)] for f in ("finger_left", "finger_right")
+        ]
+        self._finger_dof = [
+            m.jnt_dofadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, f)] for f in ("finger_left", "finger_right")
+        ]
+        self._finger_act = [
+            mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, f) for f in ("finger_left", "finger_right")
+        ]
+        self._finger_geoms = {
+            mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, f) for f in ("finger_left", "finger_right")
+        }
         self._palm_geom = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "palm")
         self._gripper_geoms = self._finger_geoms | {self._palm_geom}
         self._object_bodies = [i for i in range(m.nbody) if name(mujoco.mjtObj.mjOBJ_BODY, i).startswith(OBJECT_PREFIX)]
@@ -359,7 +373,8 @@ class SimCell:
         return None
 
     def _gripper_contacts(self) -> tuple[float, set[str], set[int]]:
-        """(total normal force [N] on the gripper, kinds touched by palm or finger, object indices touched by fingers)."""
+        """(total normal force [N] on the gripper, kinds touched by palm or finger, object indices touched
+        by fingers)."""
         force = 0.0
         kinds, touched = set(), set()
         wrench = np.zeros(6)
@@ -381,8 +396,14 @@ class SimCell:
                 touched.add(self._object_bodies.index(self.model.geom_bodyid[other]))
         return force, kinds, touched
 
-    def _move(self, start: np.ndarray, end: np.ndarray, rotation_quat: np.ndarray, speed: float,
-              stop_force: float | None = None) -> tuple[np.ndarray, set[str], float]:
+    def _move(
+        self,
+        start: np.ndarray,
+        end: np.ndarray,
+        rotation_quat: np.ndarray,
+        speed: float,
+        stop_force: float | None = None,
+    ) -> tuple[np.ndarray, set[str], float]:
         """Move the mocap target linearly; returns (where it stopped, kinds touched, travelled fraction)."""
         distance = float(np.linalg.norm(end - start))
         steps = max(1, int(math.ceil(distance / (speed * self.config.timestep))))
@@ -437,9 +458,12 @@ class SimCell:
             stop_height=approach.stop_height,
             unstable=problem is not None,
             duration=time.perf_counter() - started,
-            details={"touched_before_lift": sorted(int(i) for i in between), "problem": problem,
-                     "orientation_error": approach.orientation_error,
-                     "T_world_hand_at_contact": approach.hand_pose.tolist()},
+            details={
+                "touched_before_lift": sorted(int(i) for i in between),
+                "problem": problem,
+                "orientation_error": approach.orientation_error,
+                "T_world_hand_at_contact": approach.hand_pose.tolist(),
+            },
         )
         if problem is not None:
             self.reset(self.state.seed, len(self.state.objects))
