@@ -1,6 +1,6 @@
 """Why grasps fail: every attempt of n-of-m episodes on development scenes, sorted into failure modes.
 
-Run:  python benchmarks/failure_modes.py [--model sim-6dof-v8] [--scenario 20-of-30] [--n N] [--m M]
+Run:  python experiments/failure_modes.py [--model sim-6dof-v8] [--scenario 20-of-30] [--n N] [--m M]
       [--episodes 4] [--objects train] [--first-seed 5100000] [--json out.json]
 
 Scenes come from development seeds (5,000,000 on; see ``isolated_by_family.py``) of a ``binpick bench``

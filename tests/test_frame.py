@@ -7,7 +7,6 @@ import pytest
 from binpick import config
 from binpick.camera import D435_640x480, DepthUnitError, Intrinsics
 from binpick.config import ConfigError
-from binpick.errors import FrameError
 from binpick.frame import load_frame, read_intrinsics, read_pose
 from binpick.geometry import Pose
 from binpick.workspace import Bin
@@ -56,7 +55,7 @@ def test_wrong_unit_error_names_the_file(files):
 
 
 def test_missing_file_is_named(files):
-    with pytest.raises(FrameError, match="nothere.png"):
+    with pytest.raises(FileNotFoundError, match="nothere.png"):  # a MissingFileError, a FrameError too
         load_frame(files / "nothere.png", files / "intrinsics.json", "mm")
 
 

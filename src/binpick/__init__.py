@@ -1,18 +1,20 @@
 """binpick: learned 6-DoF bin picking with model-based adaptive primitives.
 
-The core (this package's top-level modules) needs only NumPy, numba and OpenCV:
+The layers, bottom up (each imports only those below it; ``tests/test_layers.py`` checks it):
 
-- :mod:`binpick.geometry`  poses (x, y, z, a, b, c), the angle and frame conventions
-- :mod:`binpick.camera`    pinhole intrinsics, depth units, back-projection
-- :mod:`binpick.frame`     an RGBD frame and reading one from files
-- :mod:`binpick.workspace` the bin
-- :mod:`binpick.ortho`     orthographic RGBD images (z-buffer rendering)
-- :mod:`binpick.window`    grasp windows and the pre-rotated image batch
-- :mod:`binpick.draw`      pictures
-- :mod:`binpick.synthetic` exact, ray-cast synthetic bin scenes
-
-The simulator (``binpick.sim``, extra ``sim``) and the network (``binpick.model``, extra
-``train`` or ``onnx``) are optional layers on top.
+- core, NumPy, numba and OpenCV only: :mod:`~binpick.geometry` (poses, frame conventions),
+  :mod:`~binpick.camera` (intrinsics, depth units), :mod:`~binpick.frame` (RGBD frames from files),
+  :mod:`~binpick.workspace` (the bin), :mod:`~binpick.ortho` (orthographic images),
+  :mod:`~binpick.window` (grasp windows, the rotated batch), :mod:`~binpick.gripper`,
+  :mod:`binpick.lateral` (the controller C_bc), :mod:`~binpick.cell` (the Cell protocol),
+  :mod:`~binpick.config` (configs as JSON), :mod:`~binpick.errors`, :mod:`~binpick.draw`,
+  :mod:`~binpick.synthetic` (exact synthetic bins);
+- :mod:`binpick.model` (the reward network: torch or ONNX Runtime, never mujoco) and
+  :mod:`binpick.sim` (the MuJoCo cell, never torch);
+- :mod:`~binpick.planner` (frame -> grasps), :mod:`binpick.data` (the attempt store),
+  :mod:`binpick.learn` (the self-supervised loop), :mod:`binpick.eval` (scenarios, bench,
+  compare, report, timing, demo);
+- :mod:`binpick.cli` (``binpick ...``).  Shipped weights are in ``binpick/pretrained/``.
 """
 
 from .camera import Camera, Intrinsics, depth_to_metres
@@ -22,7 +24,7 @@ from .ortho import OrthoImage, OrthoSpec, render_depth, render_points
 from .window import PlanarGrid, crop_window, rotate_stack
 from .workspace import Bin
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"
 
 __all__ = [
     "Bin",

@@ -15,6 +15,7 @@ from __future__ import annotations
 __all__ = [
     "BinpickError",
     "UsageError",
+    "MissingFileError",
     "ConfigError",
     "FrameError",
     "DepthUnitError",
@@ -31,6 +32,10 @@ class BinpickError(Exception):
 
 class UsageError(BinpickError):
     """A command-line option or combination of options that cannot work (a missing extra, an unknown name)."""
+
+
+class MissingFileError(BinpickError, FileNotFoundError):
+    """An input file or folder the user named does not exist (still a ``FileNotFoundError``)."""
 
 
 class ConfigError(BinpickError, ValueError):

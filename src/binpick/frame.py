@@ -26,7 +26,7 @@ import cv2
 import numpy as np
 
 from .camera import Camera, Intrinsics, depth_to_metres
-from .errors import ConfigError, FrameError
+from .errors import ConfigError, FrameError, MissingFileError
 from .geometry import as_transform
 
 __all__ = ["RGBDFrame", "load_frame", "read_depth", "read_color", "read_intrinsics", "read_pose"]
@@ -88,7 +88,7 @@ def _read_json(path: Path) -> dict:
 def _existing(path: str | os.PathLike, what: str) -> Path:
     path = Path(path)
     if not path.is_file():
-        raise FrameError(f"{path}: no such {what} file (check the path)")
+        raise MissingFileError(f"{path}: no such {what} file (check the path)")
     return path
 
 

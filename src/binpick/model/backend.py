@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import ModelError, UsageError
+from ..errors import MissingFileError, ModelError, UsageError
 from .checkpoint import ONNX_FILE, ModelCard, read_card
 
 __all__ = ["TorchBackend", "OnnxBackend", "RewardModel", "load_model", "export_onnx"]
@@ -120,7 +120,7 @@ def load_model(folder: str | os.PathLike, backend: str = "auto", device: str = "
         backend = "onnx" if onnx_path.is_file() and importlib.util.find_spec("onnxruntime") else "torch"
     if backend == "onnx":
         if not onnx_path.is_file():
-            raise ModelError(
+            raise MissingFileError(
                 f"{onnx_path}: no such file; export it first (binpick.model.backend.export_onnx) or use --backend torch"
             )
         return RewardModel(OnnxBackend(onnx_path), card)

@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from .. import config as config_io
-from ..errors import CheckpointMismatch, ConfigError, ModelError
+from ..errors import CheckpointMismatch, ConfigError, MissingFileError, ModelError
 from .architecture import NetworkConfig
 from .inputs import InputConfig
 
@@ -73,7 +73,7 @@ def save_checkpoint(folder: str | os.PathLike, network, card: ModelCard) -> Path
 def read_card(folder: str | os.PathLike) -> ModelCard:
     path = Path(folder) / CARD_FILE
     if not path.is_file():
-        raise ModelError(
+        raise MissingFileError(
             f"{path}: no such file; {Path(folder)} is not a binpick checkpoint folder "
             "(give a folder written by binpick learn or binpick train, or a shipped model's name)"
         )
@@ -91,7 +91,7 @@ def load_checkpoint(folder: str | os.PathLike, device: str = "cpu"):
     network = GraspNetwork(card.network)
     weights = Path(folder) / WEIGHTS_FILE
     if not weights.is_file():
-        raise ModelError(f"{weights}: no such file (the checkpoint folder is incomplete)")
+        raise MissingFileError(f"{weights}: no such file (the checkpoint folder is incomplete)")
     try:
         state = load_file(str(weights), device=device)
     except (SafetensorError, OSError, ValueError) as error:

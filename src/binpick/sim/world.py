@@ -149,7 +149,7 @@ class SimCell:
 
     def snapshot(self) -> Snapshot:
         """The scene as it is now, for :meth:`restore`: to try several grasps on one and the same
-        scene (paired comparisons of planners, ``benchmarks/paired_grasps.py``)."""
+        scene (paired comparisons of planners, ``binpick compare``)."""
         # After mj_step the derived quantities (body poses, which the camera renders) lag the state
         # by a step; restore() recomputes them, so do it here too, or the two observations differ.
         mujoco.mj_forward(self.model, self.data)
