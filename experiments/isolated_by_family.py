@@ -1,6 +1,7 @@
 """Which object families a model fails on: one isolated object per scene, grasp rate per family.
 
-Run:  python experiments/isolated_by_family.py [--model sim-6dof-v8] [--mode 6dof|planar] [--scenes 60] [--objects train]
+Run:  python experiments/isolated_by_family.py [--model sim-6dof-v8] [--mode 6dof|planar] [--scenes 60]
+      [--objects train]
       [--first-seed 5000000] [--json out.json]
 
 Scenes come from development seeds (default 5,000,000 on): neither benchmark seeds (below 1,000,000)

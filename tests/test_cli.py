@@ -279,7 +279,8 @@ def test_plan_on_real_arc_frames(tmp_path, camera):
 def test_timing_json_has_the_table_ii_breakdown():
     pytest.importorskip("torch")
     report = json.loads(binpick("timing", "--repeats", "2", "--json").stdout)
-    for key in ("default/6dof", "default/planar", "paper/6dof", "paper/planar"):
+    assert set(report["frames"]) == {"small", "large"} and report["model"] == "sim-6dof-v8"
+    for key in ("small/shipped/6dof", "large/shipped-full-grid/planar", "small/paper/6dof", "large/paper/planar"):
         entry = report["configurations"][key]
         for part in ("processing", "inference", "adaption", "overall"):
             assert entry[part]["median"] > 0

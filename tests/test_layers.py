@@ -4,6 +4,8 @@ import subprocess
 import sys
 import textwrap
 
+import pytest
+
 CORE_MODULES = [
     "binpick",
     "binpick.geometry",
@@ -102,4 +104,21 @@ def test_planning_with_the_shipped_model_needs_no_torch():
         print("ok")
     """)
     result = _run_with_blocked(["torch", "mujoco"], code)
+    assert result.returncode == 0, result.stderr
+
+
+@pytest.mark.slow
+def test_timing_runs_the_shipped_model_without_torch():
+    code = """
+        import json, io, contextlib
+        from binpick.cli import main
+        out = io.StringIO()
+        with contextlib.redirect_stdout(out):
+            assert main(["timing", "--repeats", "1", "--backend", "onnx", "--json"]) == 0
+        report = json.loads(out.getvalue())
+        assert "small/shipped/6dof" in report["configurations"] and "large/shipped/6dof" in report["configurations"]
+        assert not any(key.split("/")[1] == "paper" for key in report["configurations"])  # built in torch
+        assert "torch" not in sys.modules
+    """
+    result = _run_with_blocked(["torch"], code)
     assert result.returncode == 0, result.stderr

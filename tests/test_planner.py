@@ -259,7 +259,8 @@ def test_with_a_tilted_camera_the_network_sees_heights_above_the_floor():
     spread = {}
     for heights in ("above_floor", "above_plane"):
         model = Recording(GRIPPER.primitive_widths)
-        planner = Planner(model, GRIPPER, planning_bin, PlannerConfig(network_heights=heights))
+        config = PlannerConfig(network_heights=heights, rate_candidates_only=False)  # whole rotated images
+        planner = Planner(model, GRIPPER, planning_bin, config)
         result = planner.plan(frame)
         assert result.grasps and abs(result.grasps[0].pose_plane.b) + abs(result.grasps[0].pose_plane.c) > 0.3
         channel = model.batch[0, 0]  # rotation 0, height channel: (h + offset) / scale, 0 where unknown
@@ -329,7 +330,8 @@ def test_smoothing_passes_over_an_isolated_spike_of_the_reward_map(cluttered):
             return rewards
 
     model = Spiked(GRIPPER.primitive_widths)
-    spiked = Planner(model, GRIPPER, cluttered.bin, PlannerConfig(grasps=1)).plan(frame).grasps[0]
+    full_grid = PlannerConfig(grasps=1, rate_candidates_only=False)  # the spike is placed on the whole grid
+    spiked = Planner(model, GRIPPER, cluttered.bin, full_grid).plan(frame).grasps[0]
     assert spiked.index == (k, m, i, j) and spiked.reward == 1.0
     smoothed = Planner(model, GRIPPER, cluttered.bin, PlannerConfig(grasps=1, smoothing=0.006)).plan(frame)
     top = smoothed.grasps[0]
@@ -337,3 +339,24 @@ def test_smoothing_passes_over_an_isolated_spike_of_the_reward_map(cluttered):
     assert top.reward == pytest.approx(float(smoothed.rewards[top.index]))
     with pytest.raises(ValueError, match="smoothing"):
         PlannerConfig(smoothing=-0.001)
+
+
+@pytest.mark.parametrize("kind", ["heuristic", "network"])
+def test_rating_only_the_candidates_gives_their_rewards_and_grasps_unchanged(cluttered, kind):
+    if kind == "heuristic":
+        model = HeightHeuristic(GRIPPER.primitive_widths)
+    else:
+        pytest.importorskip("torch")
+        from binpick.model.backend import load_model
+        from binpick.pretrained import model_path
+
+        model = load_model(model_path("sim-6dof-v8"), backend="torch")
+    frame = frame_of(cluttered)
+    everywhere = Planner(model, GRIPPER, cluttered.bin, PlannerConfig(rate_candidates_only=False)).plan(frame)
+    planner = Planner(model, GRIPPER, cluttered.bin, PlannerConfig(rate_candidates_only=True))
+    candidates_only = planner.plan(frame)
+    mask = candidates_only.allowed[:, None] & planner.fingers_inside
+    assert 0 < mask.sum() < mask.size
+    np.testing.assert_allclose(candidates_only.rewards[mask], everywhere.rewards[mask], rtol=0, atol=1e-6)
+    assert (candidates_only.rewards == 0).sum() > (everywhere.rewards == 0).sum()  # cells never rated
+    assert [g.index for g in candidates_only.grasps] == [g.index for g in everywhere.grasps]

@@ -107,6 +107,11 @@ class PlannerConfig:
     around its output cell (half an output stride either way along both grasp axes, half the angle
     step either way) by running the network on those windows, and moves to the best; the refined
     ones are then re-ranked by their new rewards.  Costs about 1.2 ms per candidate on 2 CPU cores."""
+    rate_candidates_only: bool = True
+    """The network rates, per rotation, only the bounding box of the output cells that can be
+    candidates (centre over the bin and raised, fingertips inside); the rest of
+    ``PlanResult.rewards`` reads 0.  False (or ``smoothing``): every cell, as the paper does.  The
+    rewards of candidate cells are the same either way (a fully convolutional network)."""
     lateral: LateralConfig | None = None
     """Controller settings; None: those the model was trained with (its card's
     ``provenance["controller"]``), or the defaults for a card that does not say."""
@@ -388,12 +393,14 @@ class Planner:
         """
         rng = rng or np.random.default_rng(0)
         started = time.perf_counter()
-        image, above_floor, channels, batch = self._network_input(frame)
+        image, above_floor, channels, stack = self._network_input(frame)
+        allowed = self._allowed_centres(above_floor)
+        mask = allowed[:, None] & self.fingers_inside  # (N, M, H', W'): the cells that can be candidates
         processed = time.perf_counter()
-        rewards = self.model.rewards(batch)
+        rewards = self._rewards(stack, mask)
         inferred = time.perf_counter()
         rejections: Counter[str] = Counter()
-        candidates, allowed = self._candidates(image, above_floor, rewards, rng, selection, rejections)
+        candidates = self._candidates(image, rewards, mask, allowed, rng, selection, rejections)
         refining = 0.0  # [s], counted as inference: it is the network's time
         if self.config.refine and len(candidates):
             refining = time.perf_counter()
@@ -422,19 +429,45 @@ class Planner:
         above_floor = image.height - self._image_floor  # (H, W) [m]
         heights = above_floor if self._network_above_floor else image.height
         channels = network_input(heights, image.color, card.inputs)
-        stack = rotate_stack(channels, self.spec, self.grid, fill=0.0)
-        return image, above_floor, channels, np.ascontiguousarray(np.moveaxis(stack, -1, 1))
+        return image, above_floor, channels, rotate_stack(channels, self.spec, self.grid, fill=0.0)
+
+    def _allowed_centres(self, above_floor: np.ndarray) -> np.ndarray:
+        """(N, H', W') bool: output cells whose centre lies over the bin floor, on something raised
+        (``min_centre_height``) unless that rule is off."""
+        if self.config.min_centre_height is None:
+            return self.allowed
+        return self.allowed & raised_cells(above_floor, self.config.min_centre_height)[self._centre_pixel]
+
+    def _rewards(self, stack: np.ndarray, mask: np.ndarray) -> np.ndarray:
+        """(N, M, H', W') float32 rewards of the rotated images ``stack`` (N, S, S, C) float32.
+
+        With ``rate_candidates_only`` the network sees, per rotation, only the part of its image
+        whose output cells can be candidates (the bounding box of ``mask``); the other cells read 0.
+        A fully convolutional network gives those cells what the whole image would give them.
+        """
+        if not self.config.rate_candidates_only or self.config.smoothing:
+            return self.model.rewards(np.ascontiguousarray(np.moveaxis(stack, -1, 1)))
+        stride, window = self.grid.stride, self.grid.window_size
+        rewards = np.zeros(mask.shape, dtype=np.float32)
+        for k, rows, cols in _candidate_boxes(mask):
+            crop = stack[k, rows.start * stride : (rows.stop - 1) * stride + window,
+                         cols.start * stride : (cols.stop - 1) * stride + window]  # fmt: skip
+            rewards[k, :, rows, cols] = self.model.rewards(np.ascontiguousarray(np.moveaxis(crop, -1, 0))[None])[0]
+        return rewards
 
     def _candidates(
-        self, image: OrthoImage, above_floor: np.ndarray, rewards: np.ndarray, rng, selection, rejections: Counter
-    ) -> tuple[_Candidates, np.ndarray]:
-        """(candidates in selection order, the (N, H', W') bool centres allowed); an empty order
-        is counted in ``rejections`` as an empty bin or as nothing over the bin."""
+        self,
+        image: OrthoImage,
+        rewards: np.ndarray,
+        mask: np.ndarray,
+        allowed: np.ndarray,
+        rng,
+        selection,
+        rejections: Counter,
+    ) -> _Candidates:
+        """Candidates in selection order among the cells of ``mask``; an empty order is counted in
+        ``rejections`` as an empty bin or as nothing over the bin."""
         cfg = self.config
-        allowed = self.allowed
-        if cfg.min_centre_height is not None:
-            allowed = allowed & raised_cells(above_floor, cfg.min_centre_height)[self._centre_pixel]
-        mask = allowed[:, None] & self.fingers_inside
         order = select(
             self._smoothed(rewards),
             selection or cfg.selection,
@@ -450,7 +483,7 @@ class Planner:
             rejections["bin_looks_empty" if empty else "no_candidate_over_the_bin"] += 1
         k, m, i, j = np.unravel_index(order, rewards.shape)
         x, y, a = self.grid.pose(k, i, j)
-        return _Candidates(k, m, i, j, x, y, a, rewards[k, m, i, j]), allowed
+        return _Candidates(k, m, i, j, x, y, a, rewards[k, m, i, j])
 
     def _refined_candidates(self, channels: np.ndarray, c: _Candidates) -> _Candidates:
         """The first ``config.refine`` candidates refined (:meth:`_refined`), best first, then the rest as they were."""
@@ -518,6 +551,15 @@ class Planner:
                 if len(grasps) >= self.config.grasps:
                     break
         return grasps
+
+
+def _candidate_boxes(mask: np.ndarray):
+    """(k, row slice, column slice) of the bounding box of each rotation's candidate cells in
+    ``mask`` (N, M, H', W') bool; rotations without a candidate are left out."""
+    for k, cells in enumerate(mask.any(axis=1)):
+        rows, cols = np.nonzero(cells.any(axis=1))[0], np.nonzero(cells.any(axis=0))[0]
+        if rows.size:
+            yield k, slice(rows[0], rows[-1] + 1), slice(cols[0], cols[-1] + 1)
 
 
 @dataclass(frozen=True)

@@ -273,7 +273,9 @@ def _section_table_two(folder: Path) -> list[str]:
     if not timing_path.is_file():
         return lines + ["Not measured yet: run the command above."]
     timing = json.loads(timing_path.read_text())
-    lines += [f"Median (interquartile range) over {timing['repeats']} plans of one frame ({timing['frame']}).", ""]
+    frames = timing.get("frames") or {"": timing.get("frame", "")}  # before 0.2.0: one frame
+    described = "; ".join(f"{name}: {text}" if name else text for name, text in frames.items())
+    lines += [f"Median (interquartile range) over {timing['repeats']} plans of each frame ({described}).", ""]
     return lines + _table_two(timing)
 
 

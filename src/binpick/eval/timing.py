@@ -1,11 +1,16 @@
-"""``binpick timing``: where a plan's time goes (paper Table II), measured on a typical bin frame.
+"""``binpick timing``: where a plan's time goes (paper Table II), per bin size.
 
-The frame is an exact synthetic bin of 20 objects seen by a top-down D435-like camera.  For each
-configuration the planner runs ``repeats`` times after a warm-up; processing (orthographic image,
-inputs, rotations), inference (the network) and adaption (controller and checks until the
-requested grasps are accepted) are reported as median and interquartile range in milliseconds.
-Networks are randomly initialised unless a trained checkpoint is given: their speed does not
-depend on their weights (the adaption time does, a little, through how many candidates fail).
+Each frame is an exact synthetic bin seen by a top-down D435-like camera (640 x 480): ``small``,
+the paper-sized 0.28 x 0.18 m bin with 20 objects, and ``large``, a 0.6 x 0.4 m bin with 30
+objects.  Each configuration plans ``repeats`` times after a warm-up; processing (orthographic
+image, inputs, rotations, candidate mask), inference (the network) and adaption (controller and
+checks until one grasp is accepted) are reported as median and interquartile range [ms].
+
+Configurations: ``shipped`` (the given or the default shipped model, as ``binpick plan`` runs it),
+``shipped-full-grid`` (the same with every output cell rated, ``rate_candidates_only=False``: the
+planner before 0.2.0, side by side in the same run), and ``paper`` (the paper's 8-layer network,
+20 rotations of 110 px, randomly initialised: its speed does not depend on its weights; only where
+torch is installed, since it is built in torch).
 """
 
 from __future__ import annotations
@@ -20,14 +25,16 @@ from ..camera import Camera, D435_640x480, look_at
 from ..gripper import Gripper
 from ..planner import Planner, PlannerConfig
 from ..synthetic import SyntheticScene
+from ..workspace import Bin
 
-__all__ = ["run_timing", "CONFIGURATIONS"]
+__all__ = ["run_timing", "FRAMES"]
 
-CONFIGURATIONS = {
-    # name: (architecture, rotations, rotated image size or None for the bin-covering size)
-    "default": ("fast", 12, None),
-    "paper": ("paper", 20, 110),
+FRAMES = {
+    # name: (bin, objects, camera height [m])
+    "small": (Bin(), 20, 0.45),
+    "large": (Bin((0.6, 0.4), 0.1), 30, 0.6),
 }
+"""The synthetic frames timed, by name."""
 
 
 def _untrained_model(architecture_name: str, rotations: int, gripper: Gripper, folder: Path, backend: str):
@@ -49,47 +56,76 @@ def _untrained_model(architecture_name: str, rotations: int, gripper: Gripper, f
     return load_model(folder, backend)
 
 
+def _installed(package: str) -> bool:
+    """Whether ``package`` can be imported (a blocked or broken one counts as missing)."""
+    try:
+        return importlib.util.find_spec(package) is not None
+    except (ImportError, ValueError):
+        return False
+
+
 def _stats(samples: list[float]) -> dict:
     q1, median, q3 = np.percentile(samples, [25, 50, 75])
     return {"median": float(median), "iqr": [float(q1), float(q3)]}
 
 
-def run_timing(repeats: int = 20, backend: str = "auto", model_folder: str | None = None, log=print) -> dict:
-    """Timing of the default and the paper configuration, 6-DoF and planar; see the module docstring."""
-    gripper = Gripper()
-    scene = SyntheticScene.random(np.random.default_rng(0), 20)
-    frame = scene.render(Camera(D435_640x480, look_at((0.0, 0.0, 0.45), (0.0, 0.0, 0.0))))
-    report = {"frame": "synthetic 640x480, 20 objects, top-down", "repeats": repeats, "configurations": {}}
-    with tempfile.TemporaryDirectory() as scratch:
-        for name, (arch, rotations, size) in CONFIGURATIONS.items():
-            if model_folder and name == "default":
-                from ..model.backend import load_model
+def run_timing(
+    repeats: int = 20, backend: str = "auto", model_folder: str | None = None, log=print, frames=tuple(FRAMES)
+) -> dict:
+    """Timing of every configuration on every frame, 6-DoF and planar; see the module docstring."""
+    from ..model.backend import load_model
+    from ..pretrained import DEFAULT_MODEL, model_path
 
-                model = load_model(model_folder, backend)
-            else:
-                model = _untrained_model(arch, rotations, gripper, Path(scratch) / name, backend)
-            for mode in ("6dof", "planar"):
-                planner = Planner(model, gripper, scene.bin, PlannerConfig(mode=mode, image_size=size, grasps=1))
-                planner.plan(frame)  # warm-up: compilation, caches, allocator
-                samples = {"processing": [], "inference": [], "adaption": [], "overall": []}
-                for _ in range(repeats):
-                    timing = planner.plan(frame).timing_ms
-                    for key in samples:
-                        samples[key].append(timing[key])
-                key = f"{name}/{mode}"
-                report["configurations"][key] = {
-                    "architecture": arch,
-                    "rotations": rotations,
-                    "image_size": planner.grid.image_size,
-                    "stride": planner.grid.stride,
-                    "backend": type(model.backend).__name__,
-                    "device": str(getattr(model.backend, "device", "cpu")),
-                    **{k: _stats(v) for k, v in samples.items()},
-                }
-                log(
-                    f"{key:16s} overall {report['configurations'][key]['overall']['median']:7.1f} ms "
-                    f"(processing {report['configurations'][key]['processing']['median']:.1f}, "
-                    f"inference {report['configurations'][key]['inference']['median']:.1f}, "
-                    f"adaption {report['configurations'][key]['adaption']['median']:.1f})"
-                )
+    gripper = Gripper()
+    shipped = load_model(model_folder or model_path(DEFAULT_MODEL), backend)
+    report = {"frames": {}, "repeats": repeats, "model": str(model_folder or DEFAULT_MODEL), "configurations": {}}
+    with tempfile.TemporaryDirectory() as scratch:
+        models = {"shipped": (shipped, None, True), "shipped-full-grid": (shipped, None, False)}
+        if _installed("torch"):
+            models["paper"] = (_untrained_model("paper", 20, gripper, Path(scratch) / "paper", backend), 110, False)
+        else:
+            log("paper: skipped (the paper's network is built in torch, which is not installed)")
+        for frame_name in frames:
+            bin, count, height = FRAMES[frame_name]
+            scene = SyntheticScene.random(np.random.default_rng(0), count, bin)
+            frame = scene.render(Camera(D435_640x480, look_at((0.0, 0.0, height), (0.0, 0.0, 0.0))))
+            report["frames"][frame_name] = (
+                f"synthetic 640x480, {bin.inner_size[0]} x {bin.inner_size[1]} m bin, {count} objects, top-down"
+            )
+            for name, (model, size, candidates_only) in models.items():
+                for mode in ("6dof", "planar"):
+                    settings = PlannerConfig(mode=mode, image_size=size, grasps=1, rate_candidates_only=candidates_only)
+                    key = f"{frame_name}/{name}/{mode}"
+                    report["configurations"][key] = _time_planner(
+                        Planner(model, gripper, bin, settings), frame, repeats
+                    )
+                    _log_row(log, key, report["configurations"][key])
     return report
+
+
+def _time_planner(planner: Planner, frame, repeats: int) -> dict:
+    """Medians and IQRs [ms] of ``repeats`` plans after one warm-up, with what was timed."""
+    planner.plan(frame)  # warm-up: compilation, caches, allocator
+    samples = {"processing": [], "inference": [], "adaption": [], "overall": []}
+    for _ in range(repeats):
+        timing = planner.plan(frame).timing_ms
+        for key in samples:
+            samples[key].append(timing[key])
+    model = planner.model
+    return {
+        "architecture": model.card.network.name,
+        "rotations": model.card.rotations,
+        "image_size": planner.grid.image_size,
+        "stride": planner.grid.stride,
+        "rate_candidates_only": planner.config.rate_candidates_only,
+        "backend": type(model.backend).__name__,
+        "device": str(getattr(model.backend, "device", "cpu")),
+        **{k: _stats(v) for k, v in samples.items()},
+    }
+
+
+def _log_row(log, key: str, row: dict) -> None:
+    log(
+        f"{key:28s} overall {row['overall']['median']:7.1f} ms (processing {row['processing']['median']:.1f}, "
+        f"inference {row['inference']['median']:.1f}, adaption {row['adaption']['median']:.1f})"
+    )

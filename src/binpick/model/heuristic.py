@@ -51,28 +51,27 @@ class HeightHeuristic:
         self.finger_width = finger_width
 
     def rewards(self, batch: np.ndarray) -> np.ndarray:
-        """(N, M, H', W') from (N, C, S, S) inputs (channel 0: scaled height, 0 unknown)."""
+        """(N, M, H', W') from (N, C, H, W) inputs (channel 0: scaled height, 0 unknown)."""
         config = self.card.network
         stride, window = config.stride, config.receptive_field
         inputs = self.card.inputs
         height = batch[:, 0].astype(np.float64) * inputs.height_scale - inputs.height_offset
         height[batch[:, 0] <= 0] = np.nan
-        size = batch.shape[-1]
-        out = config.output_size(size)
-        centre = np.arange(out) * stride + (window - 1) / 2.0
-        rows = np.rint(centre).astype(int)
-        rewards = np.zeros((batch.shape[0], config.primitives, out, out), dtype=np.float32)
-        mid = height[:, rows][:, :, rows]
+        rows_in, cols_in = batch.shape[-2:]
+        row_centre = np.arange(config.output_size(rows_in)) * stride + (window - 1) / 2.0
+        col_centre = np.arange(config.output_size(cols_in)) * stride + (window - 1) / 2.0
+        rewards = np.zeros((batch.shape[0], config.primitives, row_centre.size, col_centre.size), dtype=np.float32)
+        mid = height[:, np.rint(row_centre).astype(int)][:, :, np.rint(col_centre).astype(int)]
         face = 0.5 * self.finger_width * self.card.pixels_per_metre
         for m, width in enumerate(self.card.primitive_widths):
             offset = (0.5 * width + 0.5 * self.finger_thickness) * self.card.pixels_per_metre
-            left = np.clip(np.rint(centre - offset).astype(int), 0, size - 1)
-            right = np.clip(np.rint(centre + offset).astype(int), 0, size - 1)
+            left = np.clip(np.rint(col_centre - offset).astype(int), 0, cols_in - 1)
+            right = np.clip(np.rint(col_centre + offset).astype(int), 0, cols_in - 1)
             # Where the jaws land: both ends and the middle of each jaw face (rows across the jaws).
             # An unknown spot (a hole, a shadow) could be anything: it vetoes the grasp.
             jaws = np.full(mid.shape, -np.inf)
             for shift in (-face, 0.0, face):
-                face_rows = np.clip(np.rint(centre + shift).astype(int), 0, size - 1)
+                face_rows = np.clip(np.rint(row_centre + shift).astype(int), 0, rows_in - 1)
                 spots = np.maximum(height[:, face_rows][:, :, left], height[:, face_rows][:, :, right])
                 jaws = np.maximum(jaws, spots)
             contrast = np.nan_to_num(np.maximum(mid - jaws, 0.0), nan=0.0)
