@@ -23,6 +23,7 @@ __all__ = [
     "CheckpointMismatch",
     "StoreError",
     "MeshError",
+    "ServiceError",
 ]
 
 
@@ -64,3 +65,7 @@ class StoreError(BinpickError, RuntimeError):
 
 class MeshError(BinpickError, ValueError):
     """A user's mesh file (or its JSON beside it) that cannot be used as a simulated object."""
+
+
+class ServiceError(BinpickError):
+    """The planning service refused a request (its one-line reason) or could not be reached."""

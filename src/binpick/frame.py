@@ -17,6 +17,7 @@ camera pose
 
 from __future__ import annotations
 
+import io
 import json
 import os
 from dataclasses import dataclass
@@ -29,7 +30,20 @@ from .camera import Camera, Intrinsics, depth_to_metres
 from .errors import ConfigError, FrameError, MissingFileError
 from .geometry import as_transform
 
-__all__ = ["RGBDFrame", "load_frame", "read_depth", "read_color", "read_intrinsics", "read_pose"]
+__all__ = [
+    "RGBDFrame",
+    "load_frame",
+    "assemble_frame",
+    "read_depth",
+    "read_color",
+    "read_intrinsics",
+    "read_pose",
+    "decode_depth",
+    "decode_color",
+    "intrinsics_from_dict",
+    "pose_from_matrix",
+    "DEPTH_FORMATS",
+]
 
 
 @dataclass(frozen=True, eq=False)
@@ -95,39 +109,61 @@ def _existing(path: str | os.PathLike, what: str) -> Path:
 def read_depth(path: str | os.PathLike) -> np.ndarray:
     """Raw depth array (H, W) in the file's own unit and dtype (no conversion)."""
     path = _existing(path, "depth")
-    suffix = path.suffix.lower()
-    if suffix == ".npy":
-        depth = np.load(path, allow_pickle=False)
-    elif suffix == ".npz":
-        with np.load(path, allow_pickle=False) as archive:
-            names = list(archive.keys())
-            if "depth" in names:
-                depth = archive["depth"]
-            elif len(names) == 1:
-                depth = archive[names[0]]
-            else:
-                raise FrameError(f"{path}: holds arrays {names}; name the depth array 'depth'")
+    return decode_depth(path.read_bytes(), path.suffix, str(path))
+
+
+DEPTH_FORMATS = (".png", ".tif", ".tiff", ".npy", ".npz")
+"""File types a depth image may come in (16-bit PNG/TIFF in counts, or NumPy arrays)."""
+
+
+def decode_depth(data: bytes, suffix: str, name: str = "depth") -> np.ndarray:
+    """Raw depth array (H, W) from the bytes of a depth file of type ``suffix`` (``.png``, ``.npy``,
+    ...); ``name`` says in errors where the bytes came from."""
+    suffix = suffix.lower() if suffix.startswith(".") else "." + suffix.lower()
+    if suffix in (".npy", ".npz"):
+        depth = _decode_array(data, suffix, name)
     elif suffix in (".png", ".tif", ".tiff"):
-        depth = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+        depth = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_UNCHANGED) if data else None
         if depth is None:
-            raise FrameError(f"{path}: could not be read as an image")
+            raise FrameError(f"{name}: could not be read as an image")
         if depth.ndim == 3:
-            raise FrameError(f"{path}: depth image has {depth.shape[2]} channels; expected one (16-bit PNG)")
+            raise FrameError(f"{name}: depth image has {depth.shape[2]} channels; expected one (16-bit PNG)")
         if depth.dtype == np.uint8:
-            raise FrameError(f"{path}: 8-bit image; depth needs 16-bit PNG (or .npy/.npz float metres)")
+            raise FrameError(f"{name}: 8-bit image; depth needs 16-bit PNG (or .npy/.npz float metres)")
     else:
-        raise FrameError(f"{path}: unsupported depth file type {suffix!r} (use .png, .npy or .npz)")
+        raise FrameError(f"{name}: unsupported depth file type {suffix!r} (use .png, .npy or .npz)")
     if depth.ndim != 2:
-        raise FrameError(f"{path}: depth must be 2-D, got shape {depth.shape}")
+        raise FrameError(f"{name}: depth must be 2-D, got shape {depth.shape}")
     return depth
+
+
+def _decode_array(data: bytes, suffix: str, name: str) -> np.ndarray:
+    try:
+        loaded = np.load(io.BytesIO(data), allow_pickle=False)
+    except (ValueError, OSError, EOFError) as error:
+        raise FrameError(f"{name}: not a NumPy {suffix} file ({error})") from None
+    if suffix == ".npy":
+        return loaded
+    with loaded as archive:
+        names = list(archive.keys())
+        if "depth" in names:
+            return archive["depth"]
+        if len(names) == 1:
+            return archive[names[0]]
+    raise FrameError(f"{name}: holds arrays {names}; name the depth array 'depth'")
 
 
 def read_color(path: str | os.PathLike) -> np.ndarray:
     """(H, W, 3) uint8 RGB from a PNG or JPEG file."""
     path = _existing(path, "colour")
-    image = cv2.imread(str(path), cv2.IMREAD_COLOR)
+    return decode_color(path.read_bytes(), str(path))
+
+
+def decode_color(data: bytes, name: str = "colour") -> np.ndarray:
+    """(H, W, 3) uint8 RGB from the bytes of a PNG or JPEG file; ``name`` says where they came from."""
+    image = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_COLOR) if data else None
     if image is None:
-        raise FrameError(f"{path}: could not be read as a colour image")
+        raise FrameError(f"{name}: could not be read as a colour image")
     return cv2.cvtColor(image, cv2.COLOR_BGR2RGB)
 
 
@@ -135,25 +171,37 @@ def read_intrinsics(path: str | os.PathLike, image_shape: tuple[int, int] | None
     """Intrinsics from JSON or a 3x3 text matrix (then ``image_shape`` = (H, W) supplies the size)."""
     path = _existing(path, "intrinsics")
     if path.suffix.lower() == ".json":
-        data = _read_json(path)
-        try:
-            if "K" in data:
-                return Intrinsics.from_matrix(data["K"], data["width"], data["height"])
-            return Intrinsics(
-                int(data["width"]),
-                int(data["height"]),
-                float(data["fx"]),
-                float(data["fy"]),
-                float(data["cx"]),
-                float(data["cy"]),
-            )
-        except KeyError as error:
-            raise FrameError(f"{path}: missing key {error}; need width, height and fx, fy, cx, cy (or K)") from None
-        except (TypeError, ValueError) as error:  # null, text or a nested value where a number belongs
-            raise FrameError(f"{path}: width, height, fx, fy, cx, cy must be numbers ({error})") from None
+        return intrinsics_from_dict(_read_json(path), str(path))
     if image_shape is None:
         raise FrameError(f"{path}: a 3x3 text matrix has no image size; pass the image shape")
     return Intrinsics.from_matrix(_read_text_matrix(path, (3, 3)), image_shape[1], image_shape[0])
+
+
+def intrinsics_from_dict(data: dict, name: str = "intrinsics") -> Intrinsics:
+    """Intrinsics from our JSON object: width, height [px] and fx, fy, cx, cy [px] (or a 3 x 3 ``K``)."""
+    try:
+        if "K" in data:
+            return Intrinsics.from_matrix(data["K"], data["width"], data["height"])
+        return Intrinsics(
+            int(data["width"]),
+            int(data["height"]),
+            float(data["fx"]),
+            float(data["fy"]),
+            float(data["cx"]),
+            float(data["cy"]),
+        )
+    except KeyError as error:
+        raise FrameError(f"{name}: missing key {error}; need width, height and fx, fy, cx, cy (or K)") from None
+    except (TypeError, ValueError) as error:  # null, text or a nested value where a number belongs
+        raise FrameError(f"{name}: width, height, fx, fy, cx, cy must be numbers ({error})") from None
+
+
+def pose_from_matrix(matrix, name: str = "pose") -> np.ndarray:
+    """T_world_cam (4, 4) float64 from a nested list or array, checked to be a rigid transform."""
+    try:
+        return as_transform(matrix, f"{name}: T_world_cam")
+    except (TypeError, ValueError) as error:
+        raise FrameError(str(error)) from None
 
 
 def read_pose(path: str | os.PathLike) -> np.ndarray:
@@ -166,10 +214,7 @@ def read_pose(path: str | os.PathLike) -> np.ndarray:
         matrix = data["T_world_cam"]
     else:
         matrix = _read_text_matrix(path, (4, 4))
-    try:
-        return as_transform(matrix, f"{path}: T_world_cam")
-    except ValueError as error:
-        raise FrameError(str(error)) from None
+    return pose_from_matrix(matrix, str(path))
 
 
 def load_frame(
@@ -185,15 +230,29 @@ def load_frame(
     """
     raw = read_depth(depth_path)
     intrinsics = read_intrinsics(intrinsics_path, raw.shape)
-    try:
-        depth = depth_to_metres(raw, depth_unit)
-    except ValueError as error:
-        raise type(error)(f"{depth_path}: {error}") from None
     T_world_cam = read_pose(pose_path) if pose_path is not None else np.eye(4)
-    camera = Camera(intrinsics, T_world_cam)
-    camera.check_image(depth, f"depth {depth_path}")
-    color = None
-    if color_path is not None:
-        color = read_color(color_path)
-        camera.check_image(color, f"colour {color_path}")
+    color = read_color(color_path) if color_path is not None else None
+    return assemble_frame(raw, intrinsics, depth_unit, T_world_cam, color, str(depth_path), str(color_path))
+
+
+def assemble_frame(
+    raw_depth: np.ndarray,
+    intrinsics: Intrinsics,
+    depth_unit: str | float,
+    T_world_cam: np.ndarray | None = None,
+    color: np.ndarray | None = None,
+    depth_name: str = "depth",
+    color_name: str = "colour",
+) -> RGBDFrame:
+    """An RGBD frame from decoded parts: raw depth (H, W) in ``depth_unit``, (H, W, 3) uint8 colour
+    or None, and the camera pose T_world_cam (4, 4) (None: world = camera).  Checks that the unit
+    is plausible and that the images fit the intrinsics; errors name ``depth_name`` / ``color_name``."""
+    try:
+        depth = depth_to_metres(raw_depth, depth_unit)
+    except ValueError as error:
+        raise type(error)(f"{depth_name}: {error}") from None
+    camera = Camera(intrinsics, np.eye(4) if T_world_cam is None else T_world_cam)
+    camera.check_image(depth, f"depth {depth_name}")
+    if color is not None:
+        camera.check_image(color, f"colour {color_name}")
     return RGBDFrame(depth, camera, color)

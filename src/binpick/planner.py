@@ -52,7 +52,7 @@ from .ortho import OrthoImage, OrthoSpec, render_depth
 from .window import PlanarGrid, crop_window, default_angles, rotate_stack
 from .workspace import Bin
 
-__all__ = ["PlannerConfig", "Planner", "PlannedGrasp", "PlanResult", "raised_cells"]
+__all__ = ["PlannerConfig", "Planner", "PlannedGrasp", "PlanResult", "raised_cells", "plan_report"]
 
 
 _FALLBACK_CANDIDATES = 4
@@ -189,6 +189,21 @@ class PlanResult:
             "rejections": self.rejections,
             "timing_ms": self.timing_ms,
         }
+
+
+def plan_report(result: PlanResult, planner: Planner, model_name: str) -> dict:
+    """The JSON object of ``binpick plan --json`` and of the service's ``POST /plan``: the result,
+    the model's name, and the resolved settings it was planned with (gripper, bin, planner)."""
+    from . import config as config_io
+
+    return {
+        **result.to_dict(),
+        "model": str(model_name),
+        "mode": planner.config.mode,
+        "gripper": config_io.to_dict(planner.gripper),
+        "bin": config_io.to_dict(planner.bin),
+        "planner": config_io.to_dict(planner.config),
+    }
 
 
 def raised_cells(height_above_floor: np.ndarray, threshold: float) -> np.ndarray:
@@ -450,8 +465,11 @@ class Planner:
         stride, window = self.grid.stride, self.grid.window_size
         rewards = np.zeros(mask.shape, dtype=np.float32)
         for k, rows, cols in _candidate_boxes(mask):
-            crop = stack[k, rows.start * stride : (rows.stop - 1) * stride + window,
-                         cols.start * stride : (cols.stop - 1) * stride + window]  # fmt: skip
+            crop = stack[
+                k,
+                rows.start * stride : (rows.stop - 1) * stride + window,
+                cols.start * stride : (cols.stop - 1) * stride + window,
+            ]
             rewards[k, :, rows, cols] = self.model.rewards(np.ascontiguousarray(np.moveaxis(crop, -1, 0))[None])[0]
         return rewards
 

@@ -15,12 +15,12 @@ import argparse
 import sys
 
 from .. import __version__
-from . import bench, frames, info, learn, sim, timing
+from . import bench, frames, info, learn, serve, sim, timing
 from .errors import report_user_error, user_error_message
 
 __all__ = ["main", "build_parser", "COMMAND_MODULES"]
 
-COMMAND_MODULES = (info, frames, timing, learn, bench, sim)
+COMMAND_MODULES = (info, frames, serve, timing, learn, bench, sim)
 """Modules that each register one or more subcommands, in the order ``--help`` lists them."""
 
 

@@ -40,6 +40,9 @@ def register(subparsers) -> None:
     plan.add_argument("--selection", default="greedy", choices=METHODS)
     plan.add_argument("--grasps", type=int, default=5, help="how many ranked grasps to return (default 5)")
     plan.add_argument("--draw", help="write a picture (image, reward heatmap, grasps) to this PNG")
+    plan.add_argument("--server", help="ask binpick serve at this URL (e.g. http://127.0.0.1:8765) instead")
+    plan.add_argument("--token", help="the server's token (with --server)")
+    plan.add_argument("--session", help="a session id for the server: failures reported in it are avoided")
     plan.add_argument("--json", action="store_true", help="print one JSON object")
     plan.set_defaults(handler=run_plan)
 
@@ -85,41 +88,70 @@ def run_ortho(args: argparse.Namespace) -> int:
 
 
 def run_plan(args: argparse.Namespace) -> int:
+    if args.server:
+        payload = _plan_on_server(args)
+    else:
+        payload = _plan_here(args)
+    emit(args, payload, _plan_summary(payload))
+    return 0
+
+
+def _plan_here(args: argparse.Namespace) -> dict:
     from ..draw import plan_picture, write_png
-    from ..planner import Planner, PlannerConfig
+    from ..planner import Planner, PlannerConfig, plan_report
 
     frame, bin = load_frame_and_bin(args)
     gripper = load_gripper(args.gripper)
     model = load_reward_model(args.model, args.backend, gripper)
     planner = Planner(model, gripper, bin, PlannerConfig(mode=args.mode, selection=args.selection, grasps=args.grasps))
     result = planner.plan(frame)
-    payload = {
-        **result.to_dict(),
-        "model": args.model,
-        "mode": args.mode,
-        "gripper": config.to_dict(gripper),
-        "bin": config.to_dict(bin),
-        "planner": config.to_dict(planner.config),
-    }
+    payload = plan_report(result, planner, args.model)
     if args.draw:
         payload["drawing"] = str(write_png(args.draw, plan_picture(result)))
-    emit(args, payload, _plan_summary(result, planner))
-    return 0
+    return payload
 
 
-def _plan_summary(result, planner) -> str:
+def _plan_on_server(args: argparse.Namespace) -> dict:
+    """The same request from the same flags, answered by ``binpick serve`` at ``--server``."""
+    from ..errors import UsageError
+    from ..serve.client import PlanClient
+
+    for flag, given in (
+        ("--draw", args.draw),
+        ("--model", args.model != DEFAULT_MODEL),
+        ("--backend", args.backend != "auto"),
+        ("--selection", args.selection != "greedy"),
+    ):
+        if given:
+            raise UsageError(f"{flag} is chosen by the server (binpick serve); leave it out with --server")
+    client = PlanClient(args.server, args.token)
+    return client.plan_files(
+        args.depth,
+        args.depth_unit,
+        args.intrinsics,
+        color=args.color,
+        pose=args.pose,
+        bin=args.bin,
+        gripper=args.gripper,
+        mode=args.mode,
+        grasps=args.grasps,
+        session=args.session,
+    )
+
+
+def _plan_summary(payload: dict) -> str:
     """One line for people: the best grasp, or why there is none."""
-    if result.grasps:
-        best = result.grasps[0]
-        p = best.pose_world
+    if payload["grasps"]:
+        best = payload["grasps"][0]
+        p = best["pose_world"]
         return (
-            f"{len(result.grasps)} grasp(s); best: reward {best.reward:.3f}, primitive {best.primitive} "
-            f"({best.width * 100:.1f} cm), world x={p.x:.4f} y={p.y:.4f} z={p.z:.4f} m, "
-            f"a={p.a:.3f} b={p.b:.3f} c={p.c:.3f} rad; {result.timing_ms['overall']:.1f} ms"
+            f"{len(payload['grasps'])} grasp(s); best: reward {best['reward']:.3f}, primitive {best['primitive']} "
+            f"({best['width'] * 100:.1f} cm), world x={p['x']:.4f} y={p['y']:.4f} z={p['z']:.4f} m, "
+            f"a={p['a']:.3f} b={p['b']:.3f} c={p['c']:.3f} rad; {payload['timing_ms']['overall']:.1f} ms"
         )
-    if result.rejections == {"bin_looks_empty": 1}:
+    if payload["rejections"] == {"bin_looks_empty": 1}:
         return (
             f"no grasp: the bin looks empty (its floor is seen and nothing on it stands "
-            f"{planner.config.min_centre_height * 1000:.0f} mm high)"
+            f"{payload['planner']['min_centre_height'] * 1000:.0f} mm high)"
         )
-    return f"no grasp found; rejections: {result.rejections}"
+    return f"no grasp found; rejections: {payload['rejections']}"

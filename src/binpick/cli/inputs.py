@@ -3,15 +3,11 @@
 from __future__ import annotations
 
 import argparse
-import importlib.util
 
 from .. import config
-from ..errors import UsageError
+from ..model.backend import BACKENDS, load_reward_model
 
 __all__ = ["add_frame_arguments", "load_frame_and_bin", "load_gripper", "load_bin", "load_reward_model", "BACKENDS"]
-
-BACKENDS = ("auto", "torch", "onnx")
-"""Inference backends (:func:`binpick.model.backend.load_model`)."""
 
 
 def add_frame_arguments(parser: argparse.ArgumentParser) -> None:
@@ -48,20 +44,3 @@ def load_frame_and_bin(args: argparse.Namespace):
 
     frame = load_frame(args.depth, args.intrinsics, args.depth_unit, args.color, args.pose)
     return frame, load_bin(args.bin)
-
-
-def load_reward_model(name: str, backend: str, gripper):
-    """A reward model from a checkpoint folder, a shipped model's name, or ``heuristic``."""
-    if name == "heuristic":
-        from ..model.heuristic import HeightHeuristic
-
-        return HeightHeuristic(
-            gripper.primitive_widths, finger_thickness=gripper.finger_thickness, finger_width=gripper.finger_width
-        )
-    from ..model.backend import load_model
-    from ..pretrained import model_folder
-
-    folder = model_folder(name)
-    if importlib.util.find_spec("onnxruntime") is None and importlib.util.find_spec("torch") is None:
-        raise UsageError("running a trained model needs ONNX Runtime or torch: pip install 'binpick[onnx]'")
-    return load_model(folder, backend)

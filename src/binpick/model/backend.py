@@ -14,7 +14,10 @@ import numpy as np
 from ..errors import MissingFileError, ModelError, UsageError
 from .checkpoint import ONNX_FILE, ModelCard, read_card
 
-__all__ = ["TorchBackend", "OnnxBackend", "RewardModel", "load_model", "export_onnx"]
+__all__ = ["TorchBackend", "OnnxBackend", "RewardModel", "load_model", "load_reward_model", "export_onnx", "BACKENDS"]
+
+BACKENDS = ("auto", "torch", "onnx")
+"""Inference backends: ``auto`` takes ONNX Runtime where the folder has ``model.onnx`` and it is installed."""
 
 
 class TorchBackend:
@@ -130,3 +133,24 @@ def load_model(folder: str | os.PathLike, backend: str = "auto", device: str = "
         network, card = load_checkpoint(folder)
         return RewardModel(TorchBackend(network, device), card)
     raise UsageError(f"backend must be torch, onnx or auto, got {backend!r}")
+
+
+def load_reward_model(name: str | os.PathLike, backend: str = "auto", gripper=None):
+    """A reward model from a checkpoint folder, a shipped model's name, or ``heuristic`` (the
+    model-free baseline for ``gripper``, a :class:`binpick.gripper.Gripper`; default: the default one)."""
+    import importlib.util
+
+    if str(name) == "heuristic":
+        from ..gripper import Gripper
+        from .heuristic import HeightHeuristic
+
+        gripper = gripper or Gripper()
+        return HeightHeuristic(
+            gripper.primitive_widths, finger_thickness=gripper.finger_thickness, finger_width=gripper.finger_width
+        )
+    from ..pretrained import model_folder
+
+    folder = model_folder(name)
+    if importlib.util.find_spec("onnxruntime") is None and importlib.util.find_spec("torch") is None:
+        raise UsageError("running a trained model needs ONNX Runtime or torch: pip install 'binpick[onnx]'")
+    return load_model(folder, backend)

@@ -1,0 +1,155 @@
+"""The planning service on localhost: round trip against the warm plan, and a bounded load test.
+
+Run:  python benchmarks/bench_serve.py [--frame small|large] [--sequential 50] [--clients 4]
+      [--requests 250] [--json out.json]
+
+Starts ``binpick serve`` in a subprocess on a free port, sends one synthetic frame of
+:data:`binpick.eval.timing.FRAMES` (written to files as a camera would give them) and reports:
+the median round trip of ``--sequential`` requests one after another, beside the median plan time
+the server itself measured for them (``timing_ms.overall``: the warm plan), and then ``--clients``
+concurrent clients sending ``--requests`` each (p50, p99, errors, throughput).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import socket
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from pathlib import Path
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import cv2  # noqa: E402
+import numpy as np  # noqa: E402
+
+from binpick import config  # noqa: E402
+from binpick.camera import Camera, D435_640x480, look_at  # noqa: E402
+from binpick.errors import ServiceError  # noqa: E402
+from binpick.eval.timing import FRAMES  # noqa: E402
+from binpick.serve.client import PlanClient, plan_request  # noqa: E402
+from binpick.synthetic import SyntheticScene  # noqa: E402
+
+
+def write_frame(folder: Path, name: str) -> dict:
+    """The frame ``name`` as files; returns the plan request body for them."""
+    bin, count, height = FRAMES[name]
+    scene = SyntheticScene.random(np.random.default_rng(0), count, bin)
+    camera = Camera(D435_640x480, look_at((0.0, 0.0, height), (0.0, 0.0, 0.0)))
+    frame = scene.render(camera)
+    cv2.imwrite(str(folder / "depth.png"), np.nan_to_num(frame.depth * 1000.0, nan=0.0).round().astype(np.uint16))
+    cv2.imwrite(str(folder / "color.png"), cv2.cvtColor(frame.color, cv2.COLOR_RGB2BGR))
+    config.save(camera.intrinsics, folder / "intrinsics.json")
+    (folder / "pose.json").write_text(json.dumps({"T_world_cam": camera.T_world_cam.tolist()}))
+    config.save(bin, folder / "bin.json")
+    return plan_request(
+        folder / "depth.png",
+        "mm",
+        folder / "intrinsics.json",
+        color=folder / "color.png",
+        pose=folder / "pose.json",
+        bin=folder / "bin.json",
+        grasps=1,
+    )
+
+
+def start_server(port: int) -> subprocess.Popen:
+    command = [sys.executable, "-m", "binpick", "serve", "--port", str(port), "--max-queue", "16"]
+    server = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    client = PlanClient(f"http://127.0.0.1:{port}")
+    for _ in range(600):
+        try:
+            client.health()
+            return server
+        except ServiceError:
+            if server.poll() is not None:
+                raise SystemExit(f"binpick serve stopped: {server.stderr.read()}") from None
+            time.sleep(0.1)
+    raise SystemExit("binpick serve did not come up in 60 s")
+
+
+def sequential(client: PlanClient, request: dict, count: int) -> dict:
+    trips, plans = [], []
+    for _ in range(count):
+        started = time.perf_counter()
+        answer = client.plan(request)
+        trips.append(1e3 * (time.perf_counter() - started))
+        plans.append(answer["timing_ms"]["overall"])
+    trip, plan = float(np.median(trips)), float(np.median(plans))
+    return {"requests": count, "round_trip_ms_median": trip, "plan_ms_median": plan, "overhead_ms": trip - plan}
+
+
+def load(url: str, request: dict, clients: int, requests: int) -> dict:
+    latencies, errors = [], []
+
+    def one_client():
+        client = PlanClient(url, timeout=120.0)
+        for _ in range(requests):
+            started = time.perf_counter()
+            try:
+                client.plan(request)
+                latencies.append(1e3 * (time.perf_counter() - started))
+            except ServiceError as error:
+                errors.append(str(error))
+
+    started = time.perf_counter()
+    threads = [threading.Thread(target=one_client) for _ in range(clients)]
+    for thread in threads:
+        thread.start()
+    for thread in threads:
+        thread.join()
+    seconds = time.perf_counter() - started
+    p50, p99 = np.percentile(latencies, [50, 99]) if latencies else (float("nan"), float("nan"))
+    return {
+        "clients": clients,
+        "requests_each": requests,
+        "ok": len(latencies),
+        "errors": len(errors),
+        "first_error": errors[0] if errors else None,
+        "p50_ms": float(p50),
+        "p99_ms": float(p99),
+        "requests_per_s": len(latencies) / seconds,
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--frame", default="large", choices=list(FRAMES))
+    parser.add_argument("--sequential", type=int, default=50)
+    parser.add_argument("--clients", type=int, default=4)
+    parser.add_argument("--requests", type=int, default=250)
+    parser.add_argument("--json", help="also write the report to this file")
+    args = parser.parse_args()
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        port = probe.getsockname()[1]
+    server = start_server(port)
+    try:
+        with tempfile.TemporaryDirectory() as scratch:
+            request = write_frame(Path(scratch), args.frame)
+        url = f"http://127.0.0.1:{port}"
+        report = {"frame": args.frame, "sequential": sequential(PlanClient(url), request, args.sequential)}
+        print(
+            f"{args.frame}: round trip {report['sequential']['round_trip_ms_median']:.1f} ms median, warm plan "
+            f"{report['sequential']['plan_ms_median']:.1f} ms: {report['sequential']['overhead_ms']:.1f} ms over it"
+        )
+        report["load"] = load(url, request, args.clients, args.requests)
+        print(
+            f"load: {args.clients} clients x {args.requests} requests: {report['load']['ok']} ok, "
+            f"{report['load']['errors']} errors, p50 {report['load']['p50_ms']:.0f} ms, p99 "
+            f"{report['load']['p99_ms']:.0f} ms, {report['load']['requests_per_s']:.1f} requests/s"
+        )
+    finally:
+        server.terminate()
+        server.wait(timeout=10)
+    if args.json:
+        Path(args.json).write_text(json.dumps(report, indent=2) + "\n")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,153 @@
+"""The HTTP face of the planning service (FastAPI): routes, authentication, limits, error mapping.
+
+Routes: ``GET /health`` (open), ``GET /info``, ``POST /plan``, ``POST /outcome``; ``/docs`` and
+``/openapi.json`` describe them.  Every error the user can cause is a 4xx with one line in
+``detail`` (the CLI's message): 400 bad input, 401 token, 404 unknown session, 413 body too large,
+422 a malformed request; 503 when the planner is busy with ``max_queue`` waiting requests.
+Anything else is a 500 and is logged with its traceback; the server keeps serving.
+"""
+
+from __future__ import annotations
+
+import hmac
+import time
+
+from fastapi import Depends, FastAPI, Header, Request
+from fastapi.exceptions import RequestValidationError
+from fastapi.responses import JSONResponse
+
+from .. import __version__
+from ..errors import BinpickError
+from .schema import ErrorResponse, OutcomeRequest, OutcomeResponse, PlanRequest, PlanResponse
+from .service import Overloaded, PlanningService, ServeConfig, UnknownSession
+
+__all__ = ["create_app", "run_server"]
+
+_DRAIN_FACTOR = 4
+"""An oversized body is read (and dropped) up to this many times the limit before the 413."""
+_ERRORS = {status: {"model": ErrorResponse} for status in (400, 401, 404, 413, 422, 503)}
+
+
+def create_app(service: PlanningService) -> FastAPI:
+    """The application around a (warm) service."""
+    config = service.config
+    app = FastAPI(title="binpick planning service", version=__version__, description=__doc__)
+    app.add_middleware(_BodyLimit, max_bytes=int(config.max_request_mb * 1e6))
+    authorized = _token_check(config.token)
+    _add_error_handlers(app)
+
+    @app.get("/health")
+    def health() -> dict:
+        return {"status": "ok", "binpick": __version__}
+
+    @app.get("/info", dependencies=[Depends(authorized)], responses=_ERRORS)
+    def info() -> dict:
+        return service.info()
+
+    @app.post("/plan", response_model=PlanResponse, dependencies=[Depends(authorized)], responses=_ERRORS)
+    def plan(request: PlanRequest) -> dict:
+        return service.plan(request)
+
+    @app.post("/outcome", response_model=OutcomeResponse, dependencies=[Depends(authorized)], responses=_ERRORS)
+    def outcome(request: OutcomeRequest) -> dict:
+        return service.outcome(request)
+
+    return app
+
+
+def _token_check(token: str | None):
+    def authorized(authorization: str | None = Header(None)) -> None:
+        if token is None:
+            return
+        given = (authorization or "").removeprefix("Bearer ").strip()
+        if not hmac.compare_digest(given.encode(), token.encode()):
+            raise _Unauthorized("missing or wrong token: send the header 'Authorization: Bearer TOKEN'")
+
+    return authorized
+
+
+class _Unauthorized(BinpickError):
+    pass
+
+
+def _add_error_handlers(app: FastAPI) -> None:
+    statuses = ((_Unauthorized, 401), (UnknownSession, 404), (Overloaded, 503), (BinpickError, 400))
+
+    async def user_error(request: Request, error: BinpickError) -> JSONResponse:
+        status = next(code for kind, code in statuses if isinstance(error, kind))
+        headers = {"Retry-After": "1"} if status == 503 else None
+        return JSONResponse({"detail": _one_line(str(error))}, status_code=status, headers=headers)
+
+    async def malformed(request: Request, error: RequestValidationError) -> JSONResponse:
+        problems = [f"{'.'.join(str(p) for p in e['loc'][1:]) or 'body'}: {e['msg']}" for e in error.errors()]
+        return JSONResponse({"detail": _one_line("malformed request: " + "; ".join(problems))}, status_code=422)
+
+    app.add_exception_handler(BinpickError, user_error)
+    app.add_exception_handler(RequestValidationError, malformed)
+
+
+def _one_line(text: str) -> str:
+    return " ".join(part.strip() for part in text.splitlines() if part.strip())
+
+
+class _BodyLimit:
+    """ASGI middleware: a request body over ``max_bytes`` is answered 413 before it is parsed.
+
+    The body is read here and handed on whole.  An oversized one is still read to its end (up to
+    ``_DRAIN_FACTOR`` times the limit, then the connection is dropped), so that the client reads
+    the 413 instead of a reset connection.
+    """
+
+    def __init__(self, app, max_bytes: int):
+        self.app, self.max_bytes = app, max_bytes
+
+    async def __call__(self, scope, receive, send):
+        if scope["type"] != "http":
+            return await self.app(scope, receive, send)
+        body = await self._read(receive)
+        if body is None:
+            return await self._refuse(send)
+        handed = False
+
+        async def replay():
+            nonlocal handed
+            if handed:
+                return await receive()  # after the body: wait for a disconnect
+            handed = True
+            return {"type": "http.request", "body": body, "more_body": False}
+
+        await self.app(scope, replay, send)
+
+    async def _read(self, receive) -> bytes | None:
+        """The whole body, or None when it is over the limit (or the client went away)."""
+        chunks, size, more = [], 0, True
+        while more and size <= _DRAIN_FACTOR * self.max_bytes:
+            message = await receive()
+            if message["type"] != "http.request":
+                return None
+            chunk = message.get("body", b"")
+            size += len(chunk)
+            if size <= self.max_bytes:
+                chunks.append(chunk)
+            more = message.get("more_body", False)
+        return b"".join(chunks) if size <= self.max_bytes else None
+
+    async def _refuse(self, send) -> None:
+        body = f'{{"detail": "request body over {self.max_bytes / 1e6:g} MB: send a smaller image"}}'.encode()
+        headers = [(b"content-type", b"application/json"), (b"content-length", str(len(body)).encode())]
+        await send({"type": "http.response.start", "status": 413, "headers": headers})
+        await send({"type": "http.response.body", "body": body})
+
+
+def run_server(config: ServeConfig, log=print) -> None:
+    """Load and warm the model, then serve until interrupted."""
+    import uvicorn
+
+    started = time.perf_counter()
+    service = PlanningService(config, log)
+    warm_ms = service.warm_up()
+    log(
+        f"binpick serve: model {config.model} warm in {time.perf_counter() - started:.1f} s (a plan {warm_ms:.0f} ms); "
+        f"listening on http://{config.host}:{config.port} (token {'required' if config.token else 'off'})"
+    )
+    uvicorn.run(create_app(service), host=config.host, port=config.port, log_level="warning")

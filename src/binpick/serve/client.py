@@ -1,0 +1,113 @@
+"""A small client of the planning service on the standard library (no extra needed).
+
+>>> client = PlanClient("http://127.0.0.1:8765")                        # doctest: +SKIP
+>>> plan = client.plan_files("depth.png", "mm", "intrinsics.json", color="color.png",
+...                          pose="T_world_cam.json", bin="bin.json", session="cell-1")
+>>> client.outcome("cell-1", success=False)                             # avoided next time
+
+Errors the service reports come back as :class:`binpick.errors.ServiceError` with its one-line
+reason; an unreachable server says so in one line too.
+"""
+
+from __future__ import annotations
+
+import base64
+import json
+import os
+import urllib.error
+import urllib.request
+from pathlib import Path
+
+from ..errors import ServiceError
+from ..frame import DEPTH_FORMATS, read_intrinsics, read_pose
+
+__all__ = ["PlanClient", "plan_request"]
+
+
+class PlanClient:
+    """Talks to ``binpick serve`` at ``url`` (with ``token`` when the server wants one)."""
+
+    def __init__(self, url: str, token: str | None = None, timeout: float = 60.0):
+        self.url, self.token, self.timeout = url.rstrip("/"), token, timeout
+
+    def health(self) -> dict:
+        return self._call("GET", "/health")
+
+    def info(self) -> dict:
+        return self._call("GET", "/info")
+
+    def plan(self, request: dict) -> dict:
+        """The plan JSON for a request body (see :class:`binpick.serve.schema.PlanRequest`)."""
+        return self._call("POST", "/plan", request)
+
+    def plan_files(self, depth, depth_unit, intrinsics, **options) -> dict:
+        """The plan for a frame on disk, given as ``binpick plan`` takes it (see :func:`plan_request`)."""
+        return self.plan(plan_request(depth, depth_unit, intrinsics, **options))
+
+    def outcome(self, session: str, success: bool, rank: int = 0) -> dict:
+        """Report how grasp ``rank`` of the session's last plan went."""
+        return self._call("POST", "/outcome", {"session": session, "rank": rank, "success": bool(success)})
+
+    def _call(self, method: str, route: str, body: dict | None = None) -> dict:
+        data = json.dumps(body).encode() if body is not None else None
+        request = urllib.request.Request(self.url + route, data=data, method=method)
+        request.add_header("Content-Type", "application/json")
+        if self.token:
+            request.add_header("Authorization", f"Bearer {self.token}")
+        try:
+            with urllib.request.urlopen(request, timeout=self.timeout) as response:
+                return json.loads(response.read())
+        except urllib.error.HTTPError as error:
+            raise ServiceError(f"{self.url}{route}: {error.code}: {_detail(error)}") from None
+        except (urllib.error.URLError, OSError) as error:
+            reason = getattr(error, "reason", error)
+            raise ServiceError(
+                f"{self.url}: cannot reach the planning service ({reason}); is binpick serve running?"
+            ) from None
+
+
+def _detail(error: urllib.error.HTTPError) -> str:
+    try:
+        return str(json.loads(error.read()).get("detail", error.reason))
+    except ValueError:
+        return str(error.reason)
+
+
+def _encoded(path: str | os.PathLike) -> dict:
+    path = Path(path)
+    if not path.is_file():
+        raise ServiceError(f"{path}: no such file (check the path)")
+    return {"format": path.suffix.lower().lstrip("."), "data": base64.b64encode(path.read_bytes()).decode()}
+
+
+def plan_request(
+    depth, depth_unit, intrinsics, color=None, pose=None, bin=None, gripper=None, mode="6dof", grasps=5, session=None
+) -> dict:
+    """A ``POST /plan`` body from files: depth (``.png``/``.npy``/...), intrinsics (JSON or 3 x 3
+    text), colour, pose (JSON or 4 x 4 text), bin and gripper (JSON), read as ``binpick plan`` reads them."""
+    depth_path = Path(depth)
+    if depth_path.suffix.lower() not in DEPTH_FORMATS:
+        raise ServiceError(f"{depth_path}: unsupported depth file type (use {', '.join(DEPTH_FORMATS)})")
+    request = {"depth": _encoded(depth_path), "depth_unit": depth_unit, "mode": mode, "grasps": grasps}
+    if Path(intrinsics).suffix.lower() == ".json":
+        request["intrinsics"] = json.loads(Path(intrinsics).read_text())
+    else:  # a 3x3 text matrix has no image size: take it from the depth image
+        from ..frame import read_depth
+
+        request["intrinsics"] = _intrinsics_dict(read_intrinsics(intrinsics, read_depth(depth_path).shape))
+    if color is not None:
+        request["color"] = _encoded(color)
+    if pose is not None:
+        request["pose"] = read_pose(pose).tolist()
+    for key, path in (("bin", bin), ("gripper", gripper)):
+        if path is not None:
+            request[key] = json.loads(Path(path).read_text())
+    if session is not None:
+        request["session"] = session
+    return request
+
+
+def _intrinsics_dict(intrinsics) -> dict:
+    from .. import config as config_io
+
+    return config_io.to_dict(intrinsics)

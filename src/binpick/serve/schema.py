@@ -1,0 +1,75 @@
+"""Request and response bodies of the planning service: the contract its OpenAPI schema shows.
+
+Images travel as base64 of the bytes of the file they would be on disk (``format`` is the file
+type: ``png``/``tiff``/``npy``/``npz`` for depth, ``png``/``jpg`` for colour), so a request holds
+exactly what ``binpick plan`` would read.  Lengths are metres, angles radians, as everywhere.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+__all__ = ["EncodedImage", "PlanRequest", "OutcomeRequest", "OutcomeResponse", "PlanResponse", "ErrorResponse"]
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+
+class EncodedImage(_Strict):
+    """An image file's bytes, base64-encoded."""
+
+    format: Literal["png", "tif", "tiff", "npy", "npz", "jpg", "jpeg"]
+    data: str = Field(description="base64 of the file's bytes")
+
+
+class PlanRequest(_Strict):
+    """The inputs of ``binpick plan``, as JSON."""
+
+    depth: EncodedImage
+    depth_unit: str | float = Field(description="m, mm, 0.1mm, um, or metres per count")
+    intrinsics: dict[str, Any] = Field(description="width, height, fx, fy, cx, cy [px] (or K and width, height)")
+    color: EncodedImage | None = None
+    pose: list[list[float]] | None = Field(None, description="T_world_cam, 4 x 4; default: world = camera")
+    bin: dict[str, Any] | None = Field(None, description="binpick.workspace.Bin fields; default: the default bin")
+    gripper: dict[str, Any] | None = Field(None, description="binpick.gripper.Gripper fields; default gripper")
+    mode: Literal["6dof", "planar"] = "6dof"
+    grasps: int = Field(5, ge=1, le=50, description="how many ranked grasps to return")
+    session: str | None = Field(
+        None, max_length=128, description="a cell's id: its reported failures are avoided in its next plans"
+    )
+
+
+class PlanResponse(BaseModel):
+    """What ``binpick plan --json`` prints, plus the session."""
+
+    grasps: list[dict[str, Any]]
+    rejections: dict[str, int]
+    timing_ms: dict[str, float]
+    model: str
+    mode: str
+    gripper: dict[str, Any]
+    bin: dict[str, Any]
+    planner: dict[str, Any]
+    session: str | None = None
+
+
+class OutcomeRequest(_Strict):
+    """How a grasp of the session's last plan went."""
+
+    session: str = Field(max_length=128)
+    rank: int = Field(0, ge=0, description="which grasp of the last plan was executed")
+    success: bool
+
+
+class OutcomeResponse(BaseModel):
+    session: str
+    failures_since_success: int
+    """Failed grasps the session's next plans stay away from (at most the policy's memory)."""
+
+
+class ErrorResponse(BaseModel):
+    detail: str
+    """One line: what was wrong and what to check (the CLI's message)."""

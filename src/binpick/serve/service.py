@@ -1,0 +1,208 @@
+"""The planning service without HTTP: warm planners, sessions that remember failures, admission.
+
+One :class:`PlanningService` holds one reward model (loaded and warmed once), a small cache of
+planners (one per gripper, bin, mode and grasp count asked for), and sessions: a session is one
+cell's sequence of plans and reported outcomes, planned by the benchmark's policy
+(:class:`binpick.eval.episode.PlannerPolicy`: after a failure one of the best five, the failures
+since the last success avoided).  Plans run one at a time (the network uses every core); at most
+``max_queue`` requests wait, a request beyond that is refused with :class:`Overloaded`.
+"""
+
+from __future__ import annotations
+
+import base64
+import binascii
+import threading
+from collections import OrderedDict
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .. import __version__
+from .. import config as config_io
+from ..cell import GraspCommand, GraspOutcome
+from ..errors import BinpickError, ConfigError, FrameError
+from ..frame import RGBDFrame, assemble_frame, decode_color, decode_depth, intrinsics_from_dict, pose_from_matrix
+from ..gripper import Gripper
+from ..planner import Planner, PlannerConfig, plan_report
+from ..pretrained import DEFAULT_MODEL
+from ..workspace import Bin
+
+__all__ = ["ServeConfig", "PlanningService", "Overloaded", "UnknownSession"]
+
+
+@dataclass(frozen=True)
+class ServeConfig:
+    """Settings of ``binpick serve``."""
+
+    host: str = "127.0.0.1"
+    """Address to listen on; the default answers this machine only."""
+    port: int = 8765
+    model: str = DEFAULT_MODEL
+    """Checkpoint folder, shipped model or ``heuristic``."""
+    backend: str = "auto"
+    token: str | None = None
+    """When set, every request but ``GET /health`` needs ``Authorization: Bearer TOKEN``."""
+    max_queue: int = 8
+    """Requests that may wait while one plans; more are answered 503."""
+    max_request_mb: float = 32.0
+    """Larger request bodies are answered 413."""
+    max_sessions: int = 256
+    """Sessions kept (the least recently used is forgotten first)."""
+    max_planners: int = 8
+    """Planners kept warm (one per gripper, bin, mode and grasp count)."""
+
+    def __post_init__(self) -> None:
+        if not 0 < self.port < 65536:
+            raise ConfigError(f"port must lie in 1..65535, got {self.port}")
+        if self.max_queue < 0 or self.max_sessions < 1 or self.max_planners < 1 or not self.max_request_mb > 0:
+            raise ConfigError("max_queue must be >= 0, max_sessions and max_planners >= 1, max_request_mb > 0")
+        if self.token is not None and not self.token:
+            raise ConfigError("the token must not be empty")
+
+
+class Overloaded(BinpickError):
+    """More requests are waiting than ``ServeConfig.max_queue`` allows (HTTP 503)."""
+
+
+class UnknownSession(BinpickError):
+    """An outcome for a session that has no plan (never planned, or forgotten) (HTTP 404)."""
+
+
+@dataclass
+class _Session:
+    history: list = field(default_factory=list)
+    """(GraspCommand, GraspOutcome) of every reported outcome, oldest first."""
+    rng: np.random.Generator = field(default_factory=lambda: np.random.default_rng(0))
+    last: object | None = None
+    """The PlanResult of the session's latest plan."""
+
+
+class PlanningService:
+    """See the module docstring; ``log`` gets one line per event worth knowing."""
+
+    def __init__(self, config: ServeConfig = ServeConfig(), log=print):
+        from ..model.backend import load_reward_model
+
+        self.config = config
+        self.log = log
+        self.model = load_reward_model(config.model, config.backend)
+        self._planners: OrderedDict[str, Planner] = OrderedDict()
+        self._sessions: OrderedDict[str, _Session] = OrderedDict()
+        self._state_lock = threading.Lock()  # the caches and the waiting count
+        self._plan_lock = threading.Lock()  # one plan at a time
+        self._waiting = 0
+
+    def warm_up(self) -> float:
+        """Plan once on a synthetic bin so that kernels are compiled and caches filled; returns ms."""
+        from ..camera import Camera, D435_640x480, look_at
+        from ..synthetic import SyntheticScene
+
+        scene = SyntheticScene.random(np.random.default_rng(0), 8)
+        frame = scene.render(Camera(D435_640x480, look_at((0.0, 0.0, 0.45), (0.0, 0.0, 0.0))))
+        if self.model.card.inputs.channels == 1:
+            frame = RGBDFrame(frame.depth, frame.camera, None)
+        result = self._planner(Gripper(), scene.bin, "6dof", 5).plan(frame)
+        return result.timing_ms["overall"]
+
+    def info(self) -> dict:
+        """Versions and the model card."""
+        from ..info import package_versions
+
+        return {
+            "binpick": __version__,
+            "model": str(self.config.model),
+            "packages": package_versions(),
+            "model_card": config_io.to_dict(self.model.card),
+        }
+
+    def plan(self, request) -> dict:
+        """The plan JSON (as ``binpick plan --json``) for a :class:`~binpick.serve.schema.PlanRequest`."""
+        frame = _frame(request)
+        gripper = config_io.from_dict(Gripper, request.gripper, "gripper") if request.gripper else Gripper()
+        bin = config_io.from_dict(Bin, request.bin, "bin") if request.bin else Bin()
+        planner = self._planner(gripper, bin, request.mode, request.grasps)
+        with self._admitted():
+            if request.session is None:
+                result = planner.plan(frame)
+            else:
+                result = self._plan_in_session(request.session, planner, frame)
+        return {**plan_report(result, planner, self.config.model), "session": request.session}
+
+    def outcome(self, request) -> dict:
+        """Record how grasp ``rank`` of the session's last plan went (an :class:`OutcomeRequest`)."""
+        with self._state_lock:
+            session = self._sessions.get(request.session)
+        if session is None or session.last is None:
+            raise UnknownSession(f"session {request.session!r} has no plan to report on (plan in it first)")
+        if request.rank >= len(session.last.grasps):
+            raise UnknownSession(f"the last plan of session {request.session!r} has no grasp of rank {request.rank}")
+        grasp = session.last.grasps[request.rank]
+        command = GraspCommand(grasp.T_world_grasp, grasp.width, grasp.primitive)
+        session.history.append((command, GraspOutcome(reward=int(request.success), final_width=0.0)))
+        return {"session": request.session, "failures_since_success": _failures_since_success(session.history)}
+
+    def _plan_in_session(self, name: str, planner: Planner, frame: RGBDFrame):
+        from ..eval.episode import PlannerPolicy
+
+        with self._state_lock:
+            session = self._sessions.pop(name, None) or _Session()
+            self._sessions[name] = session  # most recently used last
+            while len(self._sessions) > self.config.max_sessions:
+                self._sessions.popitem(last=False)
+        policy = PlannerPolicy(planner, session.rng)
+        policy(frame, session.history)
+        session.last = policy.last
+        return policy.last
+
+    def _planner(self, gripper: Gripper, bin: Bin, mode: str, grasps: int) -> Planner:
+        key = config_io.dumps({"gripper": gripper, "bin": bin, "mode": mode, "grasps": grasps})
+        with self._state_lock:
+            planner = self._planners.pop(key, None)
+        if planner is None:
+            planner = Planner(self.model, gripper, bin, PlannerConfig(mode=mode, grasps=grasps))
+        with self._state_lock:
+            self._planners[key] = planner
+            while len(self._planners) > self.config.max_planners:
+                self._planners.popitem(last=False)
+        return planner
+
+    @contextmanager
+    def _admitted(self):
+        """Hold the plan lock, or raise Overloaded when ``max_queue`` requests already wait."""
+        with self._state_lock:
+            if self._waiting > self.config.max_queue:
+                raise Overloaded(f"{self._waiting} requests are waiting already; try again shortly")
+            self._waiting += 1
+        try:
+            with self._plan_lock:
+                yield
+        finally:
+            with self._state_lock:
+                self._waiting -= 1
+
+
+def _failures_since_success(history: list) -> int:
+    count = 0
+    for _, outcome in reversed(history):
+        if outcome.reward:
+            break
+        count += 1
+    return count
+
+
+def _decoded(image, name: str) -> bytes:
+    try:
+        return base64.b64decode(image.data, validate=True)
+    except (binascii.Error, ValueError):
+        raise FrameError(f"{name}: data is not base64") from None
+
+
+def _frame(request) -> RGBDFrame:
+    """The request's RGBD frame, checked as ``binpick plan`` checks files."""
+    raw = decode_depth(_decoded(request.depth, "depth"), request.depth.format, "depth")
+    intrinsics = intrinsics_from_dict(request.intrinsics, "intrinsics")
+    pose = pose_from_matrix(request.pose, "pose") if request.pose is not None else None
+    color = decode_color(_decoded(request.color, "color"), "color") if request.color is not None else None
+    return assemble_frame(raw, intrinsics, request.depth_unit, pose, color, "depth", "color")

@@ -1,0 +1,252 @@
+"""The planning service: a real uvicorn server on localhost, the real client and the real CLI."""
+
+import base64
+import contextlib
+import io
+import json
+import socket
+import threading
+import time
+import urllib.request
+
+import cv2
+import numpy as np
+import pytest
+
+pytest.importorskip("fastapi")
+uvicorn = pytest.importorskip("uvicorn")
+
+from binpick import config  # noqa: E402
+from binpick.camera import Camera, D435_640x480, look_at  # noqa: E402
+from binpick.cli import main  # noqa: E402
+from binpick.errors import ServiceError  # noqa: E402
+from binpick.serve.app import create_app  # noqa: E402
+from binpick.serve.client import PlanClient, plan_request  # noqa: E402
+from binpick.serve.service import PlanningService, ServeConfig  # noqa: E402
+from binpick.synthetic import SyntheticScene  # noqa: E402
+
+TOKEN = "s3cret"
+
+
+@pytest.fixture(scope="module")
+def frame_files(tmp_path_factory):
+    """A synthetic bin on disk as ``binpick plan`` reads it."""
+    folder = tmp_path_factory.mktemp("frame")
+    scene = SyntheticScene.random(np.random.default_rng(5), 8)
+    camera = Camera(D435_640x480, look_at((0.0, -0.1, 0.5), (0.0, 0.0, 0.0)))
+    frame = scene.render(camera)
+    cv2.imwrite(str(folder / "depth.png"), np.nan_to_num(frame.depth * 1000.0, nan=0.0).round().astype(np.uint16))
+    cv2.imwrite(str(folder / "color.png"), cv2.cvtColor(frame.color, cv2.COLOR_RGB2BGR))
+    config.save(camera.intrinsics, folder / "intrinsics.json")
+    (folder / "pose.json").write_text(json.dumps({"T_world_cam": camera.T_world_cam.tolist()}))
+    config.save(scene.bin, folder / "bin.json")
+    return folder
+
+
+def _free_port() -> int:
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        return probe.getsockname()[1]
+
+
+@contextlib.contextmanager
+def running(settings: ServeConfig):
+    """A warm service behind a real uvicorn server in a thread; yields its URL."""
+    service = PlanningService(settings, log=lambda message: None)
+    service.warm_up()
+    server = uvicorn.Server(
+        uvicorn.Config(create_app(service), host=settings.host, port=settings.port, log_level="error")
+    )
+    thread = threading.Thread(target=server.run, daemon=True)
+    thread.start()
+    while not server.started:
+        time.sleep(0.02)
+    try:
+        yield f"http://{settings.host}:{settings.port}"
+    finally:
+        server.should_exit = True
+        thread.join(timeout=10)
+
+
+@pytest.fixture(scope="module")
+def server():
+    with running(ServeConfig(port=_free_port(), token=TOKEN, max_request_mb=4.0)) as url:
+        yield url
+
+
+def request_for(files, **options) -> dict:
+    return plan_request(
+        files / "depth.png",
+        "mm",
+        files / "intrinsics.json",
+        color=files / "color.png",
+        pose=files / "pose.json",
+        bin=files / "bin.json",
+        **options,
+    )
+
+
+def local_plan(files) -> dict:
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out):
+        assert (
+            main(
+                [
+                    "plan",
+                    "--depth",
+                    str(files / "depth.png"),
+                    "--depth-unit",
+                    "mm",
+                    "--intrinsics",
+                    str(files / "intrinsics.json"),
+                    "--color",
+                    str(files / "color.png"),
+                    "--pose",
+                    str(files / "pose.json"),
+                    "--bin",
+                    str(files / "bin.json"),
+                    "--json",
+                ]
+            )
+            == 0
+        )
+    return json.loads(out.getvalue())
+
+
+def raw_post(url: str, route: str, body: bytes, token: str | None = TOKEN) -> tuple[int, dict]:
+    request = urllib.request.Request(
+        url + route, data=body, method="POST", headers={"Content-Type": "application/json"}
+    )
+    if token:
+        request.add_header("Authorization", f"Bearer {token}")
+    try:
+        with urllib.request.urlopen(request, timeout=30) as response:
+            return response.status, json.loads(response.read())
+    except urllib.error.HTTPError as error:
+        return error.code, json.loads(error.read())
+
+
+def test_health_info_and_the_openapi_schema(server):
+    client = PlanClient(server, TOKEN)
+    assert client.health()["status"] == "ok"
+    assert client.info()["model_card"]["network"]["name"] == "fast"
+    with urllib.request.urlopen(server + "/openapi.json") as response:
+        schema = json.loads(response.read())
+    assert {"/plan", "/outcome", "/health", "/info"} <= set(schema["paths"])
+    assert "PlanRequest" in schema["components"]["schemas"]
+
+
+def test_the_server_plans_what_the_cli_plans(server, frame_files):
+    served = PlanClient(server, TOKEN).plan(request_for(frame_files))
+    local = local_plan(frame_files)
+    assert served["grasps"], "the synthetic bin has graspable objects"
+    assert set(served) == set(local) | {"session"}
+    for ours, theirs in zip(served["grasps"], local["grasps"], strict=True):
+        assert ours["index"] == theirs["index"]
+        np.testing.assert_allclose(ours["T_world_grasp"], theirs["T_world_grasp"], atol=1e-12)
+    assert served["gripper"] == local["gripper"] and served["planner"] == local["planner"]
+
+
+def test_plan_with_server_flag_prints_the_same_json(server, frame_files):
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out):
+        code = main(
+            [
+                "plan",
+                "--depth",
+                str(frame_files / "depth.png"),
+                "--depth-unit",
+                "mm",
+                "--intrinsics",
+                str(frame_files / "intrinsics.json"),
+                "--color",
+                str(frame_files / "color.png"),
+                "--pose",
+                str(frame_files / "pose.json"),
+                "--bin",
+                str(frame_files / "bin.json"),
+                "--server",
+                server,
+                "--token",
+                TOKEN,
+                "--json",
+            ]
+        )
+    assert code == 0
+    assert [g["index"] for g in json.loads(out.getvalue())["grasps"]] == [
+        g["index"] for g in local_plan(frame_files)["grasps"]
+    ]
+
+
+def test_a_session_avoids_a_reported_failure(server, frame_files):
+    client = PlanClient(server, TOKEN)
+    first = client.plan(request_for(frame_files, session="cell-1", grasps=1))
+    assert client.outcome("cell-1", success=False)["failures_since_success"] == 1
+    second = client.plan(request_for(frame_files, session="cell-1", grasps=1))
+    failed, now = first["grasps"][0]["pose_plane"], second["grasps"][0]["pose_plane"]
+    radius = second["planner"]["avoid_radius"]
+    assert np.hypot(now["x"] - failed["x"], now["y"] - failed["y"]) > radius  # the failure is avoided
+    assert client.outcome("cell-1", success=True)["failures_since_success"] == 0
+    with pytest.raises(ServiceError, match="404.*no plan"):
+        client.outcome("never-planned", success=True)
+
+
+@pytest.mark.parametrize(
+    "change, status, words",
+    [
+        (lambda r: {**r, "depth_unit": "furlong"}, 400, "unknown depth unit"),
+        (lambda r: {**r, "depth": {"format": "png", "data": base64.b64encode(b"not a png").decode()}}, 400, "image"),
+        (lambda r: {**r, "depth": {"format": "png", "data": "@@@"}}, 400, "base64"),
+        (lambda r: {**r, "intrinsics": {**r["intrinsics"], "width": 320}}, 400, "intrinsics"),
+        (lambda r: {k: v for k, v in r.items() if k != "intrinsics"}, 422, "intrinsics"),
+        (lambda r: {**r, "gripper": {"finger_length": -1.0}}, 400, "gripper"),
+        (lambda r: {**r, "extra": 1}, 422, "extra"),
+    ],
+)
+def test_bad_requests_get_a_4xx_with_one_line_and_the_server_keeps_serving(server, frame_files, change, status, words):
+    code, body = raw_post(server, "/plan", json.dumps(change(request_for(frame_files))).encode())
+    assert code == status and words in body["detail"] and "\n" not in body["detail"]
+    assert PlanClient(server, TOKEN).health()["status"] == "ok"
+
+
+def test_token_body_limit_and_broken_json(server, frame_files):
+    body = json.dumps(request_for(frame_files)).encode()
+    assert raw_post(server, "/plan", body, token=None)[0] == 401
+    assert raw_post(server, "/plan", body, token="wrong")[0] == 401
+    code, answer = raw_post(server, "/plan", b'{"depth": "' + b"A" * 5_000_000 + b'"}')
+    assert code == 413 and "MB" in answer["detail"]
+    assert raw_post(server, "/plan", b"{not json")[0] == 422
+    assert PlanClient(server, TOKEN).health()["status"] == "ok"
+
+
+def test_an_overloaded_server_answers_503_and_recovers(frame_files):
+    with running(ServeConfig(port=_free_port(), max_queue=0)) as url:
+        body = json.dumps(request_for(frame_files)).encode()
+        codes = []
+        threads = [
+            threading.Thread(target=lambda: codes.append(raw_post(url, "/plan", body, None)[0])) for _ in range(6)
+        ]
+        for thread in threads:
+            thread.start()
+        for thread in threads:
+            thread.join()
+        assert 200 in codes and 503 in codes and set(codes) <= {200, 503}
+        assert raw_post(url, "/plan", body, None)[0] == 200
+
+
+def test_an_unreachable_server_is_one_line(frame_files, capsys):
+    code = main(
+        [
+            "plan",
+            "--depth",
+            str(frame_files / "depth.png"),
+            "--depth-unit",
+            "mm",
+            "--intrinsics",
+            str(frame_files / "intrinsics.json"),
+            "--server",
+            f"http://127.0.0.1:{_free_port()}",
+        ]
+    )
+    message = capsys.readouterr().err.strip()
+    assert code == 2 and "cannot reach" in message and "\n" not in message
