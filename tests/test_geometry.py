@@ -120,3 +120,19 @@ def test_bad_transforms_are_refused_with_a_reason(matrix, message):
 def test_zero_quaternion_is_refused():
     with pytest.raises(ValueError, match="no direction"):
         matrix_from_quaternion([0, 0, 0, 0])
+
+
+def test_contains_in_plane_agrees_with_contains_for_a_turned_tilted_plane():
+    from binpick.geometry import make_transform, rot_z
+    from binpick.workspace import Bin
+
+    rng = np.random.default_rng(3)
+    bin = Bin((0.3, 0.2), 0.05, T_world_bin=make_transform(rot_z(0.4), (0.5, -0.2, 0.1)))
+    tilt = np.array([[1.0, 0.0, 0.0], [0.0, np.cos(0.3), -np.sin(0.3)], [0.0, np.sin(0.3), np.cos(0.3)]])
+    T_world_plane = make_transform(rot_z(-0.2) @ tilt, (0.45, -0.15, 0.12))
+    x, y = rng.uniform(-0.3, 0.3, (2, 50, 40))
+    points = np.stack([x, y, np.zeros_like(x)], -1).reshape(-1, 3) @ T_world_plane[:3, :3].T + T_world_plane[:3, 3]
+    for margin in (0.0, 0.01, -0.02):
+        expected = bin.contains(points, margin).reshape(x.shape)
+        assert 0 < expected.sum() < expected.size
+        np.testing.assert_array_equal(bin.contains_in_plane(T_world_plane, x, y, margin), expected)

@@ -292,9 +292,8 @@ class Planner:
         )
         k, i, j = np.indices(self.grid.shape)
         x, y, a = self.grid.pose(k, i, j)
-        points = self.spec.plane_to_world(np.stack([x, y, np.zeros_like(x)], axis=-1).reshape(-1, 3))
         # Candidate centres must lie over the bin's floor (rewards elsewhere are never chosen).
-        self.allowed = bin.contains(points, margin=0.005).reshape(self.grid.shape)
+        self.allowed = bin.contains_in_plane(self.spec.T_world_plane, x, y, margin=0.005)
         # ... and both fingertips inside the bin, per primitive (the controller's ``outside_bin``
         # check for the whole grid at once: near the walls most top-rated candidates fail it).
         self.fingers_inside = np.stack(

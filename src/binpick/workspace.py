@@ -110,6 +110,17 @@ class Bin:
         floor = (float(point[2] - gx * point[0] - gy * point[1]), float(gx), float(gy))
         return Bin(self.inner_size, 0.0, 0.0, transform, floor)
 
+    def contains_in_plane(self, T_world_plane: np.ndarray, x, y, margin: float = 0.0) -> np.ndarray:
+        """Bool, the shape of ``x`` and ``y``: which points (x, y, 0) [m] of a plane frame (pose
+        ``T_world_plane`` (4, 4)) lie above the inner floor footprint (as :meth:`contains`, for many
+        points at once: one 2-D affine map instead of two 3-D transforms)."""
+        T_bin_plane = invert_transform(self.T_world_bin) @ np.asarray(T_world_plane, dtype=float)
+        x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+        limit = self.half_extents - margin
+        local_x = T_bin_plane[0, 0] * x + T_bin_plane[0, 1] * y + T_bin_plane[0, 3]
+        local_y = T_bin_plane[1, 0] * x + T_bin_plane[1, 1] * y + T_bin_plane[1, 3]
+        return (np.abs(local_x) <= limit[0]) & (np.abs(local_y) <= limit[1])
+
     def contains(self, points_world: np.ndarray, margin: float = 0.0) -> np.ndarray:
         """Bool (N,): which points (N, 3) [m, world] lie above the inner floor footprint.
 

@@ -357,5 +357,4 @@ class LateralController:
         xs, ys = rectangle_corners(
             x, y, a, 0.5 * width + self.gripper.finger_thickness, 0.5 * self.gripper.finger_width
         )
-        corners = np.stack([xs, ys, np.zeros_like(xs)], -1)
-        return bin.contains(spec.plane_to_world(corners.reshape(-1, 3))).reshape(xs.shape).all(axis=0)
+        return bin.contains_in_plane(spec.T_world_plane, xs, ys).all(axis=0)
