@@ -36,20 +36,22 @@ from binpick.serve.client import PlanClient, plan_request  # noqa: E402
 from binpick.synthetic import SyntheticScene  # noqa: E402
 
 
-def write_frame(folder: Path, name: str) -> dict:
-    """The frame ``name`` as files; returns the plan request body for them."""
+def write_frame(folder: Path, name: str, depth_format: str = "png") -> dict:
+    """The frame ``name`` as files (depth as a 16-bit PNG in mm, or ``npy`` float32 metres; colour
+    PNG); returns the plan request body for them."""
     bin, count, height = FRAMES[name]
     scene = SyntheticScene.random(np.random.default_rng(0), count, bin)
     camera = Camera(D435_640x480, look_at((0.0, 0.0, height), (0.0, 0.0, 0.0)))
     frame = scene.render(camera)
     cv2.imwrite(str(folder / "depth.png"), np.nan_to_num(frame.depth * 1000.0, nan=0.0).round().astype(np.uint16))
+    np.save(folder / "depth.npy", frame.depth.astype(np.float32))
     cv2.imwrite(str(folder / "color.png"), cv2.cvtColor(frame.color, cv2.COLOR_RGB2BGR))
     config.save(camera.intrinsics, folder / "intrinsics.json")
     (folder / "pose.json").write_text(json.dumps({"T_world_cam": camera.T_world_cam.tolist()}))
     config.save(bin, folder / "bin.json")
     return plan_request(
-        folder / "depth.png",
-        "mm",
+        folder / f"depth.{depth_format}",
+        "mm" if depth_format == "png" else "m",
         folder / "intrinsics.json",
         color=folder / "color.png",
         pose=folder / "pose.json",
@@ -120,6 +122,7 @@ def load(url: str, request: dict, clients: int, requests: int) -> dict:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--frame", default="large", choices=list(FRAMES))
+    parser.add_argument("--depth-format", default="png", choices=["png", "npy"])
     parser.add_argument("--sequential", type=int, default=50)
     parser.add_argument("--clients", type=int, default=4)
     parser.add_argument("--requests", type=int, default=250)
@@ -131,9 +134,10 @@ def main() -> None:
     server = start_server(port)
     try:
         with tempfile.TemporaryDirectory() as scratch:
-            request = write_frame(Path(scratch), args.frame)
+            request = write_frame(Path(scratch), args.frame, args.depth_format)
         url = f"http://127.0.0.1:{port}"
-        report = {"frame": args.frame, "sequential": sequential(PlanClient(url), request, args.sequential)}
+        report = {"frame": args.frame, "depth_format": args.depth_format}
+        report["sequential"] = sequential(PlanClient(url), request, args.sequential)
         print(
             f"{args.frame}: round trip {report['sequential']['round_trip_ms_median']:.1f} ms median, warm plan "
             f"{report['sequential']['plan_ms_median']:.1f} ms: {report['sequential']['overhead_ms']:.1f} ms over it"
