@@ -140,7 +140,7 @@ def test_the_server_plans_what_the_cli_plans(server, frame_files):
     served = PlanClient(server, TOKEN).plan(request_for(frame_files))
     local = local_plan(frame_files)
     assert served["grasps"], "the synthetic bin has graspable objects"
-    assert set(served) == set(local) | {"session"}
+    assert set(served) == set(local) - {"camera_format"} | {"session"}  # the server only ever gets our JSON
     for ours, theirs in zip(served["grasps"], local["grasps"], strict=True):
         assert ours["index"] == theirs["index"]
         np.testing.assert_allclose(ours["T_world_grasp"], theirs["T_world_grasp"], atol=1e-12)

@@ -168,13 +168,11 @@ def decode_color(data: bytes, name: str = "colour") -> np.ndarray:
 
 
 def read_intrinsics(path: str | os.PathLike, image_shape: tuple[int, int] | None = None) -> Intrinsics:
-    """Intrinsics from JSON or a 3x3 text matrix (then ``image_shape`` = (H, W) supplies the size)."""
-    path = _existing(path, "intrinsics")
-    if path.suffix.lower() == ".json":
-        return intrinsics_from_dict(_read_json(path), str(path))
-    if image_shape is None:
-        raise FrameError(f"{path}: a 3x3 text matrix has no image size; pass the image shape")
-    return Intrinsics.from_matrix(_read_text_matrix(path, (3, 3)), image_shape[1], image_shape[0])
+    """Intrinsics from a file of any format of :mod:`binpick.camera_files` (a 3 x 3 text matrix takes
+    its size from ``image_shape`` = (H, W))."""
+    from .camera_files import read_camera_file
+
+    return read_camera_file(path, image_shape).intrinsics
 
 
 def intrinsics_from_dict(data: dict, name: str = "intrinsics") -> Intrinsics:
@@ -220,16 +218,26 @@ def read_pose(path: str | os.PathLike) -> np.ndarray:
 def load_frame(
     depth_path: str | os.PathLike,
     intrinsics_path: str | os.PathLike,
-    depth_unit: str | float,
+    depth_unit: str | float | None = None,
     color_path: str | os.PathLike | None = None,
     pose_path: str | os.PathLike | None = None,
 ) -> RGBDFrame:
     """Read an RGBD frame from files (see the module docstring for the formats).
 
-    Without ``pose_path`` the world frame is the camera frame.  Errors name the offending file.
+    Without ``pose_path`` the world frame is the camera frame; without ``depth_unit`` the camera
+    JSON's ``depth_unit`` is used (there is no default).  Errors name the offending file.
     """
+    from .camera_files import read_camera_file
+
     raw = read_depth(depth_path)
-    intrinsics = read_intrinsics(intrinsics_path, raw.shape)
+    camera_file = read_camera_file(intrinsics_path, raw.shape)
+    intrinsics = camera_file.intrinsics
+    depth_unit = depth_unit if depth_unit is not None else camera_file.depth_unit
+    if depth_unit is None:
+        raise FrameError(
+            f"{depth_path}: no depth unit: give one (--depth-unit mm, 0.1mm, m, ...) or put a depth_unit key "
+            f"in the camera JSON ({camera_file.format} {intrinsics_path} has none)"
+        )
     T_world_cam = read_pose(pose_path) if pose_path is not None else np.eye(4)
     color = read_color(color_path) if color_path is not None else None
     return assemble_frame(raw, intrinsics, depth_unit, T_world_cam, color, str(depth_path), str(color_path))

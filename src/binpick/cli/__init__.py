@@ -12,31 +12,49 @@ choices are taken from the module that owns them.  See ``binpick SUBCOMMAND --he
 from __future__ import annotations
 
 import argparse
+import importlib
 import sys
 
 from .. import __version__
-from . import bench, frames, info, learn, serve, sim, timing
 from .errors import report_user_error, user_error_message
 
-__all__ = ["main", "build_parser", "COMMAND_MODULES"]
+__all__ = ["main", "build_parser", "COMMANDS"]
 
-COMMAND_MODULES = (info, frames, serve, timing, learn, bench, sim)
-"""Modules that each register one or more subcommands, in the order ``--help`` lists them."""
+COMMANDS = {
+    "info": "info",
+    "demo": "info",
+    "ortho": "frames",
+    "plan": "frames",
+    "serve": "serve",
+    "timing": "timing",
+    "learn": "learn",
+    "train": "learn",
+    "validate": "learn",
+    "bench": "bench",
+    "compare": "bench",
+    "report": "bench",
+    "sim": "sim",
+}
+"""Subcommand -> the module of this package that registers it (in the order ``--help`` lists them).
+Only the module of the command being run is imported: a plan does not pay for the simulator's options."""
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The parser of every subcommand, or (``command``) of the module that registers that one."""
     parser = argparse.ArgumentParser(
         prog="binpick", description="Learned 6-DoF bin picking with model-based adaptive primitives."
     )
     parser.add_argument("--version", action="version", version=f"binpick {__version__}")
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND")
-    for module in COMMAND_MODULES:
-        module.register(subparsers)
+    modules = [COMMANDS[command]] if command in COMMANDS else list(dict.fromkeys(COMMANDS.values()))
+    for name in modules:
+        importlib.import_module(f"{__name__}.{name}").register(subparsers)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
+    parser = build_parser(argv[0] if argv else None)
     args = parser.parse_args(argv)
     if not getattr(args, "handler", None):
         parser.print_help()

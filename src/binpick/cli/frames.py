@@ -53,7 +53,7 @@ def run_ortho(args: argparse.Namespace) -> int:
     from ..draw import ortho_panel, write_png
     from ..ortho import OrthoSpec, render_depth
 
-    frame, bin = load_frame_and_bin(args)
+    frame, bin, camera_format = load_frame_and_bin(args)
     spec = OrthoSpec.for_bin(bin, args.pixels_per_metre, args.margin)
     started = time.perf_counter()
     image = render_depth(frame.depth, frame.camera, spec, frame.color)
@@ -67,6 +67,7 @@ def run_ortho(args: argparse.Namespace) -> int:
         "ortho": config.to_dict(spec),
         "camera": config.to_dict(frame.camera),
         "depth_unit": args.depth_unit,
+        "camera_format": camera_format,
     }
     (out / "config.json").write_text(json.dumps(resolved, indent=2) + "\n")
     payload = {
@@ -77,12 +78,14 @@ def run_ortho(args: argparse.Namespace) -> int:
         "known_fraction": image.known_fraction,
         "depth_valid_fraction": frame.valid_fraction,
         "render_ms": elapsed_ms,
+        "camera_format": camera_format,
     }
     emit(
         args,
         payload,
         f"orthographic image {spec.shape[1]}x{spec.shape[0]} px, "
-        f"{100 * image.known_fraction:.1f} % known (depth {100 * frame.valid_fraction:.1f} % valid): {picture}",
+        f"{100 * image.known_fraction:.1f} % known (depth {100 * frame.valid_fraction:.1f} % valid; camera: "
+        f"{camera_format}): {picture}",
     )
     return 0
 
@@ -100,12 +103,12 @@ def _plan_here(args: argparse.Namespace) -> dict:
     from ..draw import plan_picture, write_png
     from ..planner import Planner, PlannerConfig, plan_report
 
-    frame, bin = load_frame_and_bin(args)
+    frame, bin, camera_format = load_frame_and_bin(args)
     gripper = load_gripper(args.gripper)
     model = load_reward_model(args.model, args.backend, gripper)
     planner = Planner(model, gripper, bin, PlannerConfig(mode=args.mode, selection=args.selection, grasps=args.grasps))
     result = planner.plan(frame)
-    payload = plan_report(result, planner, args.model)
+    payload = {**plan_report(result, planner, args.model), "camera_format": camera_format}
     if args.draw:
         payload["drawing"] = str(write_png(args.draw, plan_picture(result)))
     return payload
@@ -124,8 +127,11 @@ def _plan_on_server(args: argparse.Namespace) -> dict:
     ):
         if given:
             raise UsageError(f"{flag} is chosen by the server (binpick serve); leave it out with --server")
+    from ..camera_files import read_camera_file
+    from ..frame import read_depth
+
     client = PlanClient(args.server, args.token)
-    return client.plan_files(
+    payload = client.plan_files(
         args.depth,
         args.depth_unit,
         args.intrinsics,
@@ -137,6 +143,7 @@ def _plan_on_server(args: argparse.Namespace) -> dict:
         grasps=args.grasps,
         session=args.session,
     )
+    return {**payload, "camera_format": read_camera_file(args.intrinsics, read_depth(args.depth).shape).format}
 
 
 def _plan_summary(payload: dict) -> str:

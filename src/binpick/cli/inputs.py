@@ -15,10 +15,14 @@ def add_frame_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--depth", required=True, help="depth image (.png uint16, .npy, .npz)")
     parser.add_argument(
         "--depth-unit",
-        required=True,
-        help="unit of the depth values: m, mm, 0.1mm, um, or metres per count (e.g. 0.00025)",
+        help="unit of the depth values: m, mm, 0.1mm, um, or metres per count (e.g. 0.00025); "
+        "default: the camera JSON's depth_unit",
     )
-    parser.add_argument("--intrinsics", required=True, help="intrinsics JSON (or a 3x3 matrix text file)")
+    parser.add_argument(
+        "--intrinsics",
+        required=True,
+        help="camera intrinsics: our JSON, Open3D PinholeCameraIntrinsic JSON, ROS CameraInfo YAML, 3x3 text",
+    )
     parser.add_argument("--color", help="colour image (PNG/JPEG) registered to the depth")
     parser.add_argument("--pose", help="camera pose T_world_cam (JSON or 4x4 text); default: world = camera")
     parser.add_argument("--bin", help="bin JSON (inner_size, wall_height, wall_thickness, T_world_bin)")
@@ -39,8 +43,10 @@ def load_gripper(path: str | None):
 
 
 def load_frame_and_bin(args: argparse.Namespace):
-    """(the RGBD frame named by the frame options, the bin of ``--bin``)."""
-    from ..frame import load_frame
+    """(the RGBD frame named by the frame options, the bin of ``--bin``, the format of the intrinsics file)."""
+    from ..camera_files import read_camera_file
+    from ..frame import load_frame, read_depth
 
     frame = load_frame(args.depth, args.intrinsics, args.depth_unit, args.color, args.pose)
-    return frame, load_bin(args.bin)
+    camera_format = read_camera_file(args.intrinsics, read_depth(args.depth).shape).format
+    return frame, load_bin(args.bin), camera_format

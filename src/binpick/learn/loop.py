@@ -119,8 +119,9 @@ class _ConstantModel:
         self.card = card
 
     def rewards(self, batch: np.ndarray) -> np.ndarray:
-        size = self.card.network.output_size(batch.shape[-1])
-        return np.full((batch.shape[0], self.card.network.primitives, size, size), 0.5, dtype=np.float32)
+        """(N, M, H', W') float32 0.5 for a batch (N, C, H, W) of any image size."""
+        rows, cols = (self.card.network.output_size(side) for side in batch.shape[-2:])
+        return np.full((batch.shape[0], self.card.network.primitives, rows, cols), 0.5, dtype=np.float32)
 
 
 def newest_checkpoint(run: Path) -> Path | None:

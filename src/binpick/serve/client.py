@@ -18,8 +18,10 @@ import urllib.error
 import urllib.request
 from pathlib import Path
 
+from .. import config as config_io
+from ..camera_files import read_camera_file
 from ..errors import ServiceError
-from ..frame import DEPTH_FORMATS, read_intrinsics, read_pose
+from ..frame import DEPTH_FORMATS, read_depth, read_pose
 
 __all__ = ["PlanClient", "plan_request"]
 
@@ -88,13 +90,17 @@ def plan_request(
     depth_path = Path(depth)
     if depth_path.suffix.lower() not in DEPTH_FORMATS:
         raise ServiceError(f"{depth_path}: unsupported depth file type (use {', '.join(DEPTH_FORMATS)})")
-    request = {"depth": _encoded(depth_path), "depth_unit": depth_unit, "mode": mode, "grasps": grasps}
-    if Path(intrinsics).suffix.lower() == ".json":
-        request["intrinsics"] = json.loads(Path(intrinsics).read_text())
-    else:  # a 3x3 text matrix has no image size: take it from the depth image
-        from ..frame import read_depth
-
-        request["intrinsics"] = _intrinsics_dict(read_intrinsics(intrinsics, read_depth(depth_path).shape))
+    camera = read_camera_file(intrinsics, read_depth(depth_path).shape)  # any camera format, sent as ours
+    depth_unit = depth_unit if depth_unit is not None else camera.depth_unit
+    if depth_unit is None:
+        raise ServiceError(f"{depth_path}: no depth unit: give one, or a depth_unit key in the camera JSON")
+    request = {
+        "depth": _encoded(depth_path),
+        "depth_unit": depth_unit,
+        "mode": mode,
+        "grasps": grasps,
+        "intrinsics": config_io.to_dict(camera.intrinsics),
+    }
     if color is not None:
         request["color"] = _encoded(color)
     if pose is not None:
@@ -105,9 +111,3 @@ def plan_request(
     if session is not None:
         request["session"] = session
     return request
-
-
-def _intrinsics_dict(intrinsics) -> dict:
-    from .. import config as config_io
-
-    return config_io.to_dict(intrinsics)

@@ -14,6 +14,7 @@ import base64
 import binascii
 import threading
 from collections import OrderedDict
+from concurrent.futures import ThreadPoolExecutor
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 
@@ -199,10 +200,17 @@ def _decoded(image, name: str) -> bytes:
         raise FrameError(f"{name}: data is not base64") from None
 
 
+_DECODER = ThreadPoolExecutor(max_workers=2, thread_name_prefix="binpick-decode")
+"""Decodes a request's colour image while its depth image is decoded (OpenCV releases the GIL)."""
+
+
 def _frame(request) -> RGBDFrame:
     """The request's RGBD frame, checked as ``binpick plan`` checks files."""
+    color = None
+    if request.color is not None:
+        color = _DECODER.submit(decode_color, _decoded(request.color, "color"), "color")
     raw = decode_depth(_decoded(request.depth, "depth"), request.depth.format, "depth")
     intrinsics = intrinsics_from_dict(request.intrinsics, "intrinsics")
     pose = pose_from_matrix(request.pose, "pose") if request.pose is not None else None
-    color = decode_color(_decoded(request.color, "color"), "color") if request.color is not None else None
+    color = color.result() if color is not None else None
     return assemble_frame(raw, intrinsics, request.depth_unit, pose, color, "depth", "color")
