@@ -84,6 +84,7 @@ MODEL_CASES = {
     "plan --model": lambda p, f, o: ["plan", *frame_args(f), "--color", str(f / "color.png"), "--model", p],
     "timing --model": lambda p, f, o: ["timing", "--repeats", "1", "--model", p],
     "bench --model": lambda p, f, o: ["bench", "1-of-1", "--attempts", "1", "--model", p],
+    "export CHECKPOINT": lambda p, f, o: ["export", p],
     "compare --model": lambda p, f, o: ["compare", "base", "--scenario", "1-of-1", "--episodes", "1", "--model", p],
 }
 

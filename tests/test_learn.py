@@ -1,6 +1,7 @@
 """The learning loop: schedule, windows and augmentations, the split by scene, a toy run and resume."""
 
 import csv
+import importlib.util
 import json
 import math
 import subprocess
@@ -260,6 +261,16 @@ def test_train_command_trains_from_a_store(tmp_path):
     report = json.loads(result.stdout)
     assert report["train_windows"] + report["validation_windows"] == 40
     assert (tmp_path / "ckpt" / "model.json").is_file()
+    onnx = tmp_path / "ckpt" / "model.onnx"
+    if importlib.util.find_spec("onnxruntime"):  # the deployment install can plan with a trained checkpoint
+        assert report["onnx"] == str(onnx) and onnx.is_file()
+        onnx.unlink()
+        from binpick.cli import main
+
+        assert main(["export", str(tmp_path / "ckpt")]) == 0 and onnx.is_file()  # checked against torch
+        from binpick.model.backend import load_model
+
+        assert type(load_model(tmp_path / "ckpt", "onnx").backend).__name__ == "OnnxBackend"
 
 
 def test_ranking_auc_by_hand():

@@ -30,6 +30,7 @@ COMMANDS = {
     "learn": "learn",
     "train": "learn",
     "validate": "learn",
+    "export": "learn",
     "bench": "bench",
     "compare": "bench",
     "report": "bench",

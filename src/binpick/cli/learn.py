@@ -48,6 +48,11 @@ def register(subparsers) -> None:
     train.add_argument("--json", action="store_true")
     train.set_defaults(handler=run_train)
 
+    export = subparsers.add_parser("export", help="write model.onnx into a checkpoint folder (checked against torch)")
+    export.add_argument("checkpoint", help="checkpoint folder (weights.safetensors and model.json)")
+    export.add_argument("--json", action="store_true")
+    export.set_defaults(handler=run_export)
+
     validate = subparsers.add_parser("validate", help="check an attempt store (integrity, schema, images)")
     validate.add_argument("store")
     validate.add_argument("--export", help="also write all attempts as NumPy arrays to this .npz")
@@ -89,6 +94,7 @@ def run_train(args: argparse.Namespace) -> int:
     from ..data.store import AttemptStore
     from ..learn.train import TrainConfig, train_network
     from ..learn.windows import windows_from_attempts
+    from ..model.backend import write_onnx
     from ..model.checkpoint import ModelCard, save_checkpoint
     from ..model.inputs import InputConfig
     from ..model.network import architecture
@@ -111,9 +117,10 @@ def run_train(args: argparse.Namespace) -> int:
         provenance={"command": "binpick train", "store": str(args.store), "attempts": len(attempts), "train": report},
     )
     save_checkpoint(args.out, network, card)
+    onnx = write_onnx(network, card, args.out)  # so that the deployment install can plan with it
     emit(
         args,
-        {"checkpoint": str(args.out), **report},
+        {"checkpoint": str(args.out), "onnx": str(onnx) if onnx else None, **report},
         f"checkpoint {args.out}: validation BCE {report['validation_bce']:.4f}",
     )
     return 0
@@ -132,4 +139,17 @@ def run_validate(args: argparse.Namespace) -> int:
         f"{args.store}: ok, {report['attempts']} attempts ({report['successes']} successes) "
         f"in {report['scenes']} scenes, schema version {report['schema_version']}",
     )
+    return 0
+
+
+def run_export(args: argparse.Namespace) -> int:
+    from ..errors import UsageError
+    from ..model.backend import write_onnx
+    from ..model.checkpoint import load_checkpoint
+
+    network, card = load_checkpoint(args.checkpoint)
+    path = write_onnx(network, card, args.checkpoint)
+    if path is None:
+        raise UsageError("exporting needs onnx and ONNX Runtime: pip install 'binpick[onnx]'")
+    emit(args, {"onnx": str(path)}, f"wrote {path} (its outputs match torch's)")
     return 0

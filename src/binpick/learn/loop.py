@@ -42,7 +42,6 @@ import os
 import queue
 import shutil
 import time
-import warnings
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -305,12 +304,9 @@ def retrain(out: Path, config: LearnConfig, attempts: int, threads: int = 0, log
     shutil.rmtree(partial, ignore_errors=True)
     card = replace(card, provenance={**card.provenance, "attempts": attempts, "train": report})
     save_checkpoint(partial, network, card)
-    if importlib.util.find_spec("onnxruntime") and importlib.util.find_spec("onnx"):
-        from ..model.backend import export_onnx
+    from ..model.backend import write_onnx
 
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")  # torch's TorchScript-based exporter announces its deprecation
-            export_onnx(network, card, partial / ONNX_FILE)
+    write_onnx(network, card, partial)
     shutil.rmtree(folder, ignore_errors=True)
     os.replace(partial, folder)
     return folder

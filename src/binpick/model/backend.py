@@ -14,7 +14,16 @@ import numpy as np
 from ..errors import MissingFileError, ModelError, UsageError
 from .checkpoint import ONNX_FILE, ModelCard, read_card
 
-__all__ = ["TorchBackend", "OnnxBackend", "RewardModel", "load_model", "load_reward_model", "export_onnx", "BACKENDS"]
+__all__ = [
+    "TorchBackend",
+    "OnnxBackend",
+    "RewardModel",
+    "load_model",
+    "load_reward_model",
+    "export_onnx",
+    "write_onnx",
+    "BACKENDS",
+]
 
 BACKENDS = ("auto", "torch", "onnx")
 """Inference backends: ``auto`` takes ONNX Runtime where the folder has ``model.onnx`` and it is installed."""
@@ -133,6 +142,31 @@ def load_model(folder: str | os.PathLike, backend: str = "auto", device: str = "
         network, card = load_checkpoint(folder)
         return RewardModel(TorchBackend(network, device), card)
     raise UsageError(f"backend must be torch, onnx or auto, got {backend!r}")
+
+
+def write_onnx(network, card: ModelCard, folder: str | os.PathLike, check: bool = True) -> Path | None:
+    """Write ``folder/model.onnx`` for a torch network and, with ``check``, run ONNX Runtime on a
+    random batch and compare its outputs with torch's (a ``ModelError`` beyond 1e-4).  Returns the
+    file, or None where onnx or ONNX Runtime is not installed (planning then uses torch)."""
+    import importlib.util
+    import warnings
+
+    if importlib.util.find_spec("onnxruntime") is None or importlib.util.find_spec("onnx") is None:
+        return None
+    path = Path(folder) / ONNX_FILE
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # torch's TorchScript-based exporter announces its deprecation
+        export_onnx(network, card, path)
+    if check:
+        import torch
+
+        batch = np.random.default_rng(0).random((2, card.inputs.channels, 70, 90), dtype=np.float32)
+        with torch.inference_mode():
+            expected = network.cpu().eval()(torch.from_numpy(batch)).numpy()
+        got = OnnxBackend(path)(batch)
+        if got.shape != expected.shape or float(np.abs(got - expected).max()) > 1e-4:
+            raise ModelError(f"{path}: ONNX outputs differ from torch's ({got.shape} vs {expected.shape})")
+    return path
 
 
 def load_reward_model(name: str | os.PathLike, backend: str = "auto", gripper=None):
