@@ -50,6 +50,7 @@ def register(subparsers) -> None:
 def run_ortho(args: argparse.Namespace) -> int:
     import numpy as np
 
+    from ..diagnose import view_hint
     from ..draw import ortho_panel, write_png
     from ..ortho import OrthoSpec, render_depth
 
@@ -79,13 +80,14 @@ def run_ortho(args: argparse.Namespace) -> int:
         "depth_valid_fraction": frame.valid_fraction,
         "render_ms": elapsed_ms,
         "camera_format": camera_format,
+        "hint": view_hint(frame, bin),
     }
     emit(
         args,
         payload,
         f"orthographic image {spec.shape[1]}x{spec.shape[0]} px, "
         f"{100 * image.known_fraction:.1f} % known (depth {100 * frame.valid_fraction:.1f} % valid; camera: "
-        f"{camera_format}): {picture}",
+        f"{camera_format}): {picture}" + (f"\nhint: {payload['hint']}" if payload["hint"] else ""),
     )
     return 0
 
@@ -109,6 +111,10 @@ def _plan_here(args: argparse.Namespace) -> dict:
     planner = Planner(model, gripper, bin, PlannerConfig(mode=args.mode, selection=args.selection, grasps=args.grasps))
     result = planner.plan(frame)
     payload = {**plan_report(result, planner, args.model), "camera_format": camera_format}
+    if "no_candidate_over_the_bin" in result.rejections:
+        from ..diagnose import view_hint
+
+        payload["hint"] = view_hint(frame, bin)
     if args.draw:
         payload["drawing"] = str(write_png(args.draw, plan_picture(result)))
     return payload
@@ -161,4 +167,5 @@ def _plan_summary(payload: dict) -> str:
             f"no grasp: the bin looks empty (its floor is seen and nothing on it stands "
             f"{payload['planner']['min_centre_height'] * 1000:.0f} mm high)"
         )
-    return f"no grasp found; rejections: {payload['rejections']}"
+    hint = f"; {payload['hint']}" if payload.get("hint") else ""
+    return f"no grasp found; rejections: {payload['rejections']}{hint}"
