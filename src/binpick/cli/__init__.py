@@ -23,6 +23,7 @@ __all__ = ["main", "build_parser", "COMMANDS"]
 COMMANDS = {
     "info": "info",
     "demo": "info",
+    "setup": "setup",
     "ortho": "frames",
     "plan": "frames",
     "serve": "serve",

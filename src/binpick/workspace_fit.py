@@ -1,0 +1,252 @@
+"""The camera pose and the bin from one depth frame: what ``binpick setup`` writes for a new cell.
+
+1. **Floor plane.** RANSAC over the back-projected points (camera frame), among planes that face
+   the camera (normal within 60 deg of the view axis): of those with at least half the best
+   support, the one farthest from the camera, so that the tops of boxes or the walls' rims never
+   pass for the floor; then a least-squares refit to its inliers.
+2. **Height map.** Every point's height above that plane, binned on a 5 mm grid in the plane.
+3. **Bin.** A seed: the largest region of floor cells (within 1.5 cm of the plane) that does not
+   reach the edge of the view (the largest of all where none is enclosed).  The region of cells
+   lower than a threshold that holds the seed spills over the walls while the threshold is above
+   their rim; the highest threshold at which it stays enclosed is the rim height, and the region
+   then is the interior.  Where none is enclosed (walls that leave the view, or none), the rim is
+   the 90th percentile of the raised cells just outside the seed, and the seed's rectangle is the
+   bin; a rim under 2 cm means no walls: a table.  The interior's minimum-area rectangle gives the
+   yaw, and the extent of its floor cells along it the inner size and centre (the flat floor:
+   tapered walls are not floor; objects that hide its edges keep the bin on the safe side).
+4. **Frames.** The world frame is the bin's: origin at the centre of the inner floor, x along its
+   longer side, z up.  The camera pose is T_world_cam in that frame.
+
+Lengths in metres; points (N, 3) float in the camera's optical frame (x right, y down, z forward).
+Wall thickness cannot be seen from above reliably; the bin gets the default thickness.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from .errors import FrameError
+from .frame import RGBDFrame
+from .geometry import invert_transform, make_transform
+from .workspace import Bin
+
+__all__ = ["WorkspaceFit", "fit_workspace", "fit_floor_plane"]
+
+_INLIER = 0.005  # [m] RANSAC inlier distance
+_FLOOR_BAND = 0.015  # [m] cells this close to the plane are floor
+_NO_WALLS = 0.02  # [m] a rim lower than this is no wall
+_CELL = 0.005  # [m] height map resolution
+_MAX_TILT = np.deg2rad(60.0)  # the floor's normal lies within this of the view axis
+_MAX_RIM = 0.40  # [m] the highest wall looked for
+
+
+@dataclass(frozen=True)
+class WorkspaceFit:
+    """What :func:`fit_workspace` found."""
+
+    T_world_cam: np.ndarray
+    """(4, 4) camera pose in the bin's frame (the new world frame)."""
+    bin: Bin
+    """The bin (identity pose: it defines the world) or, without walls, the table workspace."""
+    floor_rms: float
+    """RMS distance [m] of the floor inliers from the fitted plane."""
+    floor_fraction: float
+    """Share of the measured points that lie on the floor plane."""
+    walls: bool
+    """Whether walls were found (False: a table)."""
+
+
+def fit_floor_plane(points: np.ndarray, rng: np.random.Generator, iterations: int = 400) -> tuple[np.ndarray, float]:
+    """(unit normal n (3,) towards the camera, offset d) of the floor plane n . p + d = 0 in the
+    points' (camera) frame; see the module docstring."""
+    sample = points[rng.choice(len(points), min(len(points), 20000), replace=False)]
+    candidates = []
+    for _ in range(iterations):
+        a, b, c = sample[rng.choice(len(sample), 3, replace=False)]
+        normal = np.cross(b - a, c - a)
+        if np.linalg.norm(normal) < 1e-9:
+            continue
+        normal /= np.linalg.norm(normal)
+        if normal[2] > 0:  # orient towards the camera (which looks along +z)
+            normal = -normal
+        if np.arccos(min(1.0, -normal[2])) > _MAX_TILT:
+            continue
+        offset = -float(normal @ a)
+        support = int((np.abs(sample @ normal + offset) < _INLIER).sum())
+        candidates.append((support, offset, normal))
+    if not candidates:
+        raise FrameError("no plane facing the camera was found in the depth image: is the floor in view?")
+    best = max(support for support, _, _ in candidates)
+    # Of the well-supported planes, the farthest: n points to the camera, so the distance is +offset.
+    _, offset, normal = max((c for c in candidates if c[0] >= 0.5 * best), key=lambda c: c[1])
+    return _refit(points, normal, offset)
+
+
+def _refit(points: np.ndarray, normal: np.ndarray, offset: float, inlier: float = _INLIER) -> tuple[np.ndarray, float]:
+    """The least-squares plane through the points within ``inlier`` [m] of (normal, offset)."""
+    inliers = points[np.abs(points @ normal + offset) < inlier]
+    centre = inliers.mean(axis=0)
+    refined = np.linalg.svd(inliers - centre, full_matrices=False)[2][-1]
+    refined = refined if refined @ normal > 0 else -refined
+    return refined, -float(refined @ centre)
+
+
+def fit_workspace(frame: RGBDFrame, rng: np.random.Generator | None = None) -> WorkspaceFit:
+    """The bin (or table) and the camera pose in its frame, from one frame (see the module docstring)."""
+    points = frame.camera.depth_to_points(frame.depth, frame="cam")[0].astype(np.float64)
+    if len(points) < 1000:
+        raise FrameError(f"only {len(points)} pixels have depth: too few to find the floor")
+    normal, offset = fit_floor_plane(points, rng or np.random.default_rng(0))
+    # The farthest big plane may be the table the bin stands on: refit to the floor enclosed by walls.
+    grid, cell_of_point = _grid_for(points, normal, offset)
+    floor = _bin_floor(grid)
+    on_floor = floor.ravel()[cell_of_point] & (np.abs(points @ normal + offset) < _FLOOR_BAND)
+    normal, offset = _refit(points[on_floor], normal, offset, inlier=_FLOOR_BAND)
+    grid, _ = _grid_for(points, normal, offset)
+    floor = _bin_floor(grid)
+    rectangle, walls, rim = _bin_rectangle(grid, floor)
+    (cu, cv), (side_a, side_b), angle = rectangle
+    yaw = np.deg2rad(angle) + (0.0 if side_a >= side_b else np.pi / 2)  # x along the longer side
+    axes = _plane_axes(normal)
+    centre_cam = axes[:, :2] @ np.array([cu, cv]) - offset * normal
+    x_bin = axes[:, :2] @ np.array([np.cos(yaw), np.sin(yaw)])
+    T_cam_bin = make_transform(np.column_stack([x_bin, np.cross(normal, x_bin), normal]), centre_cam)
+    bin = Bin((max(side_a, side_b), min(side_a, side_b)), rim if walls else 0.0)
+    heights = points @ normal + offset
+    inliers = floor.ravel()[grid.cell_of_point] & (np.abs(heights) < _INLIER)
+    rms = float(np.sqrt(np.mean(heights[inliers] ** 2)))
+    return WorkspaceFit(invert_transform(T_cam_bin), bin, rms, float(inliers.mean()), walls)
+
+
+def _grid_for(points: np.ndarray, normal: np.ndarray, offset: float):
+    """(the height grid of the points above the plane, each point's flat cell index)."""
+    grid = _HeightGrid(points @ _plane_axes(normal)[:, :2], points @ normal + offset)
+    return grid, grid.cell_of_point
+
+
+def _plane_axes(normal: np.ndarray) -> np.ndarray:
+    """(3, 3) columns u, v, n: u the camera's x axis projected onto the plane, v = n x u."""
+    u = np.array([1.0, 0.0, 0.0]) - normal[0] * normal
+    u /= np.linalg.norm(u)
+    return np.column_stack([u, np.cross(normal, u), normal])
+
+
+class _HeightGrid:
+    """The points' heights above the floor binned on a grid in plane coordinates (u, v): the
+    highest point per cell (NaN: no point)."""
+
+    def __init__(self, uv: np.ndarray, heights: np.ndarray):
+        self.origin = uv.min(axis=0)
+        index = np.floor((uv - self.origin) / _CELL).astype(np.int64)
+        self.shape = tuple(index.max(axis=0) + 1)
+        flat = index[:, 0] * self.shape[1] + index[:, 1]
+        self.cell_of_point = flat
+        """(N,) flat cell index of each point."""
+        top = np.full(self.shape[0] * self.shape[1], -np.inf)
+        np.maximum.at(top, flat, heights)
+        self.height = np.where(np.isfinite(top), top, np.nan).reshape(self.shape)
+
+
+def _bin_floor(grid: _HeightGrid) -> np.ndarray:
+    """(rows, cols) bool: the floor region of the bin, the largest region of cells within
+    ``_FLOOR_BAND`` of the plane that walls enclose (does not reach the edge of the view); the
+    largest region of all where none is enclosed (a table, or a bin wider than the view)."""
+    band = np.isfinite(grid.height) & (np.abs(np.nan_to_num(grid.height, nan=1.0)) < _FLOOR_BAND)
+    count, labels, stats, _ = cv2.connectedComponentsWithStats(band.astype(np.uint8), connectivity=4)
+    if count <= 1:
+        raise FrameError("the floor plane was found but hardly any of it is visible: is the bin in view?")
+    rows, cols = band.shape
+    left, top = stats[1:, cv2.CC_STAT_LEFT], stats[1:, cv2.CC_STAT_TOP]
+    right, bottom = left + stats[1:, cv2.CC_STAT_WIDTH], top + stats[1:, cv2.CC_STAT_HEIGHT]
+    area = stats[1:, cv2.CC_STAT_AREA].astype(float)
+    enclosed = (left > 0) & (top > 0) & (right < cols) & (bottom < rows) & (area >= 50)
+    label = 1 + int(np.argmax(np.where(enclosed, area, -1.0) if enclosed.any() else area))
+    if area[label - 1] < 50:
+        raise FrameError("the floor plane was found but hardly any of it is visible: is the bin in view?")
+    return labels == label
+
+
+def _bin_rectangle(grid: _HeightGrid, seed: np.ndarray):
+    """((centre u, v), (side, side), angle [deg]) of the inner floor in plane coordinates, whether
+    walls were found, and the rim height [m]; ``seed`` is a piece of the bin's floor."""
+    interior, rim = _interior(grid, seed)
+    if interior is None:  # no walls all round: a table, or a bin whose walls leave the view
+        rim = _rim_height(grid, seed)
+        return _min_area_rectangle(seed, grid), rim >= _NO_WALLS, rim if rim >= _NO_WALLS else 0.0
+    floor = interior & (np.abs(np.nan_to_num(grid.height, nan=1.0)) < _FLOOR_BAND)
+    _, _, angle = _min_area_rectangle(interior, grid)  # the walls give the orientation ...
+    return _extent_along(floor, grid, angle), True, rim  # ... the flat floor the size (walls may taper)
+
+
+def _interior(grid: _HeightGrid, seed: np.ndarray) -> tuple[np.ndarray | None, float]:
+    """(the bin's interior, the rim height [m]), or (None, 0) without walls.
+
+    The region lower than a threshold that holds ``seed`` reaches the edge of the view as long as
+    the threshold is above the walls' rim (it spills over them); the highest threshold at which it
+    stays enclosed is the rim, and the region then is the interior, objects included.  Unknown
+    cells let the region through (the ground just outside a wall is in its shadow), so only walls
+    seen all round enclose it; one-cell gaps in their tops are closed first.
+    """
+    known = np.isfinite(grid.height)
+    heights = np.where(known, grid.height, -np.inf)
+    closing = np.ones((3, 3), np.uint8)
+    for threshold in np.arange(_MAX_RIM, _NO_WALLS, -_CELL):
+        blocking = cv2.morphologyEx((heights >= threshold).astype(np.uint8), cv2.MORPH_CLOSE, closing) > 0
+        region = _component_touching(~blocking, seed)
+        if not _touches_edge(region):
+            return region & known, float(threshold + 0.5 * _CELL)
+    return None, 0.0
+
+
+def _touches_edge(mask: np.ndarray) -> bool:
+    return bool(mask[0].any() or mask[-1].any() or mask[:, 0].any() or mask[:, -1].any())
+
+
+def _rim_height(grid: _HeightGrid, floor: np.ndarray) -> float:
+    """For walls not seen all round: the 90th percentile of the raised cells (over ``_NO_WALLS``) in
+    a 3 cm band just outside the floor region; 0 when few of the band's cells are raised."""
+    reach = int(round(0.03 / _CELL))
+    floor = _filled(floor)  # objects standing on the floor are holes in it, not its edge
+    grown = cv2.dilate(floor.astype(np.uint8), np.ones((2 * reach + 1, 2 * reach + 1), np.uint8)) > 0
+    hull = cv2.dilate(floor.astype(np.uint8), np.ones((3, 3), np.uint8)) > 0
+    band = grid.height[grown & ~hull & np.isfinite(grid.height)]
+    raised = band[band > _NO_WALLS]
+    return float(np.percentile(raised, 90)) if raised.size >= 0.05 * max(band.size, 1) else 0.0
+
+
+def _filled(mask: np.ndarray) -> np.ndarray:
+    """``mask`` with its holes filled: every cell not connected to the grid's edge outside it."""
+    count, labels = cv2.connectedComponents((~mask).astype(np.uint8), connectivity=4)
+    edge = np.unique(np.concatenate([labels[0], labels[-1], labels[:, 0], labels[:, -1]]))
+    return mask | ~np.isin(labels, edge[edge > 0])
+
+
+def _component_touching(mask: np.ndarray, seed: np.ndarray) -> np.ndarray:
+    """The union of ``mask``'s connected components that overlap ``seed``."""
+    count, labels = cv2.connectedComponents(mask.astype(np.uint8), connectivity=4)
+    touched = np.unique(labels[seed & mask])
+    return np.isin(labels, touched[touched > 0])
+
+
+def _extent_along(mask: np.ndarray, grid: _HeightGrid, angle: float):
+    """The rectangle, with sides at ``angle`` [deg] to the u axis, that holds the cells of ``mask``:
+    ((centre u, v), (side along angle, side across), angle), as :func:`_min_area_rectangle`."""
+    theta = np.deg2rad(angle)
+    axes = np.array([[np.cos(theta), np.sin(theta)], [-np.sin(theta), np.cos(theta)]])
+    centres = grid.origin + (np.argwhere(mask) + 0.5) * _CELL
+    local = centres @ axes.T
+    # The 0.25th-99.75th percentiles, not the extremes: stray floor-height cells on sloped walls or in
+    # sensor noise must not widen the bin.
+    low, high = np.percentile(local, 0.25, axis=0) - 0.5 * _CELL, np.percentile(local, 99.75, axis=0) + 0.5 * _CELL
+    centre = axes.T @ (0.5 * (low + high))
+    return (float(centre[0]), float(centre[1])), (float(high[0] - low[0]), float(high[1] - low[1])), float(angle)
+
+
+def _min_area_rectangle(mask: np.ndarray, grid: _HeightGrid):
+    cells = np.argwhere(mask).astype(np.float64)
+    corners = np.concatenate([cells + offset for offset in ((0, 0), (0, 1), (1, 0), (1, 1))])  # cell corners
+    centre, (side_a, side_b), angle = cv2.minAreaRect((grid.origin + corners * _CELL).astype(np.float32))
+    return (float(centre[0]), float(centre[1])), (float(side_a), float(side_b)), float(angle)

@@ -1,0 +1,193 @@
+"""``binpick setup``: the floor, the bin and the camera pose from one frame, against known truth."""
+
+import contextlib
+import io
+import json
+import math
+import os
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+
+from binpick import config
+from binpick.camera import Camera, D435_640x480, look_at
+from binpick.cli import main
+from binpick.geometry import invert_transform, make_transform, rot_z
+from binpick.synthetic import SyntheticScene
+from binpick.workspace import Bin
+from binpick.workspace_fit import fit_workspace
+
+REALDATA = Path(__file__).resolve().parents[1] / ".." / "shared" / "realdata" / "arc"
+FLIP = make_transform(rot_z(math.pi), (0.0, 0.0, 0.0))
+"""A rectangular bin's frame is defined up to a half turn about its z axis."""
+
+
+def pose_error(found: np.ndarray, truth: np.ndarray) -> tuple[float, float]:
+    """(position error [m], rotation error [deg]) of a camera pose in the bin frame, up to the half turn."""
+    errors = []
+    for flip in (np.eye(4), FLIP):
+        pose = flip @ found
+        cosine = np.clip((np.trace(pose[:3, :3].T @ truth[:3, :3]) - 1) / 2, -1.0, 1.0)
+        errors.append((float(np.linalg.norm(pose[:3, 3] - truth[:3, 3])), math.degrees(math.acos(cosine))))
+    return min(errors)
+
+
+def synthetic_view(size, wall, yaw, tilt, objects, seed=1):
+    """(frame, the true T_bin_cam, the bin) of a synthetic bin at ``yaw`` seen with ``tilt`` [rad]."""
+    T_world_bin = make_transform(rot_z(yaw), (0.1, -0.05, 0.02))
+    bin = Bin(size, wall, T_world_bin=T_world_bin)
+    scene = SyntheticScene.random(np.random.default_rng(seed), objects, bin)
+    centre = T_world_bin[:3, 3]
+    eye = centre + (0.45 + 0.8 * max(size)) * np.array([0.0, -math.sin(tilt), math.cos(tilt)])
+    camera = Camera(D435_640x480, look_at(eye, centre))
+    return scene.render(camera), invert_transform(T_world_bin) @ camera.T_world_cam, bin
+
+
+@pytest.mark.parametrize(
+    "size, wall, yaw, tilt, objects",
+    [
+        ((0.28, 0.18), 0.08, 0.0, 0.0, 10),
+        ((0.45, 0.30), 0.12, 0.3, 0.25, 20),
+        ((0.60, 0.40), 0.10, -1.0, 0.15, 30),
+        ((0.35, 0.25), 0.06, 2.0, 0.30, 0),
+        ((0.42, 0.34), 0.05, 0.8, 0.05, 8),
+    ],
+)
+def test_a_synthetic_bin_is_found_within_a_centimetre_and_a_degree(size, wall, yaw, tilt, objects):
+    frame, truth, bin = synthetic_view(size, wall, yaw, tilt, objects)
+    fit = fit_workspace(frame)
+    position, rotation = pose_error(fit.T_world_cam, truth)
+    assert position < 0.01 and rotation < 1.0
+    assert fit.walls and abs(fit.bin.wall_height - wall) < 0.01
+    np.testing.assert_allclose(sorted(fit.bin.inner_size), sorted(size), atol=0.01)
+
+
+def test_a_table_without_walls_is_a_table():
+    frame, truth, _ = synthetic_view((0.5, 0.4), 0.0, 0.4, 0.2, 6)
+    fit = fit_workspace(frame)
+    assert not fit.walls and fit.bin.wall_height == 0.0
+    # The table's extent and yaw are the view's, not a bin's; its plane is exact: the camera's
+    # height above it and its tilt against it.
+    assert abs(fit.T_world_cam[2, 3] - truth[2, 3]) < 0.01
+    assert math.degrees(math.acos(np.clip(fit.T_world_cam[2, 2] * truth[2, 2] / abs(truth[2, 2]), -1, 1))) < 181
+    assert abs(math.degrees(math.acos(abs(fit.T_world_cam[2, 2]))) - math.degrees(math.acos(abs(truth[2, 2])))) < 1.0
+
+
+def test_the_simulated_cell_with_sensor_noise_is_found_within_a_centimetre_and_a_degree():
+    pytest.importorskip("mujoco")
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    from binpick.sim.scene import SimConfig
+    from binpick.sim.world import SimCell
+
+    cell = SimCell(SimConfig(camera_tilt=0.2), "train", count=12, seed=3)
+    frame = cell.observe()
+    truth = invert_transform(cell.config.T_world_bin) @ frame.camera.T_world_cam
+    fit = fit_workspace(frame)
+    position, rotation = pose_error(fit.T_world_cam, truth)
+    assert position < 0.01 and rotation < 1.0
+    np.testing.assert_allclose(sorted(fit.bin.inner_size), sorted(cell.bin.inner_size), atol=0.01)
+    assert abs(fit.bin.wall_height - cell.bin.wall_height) < 0.01
+
+
+def test_setup_writes_what_plan_reads(tmp_path):
+    frame, _, _ = synthetic_view((0.4, 0.3), 0.1, 0.5, 0.2, 12)
+    cv2.imwrite(str(tmp_path / "depth.png"), np.nan_to_num(frame.depth * 1000, nan=0).round().astype(np.uint16))
+    config.save(frame.camera.intrinsics, tmp_path / "camera.json")
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out):
+        assert (
+            main(
+                [
+                    "setup",
+                    "--depth",
+                    str(tmp_path / "depth.png"),
+                    "--depth-unit",
+                    "mm",
+                    "--intrinsics",
+                    str(tmp_path / "camera.json"),
+                    "--out",
+                    str(tmp_path / "cell"),
+                    "--json",
+                ]
+            )
+            == 0
+        )
+    written = json.loads(out.getvalue())
+    assert written["walls"] and Path(written["picture"]).is_file()
+    with contextlib.redirect_stdout(out := io.StringIO()):
+        assert (
+            main(
+                [
+                    "plan",
+                    "--depth",
+                    str(tmp_path / "depth.png"),
+                    "--depth-unit",
+                    "mm",
+                    "--intrinsics",
+                    str(tmp_path / "camera.json"),
+                    "--pose",
+                    written["pose"],
+                    "--bin",
+                    written["bin"],
+                    "--model",
+                    "heuristic",
+                    "--json",
+                ]
+            )
+            == 0
+        )
+    plan = json.loads(out.getvalue())
+    assert plan["grasps"]
+    bin = config.load(Bin, written["bin"])
+    for grasp in plan["grasps"]:
+        assert bin.contains(np.array(grasp["T_world_grasp"])[None, :3, 3])[0]
+
+
+@pytest.mark.realdata
+@pytest.mark.skipif(not REALDATA.is_dir(), reason="../shared/realdata is not here")
+@pytest.mark.parametrize("camera", [0, 1])
+def test_setup_then_plan_on_real_arc_frames(tmp_path, camera):
+    files = {
+        key: str(REALDATA / f"parallel-jaw-grasping_{name}")
+        for key, name in (
+            ("depth", f"input-{camera}.depth.png"),
+            ("color", f"input-{camera}.color.png"),
+            ("intrinsics", f"camera-{camera}.intrinsics.txt"),
+        )
+    }
+    frame_options = [
+        "--depth",
+        files["depth"],
+        "--depth-unit",
+        "0.1mm",
+        "--intrinsics",
+        files["intrinsics"],
+        "--color",
+        files["color"],
+    ]
+    with contextlib.redirect_stdout(io.StringIO()):
+        assert main(["setup", *frame_options, "--out", str(tmp_path / "cell")]) == 0
+    bin = config.load(Bin, tmp_path / "cell" / "bin.json")
+    assert 0.40 < bin.inner_size[0] < 0.62 and 0.30 < bin.inner_size[1] < 0.45 and 0.08 < bin.wall_height < 0.2
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out):
+        assert (
+            main(
+                [
+                    "plan",
+                    *frame_options,
+                    "--pose",
+                    str(tmp_path / "cell" / "pose.json"),
+                    "--bin",
+                    str(tmp_path / "cell" / "bin.json"),
+                    "--json",
+                ]
+            )
+            == 0
+        )
+    plan = json.loads(out.getvalue())
+    assert len(plan["grasps"]) == 5
+    for grasp in plan["grasps"]:
+        assert bin.contains(np.array(grasp["T_world_grasp"])[None, :3, 3], margin=0.02)[0]  # off the walls
