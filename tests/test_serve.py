@@ -86,30 +86,28 @@ def request_for(files, **options) -> dict:
     )
 
 
+def plan_argv(files, *extra) -> list[str]:
+    """``binpick plan`` on the frame files, with ``extra`` options."""
+    options = [
+        ("--depth", "depth.png"),
+        ("--intrinsics", "intrinsics.json"),
+        ("--color", "color.png"),
+        ("--pose", "pose.json"),
+        ("--bin", "bin.json"),
+    ]
+    return [
+        "plan",
+        "--depth-unit",
+        "mm",
+        *[part for flag, name in options for part in (flag, str(files / name))],
+        *extra,
+    ]
+
+
 def local_plan(files) -> dict:
     out = io.StringIO()
     with contextlib.redirect_stdout(out):
-        assert (
-            main(
-                [
-                    "plan",
-                    "--depth",
-                    str(files / "depth.png"),
-                    "--depth-unit",
-                    "mm",
-                    "--intrinsics",
-                    str(files / "intrinsics.json"),
-                    "--color",
-                    str(files / "color.png"),
-                    "--pose",
-                    str(files / "pose.json"),
-                    "--bin",
-                    str(files / "bin.json"),
-                    "--json",
-                ]
-            )
-            == 0
-        )
+        assert main(plan_argv(files, "--json")) == 0
     return json.loads(out.getvalue())
 
 
@@ -150,32 +148,10 @@ def test_the_server_plans_what_the_cli_plans(server, frame_files):
 def test_plan_with_server_flag_prints_the_same_json(server, frame_files):
     out = io.StringIO()
     with contextlib.redirect_stdout(out):
-        code = main(
-            [
-                "plan",
-                "--depth",
-                str(frame_files / "depth.png"),
-                "--depth-unit",
-                "mm",
-                "--intrinsics",
-                str(frame_files / "intrinsics.json"),
-                "--color",
-                str(frame_files / "color.png"),
-                "--pose",
-                str(frame_files / "pose.json"),
-                "--bin",
-                str(frame_files / "bin.json"),
-                "--server",
-                server,
-                "--token",
-                TOKEN,
-                "--json",
-            ]
-        )
+        code = main(plan_argv(frame_files, "--server", server, "--token", TOKEN, "--json"))
     assert code == 0
-    assert [g["index"] for g in json.loads(out.getvalue())["grasps"]] == [
-        g["index"] for g in local_plan(frame_files)["grasps"]
-    ]
+    served = [g["index"] for g in json.loads(out.getvalue())["grasps"]]
+    assert served == [g["index"] for g in local_plan(frame_files)["grasps"]]
 
 
 def test_a_session_avoids_a_reported_failure(server, frame_files):

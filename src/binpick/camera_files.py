@@ -29,7 +29,7 @@ import numpy as np
 from .camera import Intrinsics
 from .errors import FrameError, MissingFileError
 
-__all__ = ["CameraFile", "read_camera_file", "CAMERA_FORMATS"]
+__all__ = ["CameraFile", "read_camera_file", "read_json_object", "CAMERA_FORMATS"]
 
 CAMERA_FORMATS = ("binpick JSON", "Open3D PinholeCameraIntrinsic JSON", "ROS CameraInfo YAML", "3x3 text matrix")
 
@@ -51,7 +51,7 @@ def read_camera_file(path: str | os.PathLike, image_shape: tuple[int, int] | Non
         raise MissingFileError(f"{path}: no such intrinsics file (check the path)")
     suffix = path.suffix.lower()
     if suffix == ".json":
-        return _from_json(_load_json(path), str(path))
+        return _from_json(read_json_object(path), str(path))
     if suffix in (".yaml", ".yml"):
         return _from_ros_yaml(path)
     if image_shape is None:
@@ -59,7 +59,8 @@ def read_camera_file(path: str | os.PathLike, image_shape: tuple[int, int] | Non
     return CameraFile(Intrinsics.from_matrix(_text_matrix(path), image_shape[1], image_shape[0]), CAMERA_FORMATS[3])
 
 
-def _load_json(path: Path) -> dict:
+def read_json_object(path: Path) -> dict:
+    """The JSON object in ``path``; a FrameError naming the file when it is not one."""
     try:
         data = json.loads(path.read_text())
     except ValueError as error:  # JSONDecodeError, or bytes that are not UTF-8 text at all

@@ -18,7 +18,6 @@ camera pose
 from __future__ import annotations
 
 import io
-import json
 import os
 from dataclasses import dataclass
 from pathlib import Path
@@ -27,6 +26,7 @@ import cv2
 import numpy as np
 
 from .camera import Camera, Intrinsics, depth_to_metres
+from .camera_files import read_json_object
 from .errors import ConfigError, FrameError, MissingFileError
 from .geometry import as_transform
 
@@ -87,16 +87,6 @@ def _read_text_matrix(path: Path, shape: tuple[int, int]) -> np.ndarray:
     if values.size != shape[0] * shape[1]:
         raise FrameError(f"{path}: expected {shape[0] * shape[1]} numbers, found {values.size}")
     return values.reshape(shape)
-
-
-def _read_json(path: Path) -> dict:
-    try:
-        data = json.loads(path.read_text())
-    except ValueError as error:  # JSONDecodeError, or bytes that are not UTF-8 text at all
-        raise FrameError(f"{path}: not valid JSON ({error})") from None
-    if not isinstance(data, dict):
-        raise FrameError(f"{path}: expected a JSON object")
-    return data
 
 
 def _existing(path: str | os.PathLike, what: str) -> Path:
@@ -206,7 +196,7 @@ def read_pose(path: str | os.PathLike) -> np.ndarray:
     """T_world_cam (4, 4) from JSON (key ``T_world_cam``) or a 4x4 text matrix (camera to world)."""
     path = _existing(path, "camera pose")
     if path.suffix.lower() == ".json":
-        data = _read_json(path)
+        data = read_json_object(path)
         if "T_world_cam" not in data:
             raise FrameError(f"{path}: missing key 'T_world_cam' (a 4x4 camera-to-world matrix)")
         matrix = data["T_world_cam"]
