@@ -150,3 +150,59 @@ def test_a_full_disk_gives_a_clear_error_and_leaves_the_store_as_it_was(tmp_path
     store.close()
     with AttemptStore(path) as again:
         assert len(again) == count and again.validate()["integrity"] == "ok"
+
+
+@pytest.mark.parametrize(
+    "damage, words",
+    [
+        ("DELETE FROM attempts WHERE id = 3", "gap"),
+        (
+            "INSERT INTO attempts (scene_id, episode, step, reward) "
+            "SELECT scene_id, episode, step, reward FROM attempts WHERE id = 2",
+            "stored twice",
+        ),
+        ("UPDATE attempts SET reward = NULL WHERE id = 4", "reward"),
+        ("UPDATE attempts SET controller = '{not json' WHERE id = 5", "JSON"),
+    ],
+)
+def test_validate_names_damaged_rows(tmp_path, damage, words):
+    path = tmp_path / "a.sqlite"
+    with AttemptStore(path, create=True) as store:
+        for i in range(8):
+            store.add(attempt(i))
+        assert store.validate()["integrity"] == "ok"
+    connection = sqlite3.connect(path)
+    connection.execute(damage)
+    connection.commit()
+    connection.close()
+    with AttemptStore(path, readonly=True) as store, pytest.raises(StoreError, match=words):
+        store.validate()
+
+
+def test_a_second_learn_on_the_same_run_is_refused_and_partial_checkpoints_are_swept(tmp_path):
+    from binpick.errors import UsageError
+    from binpick.learn.loop import LearnConfig, learn
+    from binpick.learn.run_lock import run_lock
+
+    partial = tmp_path / "checkpoints" / ".partial-000200-123"
+    partial.mkdir(parents=True)
+    messages = []
+    with run_lock(tmp_path, log=messages.append):  # as a running binpick learn holds it
+        assert not partial.exists() and "unfinished" in messages[0]
+        holder = subprocess.run(
+            [
+                sys.executable,
+                "-c",
+                "from binpick.learn.run_lock import run_lock\n"
+                f"with run_lock(__import__('pathlib').Path({str(tmp_path)!r})): pass",
+            ],
+            capture_output=True,
+            text=True,
+            timeout=60,
+        )
+        assert holder.returncode != 0 and "another binpick learn is running" in holder.stderr
+        assert str(os.getpid()) in holder.stderr
+        with pytest.raises(UsageError, match="another binpick learn"):
+            learn(tmp_path, LearnConfig(attempts=1))
+    with run_lock(tmp_path):  # released with the block (and by the OS when a holder dies)
+        pass

@@ -61,6 +61,10 @@ _COLUMNS = (
 )
 
 
+_JSON_COLUMNS = ("method_params", "controller", "timings", "collisions")
+"""Columns that hold JSON text."""
+
+
 @dataclass
 class Attempt:
     """One grasp attempt as stored (the crop as arrays; see :meth:`AttemptStore.add`)."""
@@ -267,19 +271,48 @@ class AttemptStore:
         }
 
     def validate(self) -> dict:
-        """Integrity check, schema, and every crop decodable; raises StoreError on a problem."""
+        """Integrity check, schema, and every row sound: ids without gaps, no attempt stored twice
+        (the same scene, episode and step), a reward of 0 or 1, its JSON fields parseable, its crop
+        decodable; raises StoreError naming the rows on a problem."""
         check = self.connection.execute("PRAGMA integrity_check").fetchone()[0]
         if check != "ok":
             raise StoreError(f"{self.path}: integrity check failed: {check}")
+        for problem, rows in self._row_problems():
+            if rows:
+                raise StoreError(f"{self.path}: {len(rows)} attempt(s) {problem}, e.g. ids {rows[:5]}")
+        return {**self.summary(), "integrity": "ok"}
+
+    def _row_problems(self):
+        """(what is wrong, ids of the rows it is wrong with) for each check of :meth:`validate`."""
+        ids = [row[0] for row in self.connection.execute("SELECT id FROM attempts ORDER BY id")]
+        gaps = [b for a, b in zip(ids, ids[1:]) if b != a + 1] + ([ids[0]] if ids and ids[0] != 1 else [])
+        yield "after a gap in the ids (rows were deleted)", gaps
+        twice = (
+            "SELECT id FROM attempts WHERE id NOT IN (SELECT MIN(id) FROM attempts GROUP BY scene_id, episode, step)"
+        )
+        yield "stored twice (the same scene, episode and step)", [row[0] for row in self.connection.execute(twice)]
+        rewards = "SELECT id FROM attempts WHERE reward IS NULL OR reward NOT IN (0, 1)"
+        yield "without a reward of 0 or 1", [row[0] for row in self.connection.execute(rewards)]
+        yield "with a JSON field that does not parse", self._bad_json_rows()
+        yield "with undecodable images", self._bad_crop_rows()
+
+    def _bad_json_rows(self) -> list[int]:
+        bad = []
+        for attempt_id, *texts in self.connection.execute(f"SELECT id, {', '.join(_JSON_COLUMNS)} FROM attempts"):
+            try:
+                [json.loads(text) for text in texts if text]
+            except (TypeError, ValueError):
+                bad.append(attempt_id)
+        return bad
+
+    def _bad_crop_rows(self) -> list[int]:
         bad = []
         for attempt_id, blob in self.connection.execute("SELECT id, crop FROM attempts"):
             try:
                 _decode_crop(blob)
             except Exception:  # any decoding failure is a damaged row
                 bad.append(attempt_id)
-        if bad:
-            raise StoreError(f"{self.path}: {len(bad)} attempt(s) with undecodable images, e.g. ids {bad[:5]}")
-        return {**self.summary(), "integrity": "ok"}
+        return bad
 
     def export(self, path: str | os.PathLike) -> Path:
         """Write all attempts as NumPy arrays into one ``.npz`` (crops stacked; NaN where missing)."""

@@ -58,6 +58,7 @@ from ..model.checkpoint import ONNX_FILE, ModelCard, load_checkpoint, read_card,
 from ..model.inputs import InputConfig
 from ..planner import Planner, PlannerConfig
 from ..window import crop_window
+from .run_lock import run_lock
 from .schedule import Schedule
 from .train import TrainConfig, train_network
 from .windows import windows_from_attempts
@@ -409,6 +410,11 @@ def learn(out: str | Path, config: LearnConfig, log=print, progress_every: int =
         raise ConfigError("workers must be >= 0")
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
+    with run_lock(out, log):
+        return _learn_locked(out, config, log, progress_every)
+
+
+def _learn_locked(out: Path, config: LearnConfig, log, progress_every: int) -> dict:
     _check_resume(out / "config.json", config)
     config_io.save(config, out / "config.json")
     run = _Run(out, config, log, progress_every)

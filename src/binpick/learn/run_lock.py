@@ -1,0 +1,56 @@
+"""One writer per run folder: an exclusive lock held while ``binpick learn`` runs.
+
+The lock is an ``flock`` on ``RUN/.lock`` (which holds the holder's pid, for the message): the
+operating system releases it when the process ends, however it ends, so a killed run never leaves
+a stale lock, and a second ``binpick learn`` on the same folder is refused at once instead of
+interleaving its attempts with the first's.  While holding it, checkpoint folders that a killed
+retraining left half written (``checkpoints/.partial-*``) are removed: nobody else can be writing them.
+"""
+
+from __future__ import annotations
+
+import fcntl
+import os
+import shutil
+from contextlib import contextmanager
+from pathlib import Path
+
+from ..errors import UsageError
+
+__all__ = ["run_lock", "LOCK_FILE"]
+
+LOCK_FILE = ".lock"
+
+
+@contextmanager
+def run_lock(folder: Path, log=print):
+    """Hold the run folder's lock for the ``with`` block; a ``UsageError`` when another process holds it."""
+    handle = open(Path(folder) / LOCK_FILE, "a+")
+    try:
+        fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        handle.seek(0)
+        holder = handle.read().strip() or "?"
+        handle.close()
+        raise UsageError(
+            f"{folder}: another binpick learn is running on this run (pid {holder}); wait for it, stop it, "
+            "or choose another --out"
+        ) from None
+    try:
+        handle.seek(0)
+        handle.truncate()
+        handle.write(f"{os.getpid()}\n")
+        handle.flush()
+        _remove_partial_checkpoints(Path(folder), log)
+        yield
+    finally:
+        fcntl.flock(handle, fcntl.LOCK_UN)
+        handle.close()
+
+
+def _remove_partial_checkpoints(folder: Path, log) -> None:
+    partial = sorted((folder / "checkpoints").glob(".partial-*"))
+    for path in partial:
+        shutil.rmtree(path, ignore_errors=True)
+    if partial:
+        log(f"removed {len(partial)} unfinished checkpoint folder(s) of an interrupted retraining")
