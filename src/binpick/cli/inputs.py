@@ -45,8 +45,8 @@ def load_gripper(path: str | None):
 def load_frame_and_bin(args: argparse.Namespace):
     """(the RGBD frame named by the frame options, the bin of ``--bin``, the format of the intrinsics file)."""
     from ..camera_files import read_camera_file
-    from ..frame import load_frame, read_depth
+    from ..frame import load_frame
 
     frame = load_frame(args.depth, args.intrinsics, args.depth_unit, args.color, args.pose)
-    camera_format = read_camera_file(args.intrinsics, read_depth(args.depth).shape).format
+    camera_format = read_camera_file(args.intrinsics, frame.depth.shape).format
     return frame, load_bin(args.bin), camera_format

@@ -30,12 +30,12 @@ def run(args: argparse.Namespace) -> int:
 
     from ..camera_files import read_camera_file
     from ..draw import ortho_panel, write_png
-    from ..frame import RGBDFrame, load_frame, read_depth
+    from ..frame import RGBDFrame, load_frame
     from ..ortho import OrthoSpec, render_depth
     from ..workspace_fit import fit_workspace
 
-    camera_format = read_camera_file(args.intrinsics, read_depth(args.depth).shape).format
     frame = load_frame(args.depth, args.intrinsics, args.depth_unit, args.color)
+    camera_format = read_camera_file(args.intrinsics, frame.depth.shape).format
     fit = fit_workspace(frame)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
