@@ -190,4 +190,4 @@ def test_setup_then_plan_on_real_arc_frames(tmp_path, camera):
     plan = json.loads(out.getvalue())
     assert len(plan["grasps"]) == 5
     for grasp in plan["grasps"]:
-        assert bin.contains(np.array(grasp["T_world_grasp"])[None, :3, 3], margin=0.02)[0]  # off the walls
+        assert bin.contains(np.array(grasp["T_world_grasp"])[None, :3, 3], margin=0.04)[0]  # 4 cm off the walls

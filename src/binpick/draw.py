@@ -105,37 +105,80 @@ def draw_grasps(picture: np.ndarray, result, scale: int, count: int | None = Non
     """Draw the planned grasps onto an orthographic picture enlarged ``scale`` times (in place).
 
     Each grasp: the two jaws as bars at +-d_m / 2 along the jaw axis (red for the best, orange for
-    the others), the line between them, and the approach direction tilted by (b, c) as a green
-    arrow from the TCP (its projection onto the image plane: the paper's Fig. 5 convention).
+    the others), the line between them, its rank (1 = best) beside the first jaw, and the approach
+    direction tilted by (b, c) as a green arrow from the TCP (its projection onto the image plane:
+    the paper's Fig. 5 convention; a planar grasp shows only the arrow's head).
     """
     spec = result.image.spec
-    for grasp in result.grasps[:count]:
+
+    def pixel(point):
+        row, col = spec.plane_to_pixel(point[0], point[1])
+        return int(round((col + 0.5) * scale - 0.5)), int(round((row + 0.5) * scale - 0.5))
+
+    for grasp in reversed(result.grasps[:count]):  # the best drawn last, on top
         pose = grasp.pose_plane
         colour = (230, 30, 30) if grasp.rank == 0 else (250, 160, 40)
         rotation = pose.rotation
-        jaw, across = rotation[:, 0], rotation[:, 1]
-
-        def pixel(point):
-            row, col = spec.plane_to_pixel(point[0], point[1])
-            return int(round((col + 0.5) * scale - 0.5)), int(round((row + 0.5) * scale - 0.5))
-
-        centre = pose.translation
-        half = 0.5 * grasp.width
-        jaw_face = 0.5 * 0.02
-        left, right = centre - half * jaw, centre + half * jaw
-        cv2.line(picture, pixel(left), pixel(right), colour, 1, cv2.LINE_AA)
+        jaw, across, centre = rotation[:, 0], rotation[:, 1], pose.translation
+        left, right = centre - 0.5 * grasp.width * jaw, centre + 0.5 * grasp.width * jaw
+        cv2.line(picture, pixel(left), pixel(right), colour, 2, cv2.LINE_AA)
         for end in (left, right):
-            cv2.line(picture, pixel(end - jaw_face * across), pixel(end + jaw_face * across), colour, 2, cv2.LINE_AA)
-        tip = centre + 0.04 * rotation[:, 2]  # towards the palm; its image offset shows b and c
-        cv2.arrowedLine(picture, pixel(centre), pixel(tip), (40, 200, 60), 1, cv2.LINE_AA, tipLength=0.3)
+            cv2.line(picture, pixel(end - 0.01 * across), pixel(end + 0.01 * across), colour, 3, cv2.LINE_AA)
+        tip = centre + 0.06 * rotation[:, 2]  # towards the palm; its image offset shows b and c
+        cv2.arrowedLine(picture, pixel(centre), pixel(tip), (40, 200, 60), 2, cv2.LINE_AA, tipLength=0.3)
+        _label(picture, str(grasp.rank + 1), pixel(left + 0.012 * across), colour)
     return picture
 
 
+def _label(picture: np.ndarray, text: str, at: tuple[int, int], colour, size: float = 0.5) -> None:
+    """``text`` at pixel ``at`` (x, y), in ``colour`` with a dark outline so that it reads on any background."""
+    cv2.putText(picture, text, at, cv2.FONT_HERSHEY_SIMPLEX, size, (0, 0, 0), 3, cv2.LINE_AA)
+    cv2.putText(picture, text, at, cv2.FONT_HERSHEY_SIMPLEX, size, colour, 1, cv2.LINE_AA)
+
+
+def _titled(panel: np.ndarray, title: str) -> np.ndarray:
+    """``panel`` with a white 24 px title bar on top."""
+    bar = np.full((24, panel.shape[1], 3), 255, dtype=np.uint8)
+    cv2.putText(bar, title, (4, 17), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (20, 20, 20), 1, cv2.LINE_AA)
+    return np.concatenate([bar, panel])
+
+
+def _colour_bar(height: int, colormap: int, width: int = 46) -> np.ndarray:
+    """A vertical (height, width, 3) scale of ``colormap`` from 1 (top) to 0, with ticks 0, 0.5, 1."""
+    values = np.linspace(1.0, 0.0, height)[:, None].repeat(12, axis=1)
+    bar = np.full((height, width, 3), 255, dtype=np.uint8)
+    bar[:, :12] = colorize(values, (0.0, 1.0), colormap)
+    for value in (1.0, 0.5, 0.0):
+        row = int(round((1.0 - value) * (height - 1)))
+        cv2.putText(
+            bar,
+            f"{value:g}",
+            (15, min(max(row + 4, 10), height - 2)),
+            cv2.FONT_HERSHEY_SIMPLEX,
+            0.4,
+            (20, 20, 20),
+            1,
+            cv2.LINE_AA,
+        )
+    return bar
+
+
 def plan_picture(result, scale: int = 4) -> np.ndarray:
-    """Colour (or height), reward heatmap and the chosen grasps side by side, as one RGB picture."""
+    """Colour (or height), the reward heatmap with its scale, and every returned grasp, numbered by
+    rank, side by side with titles, as one RGB picture."""
     image = result.image
     base = image.color if image.color is not None else colorize(image.height)
-    big = lambda rgb: cv2.resize(rgb, (rgb.shape[1] * scale, rgb.shape[0] * scale), interpolation=cv2.INTER_NEAREST)  # noqa: E731
-    heat = colorize(reward_heatmap(result), (0.0, 1.0), cv2.COLORMAP_INFERNO)
-    grasps = draw_grasps(big(base).copy(), result, scale)
-    return hstack_panels([big(base), big(heat), grasps])
+    size = (base.shape[1] * scale, base.shape[0] * scale)
+    smooth = cv2.resize(base, size, interpolation=cv2.INTER_LINEAR)
+    heat = cv2.resize(
+        colorize(reward_heatmap(result), (0.0, 1.0), cv2.COLORMAP_INFERNO), size, interpolation=cv2.INTER_NEAREST
+    )
+    heat = np.concatenate([heat, _colour_bar(heat.shape[0], cv2.COLORMAP_INFERNO)], axis=1)
+    grasps = draw_grasps(smooth.copy(), result, scale)
+    return hstack_panels(
+        [
+            _titled(smooth, "orthographic image"),
+            _titled(heat, "reward (best primitive per cell)"),
+            _titled(grasps, f"{len(result.grasps)} grasps (1 = best), approach in green"),
+        ]
+    )

@@ -38,6 +38,7 @@ __all__ = ["WorkspaceFit", "fit_workspace", "fit_floor_plane"]
 _INLIER = 0.005  # [m] RANSAC inlier distance
 _FLOOR_BAND = 0.015  # [m] cells this close to the plane are floor
 _NO_WALLS = 0.02  # [m] a rim lower than this is no wall
+_FLAT = 0.008  # [m] the inner size is the extent of cells this close to the plane (not a wall's foot)
 _CELL = 0.005  # [m] height map resolution
 _MAX_TILT = np.deg2rad(60.0)  # the floor's normal lies within this of the view axis
 _MAX_RIM = 0.40  # [m] the highest wall looked for
@@ -172,13 +173,14 @@ def _bin_floor(grid: _HeightGrid) -> np.ndarray:
 def _bin_rectangle(grid: _HeightGrid, seed: np.ndarray):
     """((centre u, v), (side, side), angle [deg]) of the inner floor in plane coordinates, whether
     walls were found, and the rim height [m]; ``seed`` is a piece of the bin's floor."""
+    flat = np.abs(np.nan_to_num(grid.height, nan=1.0)) < _FLAT
     interior, rim = _interior(grid, seed)
     if interior is None:  # no walls all round: a table, or a bin whose walls leave the view
         rim = _rim_height(grid, seed)
-        return _min_area_rectangle(seed, grid), rim >= _NO_WALLS, rim if rim >= _NO_WALLS else 0.0
-    floor = interior & (np.abs(np.nan_to_num(grid.height, nan=1.0)) < _FLOOR_BAND)
+        _, _, angle = _min_area_rectangle(seed, grid)
+        return _extent_along(seed & flat, grid, angle), rim >= _NO_WALLS, rim if rim >= _NO_WALLS else 0.0
     _, _, angle = _min_area_rectangle(interior, grid)  # the walls give the orientation ...
-    return _extent_along(floor, grid, angle), True, rim  # ... the flat floor the size (walls may taper)
+    return _extent_along(interior & flat, grid, angle), True, rim  # ... the flat floor the size (walls may taper)
 
 
 def _interior(grid: _HeightGrid, seed: np.ndarray) -> tuple[np.ndarray | None, float]:
