@@ -179,6 +179,9 @@ def plan_picture(result, scale: int = 4) -> np.ndarray:
         [
             _titled(smooth, "orthographic image"),
             _titled(heat, "reward (best primitive per cell)"),
-            _titled(grasps, f"{len(result.grasps)} grasps (1 = best), approach in green"),
+            _titled(
+                grasps,
+                f"{len(result.grasps)} grasp{'' if len(result.grasps) == 1 else 's'} (1 = best), approach in green",
+            ),
         ]
     )
