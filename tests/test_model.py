@@ -165,6 +165,34 @@ def test_onnx_equals_torch(tmp_path):
     assert np.abs(a - b).max() < 1e-4
 
 
+def test_weights_and_onnx_are_bound_to_their_card(tmp_path):
+    pytest.importorskip("onnxruntime")
+    import json
+
+    from binpick.errors import ModelError
+    from binpick.model.backend import load_model, write_onnx
+
+    network = GraspNetwork(TINY).eval()
+    save_checkpoint(tmp_path / "a", network, ModelCard(TINY, rotations=8))
+    write_onnx(network, ModelCard(TINY, rotations=8), tmp_path / "a")
+    card_path = tmp_path / "a" / "model.json"
+    card = json.loads(card_path.read_text())
+    card_path.write_text(json.dumps({**card, "rotations": 12}))  # rotations may change at planning time
+    load_checkpoint(tmp_path / "a")
+    load_model(tmp_path / "a", "onnx")
+    card_path.write_text(json.dumps({**card, "pixels_per_metre": 400.0}))  # would move every grasp
+    with pytest.raises(ModelError, match="differs in pixels_per_metre"):
+        load_checkpoint(tmp_path / "a")
+    with pytest.raises(ModelError, match="differs in pixels_per_metre"):
+        load_model(tmp_path / "a", "onnx")
+    card_path.write_text(json.dumps(card))
+    depth_only = architecture("fast", layers=TINY.layers, input_channels=1)
+    other = GraspNetwork(depth_only).eval()
+    write_onnx(other, ModelCard(depth_only, InputConfig(channels=1), rotations=8), tmp_path / "a", check=False)
+    with pytest.raises(ModelError, match="belongs to another checkpoint"):  # another network's model.onnx
+        load_model(tmp_path / "a", "onnx")
+
+
 @pytest.mark.parametrize("name", SHIPPED)
 def test_every_shipped_model_is_installed_with_its_run_config_and_learning_curve(name):
     import csv

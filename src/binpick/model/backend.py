@@ -114,6 +114,13 @@ def export_onnx(network, card: ModelCard, path: str | os.PathLike, image_size: i
         opset_version=17,
         dynamo=False,
     )
+    import onnx
+
+    from .checkpoint import CARD_BINDING, card_binding
+
+    model = onnx.load(str(path))
+    onnx.helper.set_model_props(model, {CARD_BINDING: card_binding(card)})
+    onnx.save(model, str(path))
     return path
 
 
@@ -135,13 +142,30 @@ def load_model(folder: str | os.PathLike, backend: str = "auto", device: str = "
             raise MissingFileError(
                 f"{onnx_path}: no such file; export it first (binpick.model.backend.export_onnx) or use --backend torch"
             )
-        return RewardModel(OnnxBackend(onnx_path), card)
+        backend = OnnxBackend(onnx_path)
+        _check_onnx(backend, card, onnx_path)
+        return RewardModel(backend, card)
     if backend == "torch":
         from .checkpoint import load_checkpoint
 
         network, card = load_checkpoint(folder)
         return RewardModel(TorchBackend(network, device), card)
     raise UsageError(f"backend must be torch, onnx or auto, got {backend!r}")
+
+
+def _check_onnx(backend: OnnxBackend, card: ModelCard, path: Path) -> None:
+    """Raise ModelError when ``model.onnx`` does not fit the card: its input or output channels, or
+    the card fields it was exported for (files exported before 0.2.0 carry none)."""
+    from .checkpoint import CARD_BINDING, check_binding
+
+    inputs, outputs = backend.session.get_inputs()[0].shape, backend.session.get_outputs()[0].shape
+    expected = (card.inputs.channels, card.network.output_channels)
+    if (inputs[1], outputs[1]) != expected:
+        raise ModelError(
+            f"{path}: takes {inputs[1]} and gives {outputs[1]} channels, the card says {expected[0]} and "
+            f"{expected[1]}: this model.onnx belongs to another checkpoint (binpick export rewrites it)"
+        )
+    check_binding(card, backend.session.get_modelmeta().custom_metadata_map.get(CARD_BINDING), str(path))
 
 
 def write_onnx(network, card: ModelCard, folder: str | os.PathLike, check: bool = True) -> Path | None:

@@ -65,9 +65,34 @@ def save_checkpoint(folder: str | os.PathLike, network, card: ModelCard) -> Path
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     state = {k: v.detach().cpu().contiguous() for k, v in network.state_dict().items()}
-    save_file(state, str(folder / WEIGHTS_FILE))
+    save_file(state, str(folder / WEIGHTS_FILE), metadata={CARD_BINDING: card_binding(card)})
     config_io.save(card, folder / CARD_FILE)
     return folder
+
+
+CARD_BINDING = "binpick_card"
+"""Metadata key, in the weights (safetensors) and in ``model.onnx``, of the card fields they were made for."""
+
+
+def card_binding(card: ModelCard) -> str:
+    """The card's fields that say how to read the network's inputs and outputs, as JSON: saved
+    with the weights, so that an edited card (or weights copied into another folder) is caught."""
+    fields = ("network", "inputs", "pixels_per_metre", "window_size", "primitive_widths")
+    return json.dumps({name: config_io.to_dict(getattr(card, name)) for name in fields}, sort_keys=True)
+
+
+def check_binding(card: ModelCard, saved: str | None, where: str) -> None:
+    """Raise ModelError when ``saved`` (the binding stored with weights, None for older files) does
+    not describe ``card``."""
+    if saved is None:
+        return
+    ours, theirs = json.loads(card_binding(card)), json.loads(saved)
+    differing = sorted(name for name in ours if ours[name] != theirs.get(name))
+    if differing:
+        raise ModelError(
+            f"{where} was made for another model card (it differs in {', '.join(differing)}): the card was "
+            "edited or the files of two checkpoints were mixed; use the folder the weights came with"
+        )
 
 
 def read_card(folder: str | os.PathLike) -> ModelCard:
@@ -82,7 +107,7 @@ def read_card(folder: str | os.PathLike) -> ModelCard:
 
 def load_checkpoint(folder: str | os.PathLike, device: str = "cpu"):
     """(GraspNetwork in eval mode, ModelCard) from a checkpoint folder."""
-    from safetensors import SafetensorError
+    from safetensors import SafetensorError, safe_open
     from safetensors.torch import load_file
 
     from .network import GraspNetwork
@@ -94,7 +119,11 @@ def load_checkpoint(folder: str | os.PathLike, device: str = "cpu"):
         raise MissingFileError(f"{weights}: no such file (the checkpoint folder is incomplete)")
     try:
         state = load_file(str(weights), device=device)
+        with safe_open(str(weights), framework="pt") as handle:
+            check_binding(card, (handle.metadata() or {}).get(CARD_BINDING), str(weights))
     except (SafetensorError, OSError, ValueError) as error:
+        if isinstance(error, ModelError):
+            raise
         raise ModelError(f"{weights}: not readable safetensors weights ({error}); copy the checkpoint again") from None
     missing, unexpected = network.load_state_dict(state, strict=False)
     if missing or unexpected:
