@@ -117,3 +117,32 @@ def test_without_any_depth_unit_plan_says_where_to_give_one(frame, tmp_path, cap
     code = main(["plan", "--depth", str(frame / "depth.png"), "--intrinsics", str(camera), "--model", "heuristic"])
     message = capsys.readouterr().err
     assert code == 2 and "--depth-unit" in message and "depth_unit" in message
+
+
+@pytest.mark.parametrize("kind", CAMERA_FORMATS)
+def test_setup_then_plan_with_each_format(kind, frame, tmp_path):
+    camera = write_camera(tmp_path, kind, D435_640x480)
+    unit = [] if kind == "binpick JSON" else ["--depth-unit", "mm"]
+    common = ["--depth", str(frame / "depth.png"), "--intrinsics", str(camera), *unit]
+    with contextlib.redirect_stdout(io.StringIO()):
+        assert main(["setup", *common, "--out", str(tmp_path / "cell")]) == 0
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out):
+        assert (
+            main(
+                [
+                    "plan",
+                    *common,
+                    "--pose",
+                    str(tmp_path / "cell" / "pose.json"),
+                    "--bin",
+                    str(tmp_path / "cell" / "bin.json"),
+                    "--model",
+                    "heuristic",
+                    "--json",
+                ]
+            )
+            == 0
+        )
+    payload = json.loads(out.getvalue())
+    assert payload["camera_format"] == kind and payload["grasps"]
