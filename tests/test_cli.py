@@ -105,6 +105,18 @@ def write_frame(tmp_path, scene):
     return tmp_path
 
 
+def frame_options(d) -> list:
+    """The options naming the frame files that :func:`write_frame` wrote into ``d``."""
+    names = {
+        "--depth": "depth.png",
+        "--intrinsics": "intrinsics.json",
+        "--color": "color.png",
+        "--pose": "pose.json",
+        "--bin": "bin.json",
+    }
+    return ["--depth-unit", "mm", *[part for flag, name in names.items() for part in (flag, d / name)]]
+
+
 def test_ortho_on_a_frame_on_disk(synthetic_frame):
     d = synthetic_frame
     result = binpick(
@@ -192,18 +204,7 @@ def test_plan_prints_valid_json_with_a_grasp_inside_the_bin(synthetic_frame):
     d = synthetic_frame
     result = binpick(
         "plan",
-        "--depth",
-        d / "depth.png",
-        "--depth-unit",
-        "mm",
-        "--intrinsics",
-        d / "intrinsics.json",
-        "--color",
-        d / "color.png",
-        "--pose",
-        d / "pose.json",
-        "--bin",
-        d / "bin.json",
+        *frame_options(d),
         "--draw",
         d / "plan.png",
         "--json",
@@ -227,18 +228,7 @@ def test_plan_on_an_empty_bin_says_so(tmp_path):
     d = write_frame(tmp_path, SyntheticScene(Bin(), ()))
     result = binpick(
         "plan",
-        "--depth",
-        d / "depth.png",
-        "--depth-unit",
-        "mm",
-        "--intrinsics",
-        d / "intrinsics.json",
-        "--color",
-        d / "color.png",
-        "--pose",
-        d / "pose.json",
-        "--bin",
-        d / "bin.json",
+        *frame_options(d),
         "--json",
     )
     payload = json.loads(result.stdout)
