@@ -360,3 +360,21 @@ def test_rating_only_the_candidates_gives_their_rewards_and_grasps_unchanged(clu
     np.testing.assert_allclose(candidates_only.rewards[mask], everywhere.rewards[mask], rtol=0, atol=1e-6)
     assert (candidates_only.rewards == 0).sum() > (everywhere.rewards == 0).sum()  # cells never rated
     assert [g.index for g in candidates_only.grasps] == [g.index for g in everywhere.grasps]
+
+
+def test_several_grasps_are_spread_over_the_bin_and_one_grasp_is_unchanged(cluttered):
+    frame = frame_of(cluttered)
+    model = HeightHeuristic(GRIPPER.primitive_widths)
+    spread = Planner(model, GRIPPER, cluttered.bin, PlannerConfig(grasps=5)).plan(frame)
+    close = Planner(model, GRIPPER, cluttered.bin, PlannerConfig(grasps=5, spread=0.0)).plan(frame)
+    centres = np.array([[g.pose_plane.x, g.pose_plane.y] for g in spread.grasps])
+    gaps = [np.linalg.norm(a - b) for i, a in enumerate(centres) for b in centres[i + 1 :]]
+    assert len(spread.grasps) == 5 and min(gaps) >= 0.05  # the scene has room for five 5 cm apart
+    assert [g.rank for g in spread.grasps] == list(range(5))
+    assert spread.grasps[0].index == close.grasps[0].index  # the best grasp is the same either way
+    assert all(a.reward >= b.reward for a, b in zip(spread.grasps, spread.grasps[1:]))  # greedy: still by reward
+    one = Planner(model, GRIPPER, cluttered.bin, PlannerConfig(grasps=1)).plan(frame)
+    one_close = Planner(model, GRIPPER, cluttered.bin, PlannerConfig(grasps=1, spread=0.0)).plan(frame)
+    assert [g.index for g in one.grasps] == [
+        g.index for g in one_close.grasps
+    ] and one.rejections == one_close.rejections

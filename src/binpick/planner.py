@@ -78,6 +78,11 @@ class PlannerConfig:
     the top-rated ones are rejected (mostly ``too_shallow``); 300 left scenes without a grasp."""
     nms_radius: float = 0.01
     """Returned grasps are at least this far apart [m] (0 disables)."""
+    spread: float = 0.05
+    """With more than one grasp asked for, each returned grasp lies at least this far [m] from the
+    better ones, where the candidates allow: the ranked list offers other objects or regions, not
+    five variants of one grasp.  Candidates set aside for it fill the list if too few are that far
+    apart.  0: only ``nms_radius`` (as before 0.2.0).  One grasp asked for: no effect."""
     avoid_radius: float = 0.015
     """Candidates centred within this distance [m] of a point passed as ``plan(avoid=...)`` (where
     grasps just failed) are skipped."""
@@ -126,6 +131,8 @@ class PlannerConfig:
             raise ConfigError(f"smoothing must be at least 0 m, got {self.smoothing}")
         if self.refine < 0:
             raise ConfigError(f"refine must be at least 0, got {self.refine}")
+        if not self.spread >= 0:
+            raise ConfigError(f"spread must be at least 0 m, got {self.spread}")
 
 
 @dataclass(frozen=True)
@@ -513,39 +520,55 @@ class Planner:
         self, image: OrthoImage, c: _Candidates, avoid, rejections: Counter, to_grasp: _GraspFrames
     ) -> tuple[list[PlannedGrasp], list[int]]:
         """Candidates through NMS, the points to avoid and the controller, in order, until
-        ``config.grasps`` are accepted.  Returns (accepted grasps, indices of candidates rejected only
-        as too shallow, kept ``nms_radius`` apart: the fallback)."""
+        ``config.grasps`` are accepted (``spread`` apart where enough are, then ``nms_radius``).
+        Returns (accepted grasps in selection order, indices of candidates rejected only as too
+        shallow, kept ``nms_radius`` apart: the fallback)."""
         cfg = self.config
         T_plane_world = invert_transform(self.spec.T_world_plane)
         avoid_xy = [tuple((T_plane_world @ np.append(np.asarray(p, dtype=float), 1.0))[:2]) for p in avoid]
-        grasps: list[PlannedGrasp] = []
-        kept_xy: list[tuple[float, float]] = []
-        shallow: list[int] = []
-        shallow_xy: list[tuple[float, float]] = []
-        for n in range(len(c)):
+        state = _Ranking()
+        spread = max(cfg.nms_radius, cfg.spread) if cfg.grasps > 1 else cfg.nms_radius
+        set_aside = self._adapt_pass(range(len(c)), spread, image, c, avoid_xy, rejections, to_grasp, state)
+        if len(state.grasps) < cfg.grasps:  # too few far apart: the nearer ones fill the list
+            set_aside = self._adapt_pass(set_aside, cfg.nms_radius, image, c, avoid_xy, rejections, to_grasp, state)
+        rejections["near_a_better_grasp"] += len(set_aside)
+        if not rejections["near_a_better_grasp"]:
+            del rejections["near_a_better_grasp"]
+        in_selection_order = sorted(zip(state.order, state.grasps), key=lambda pair: pair[0])
+        return [replace(grasp, rank=rank) for rank, (_, grasp) in enumerate(in_selection_order)], state.shallow
+
+    def _adapt_pass(
+        self, order, radius: float, image, c: _Candidates, avoid_xy, rejections: Counter, to_grasp, state: _Ranking
+    ) -> list[int]:
+        """Adapt the candidates of ``order`` that lie ``radius`` from every kept grasp into ``state``
+        until it holds ``config.grasps``; returns those set aside for being nearer (not adapted)."""
+        cfg = self.config
+        set_aside = []
+        for n in order:
+            if len(state.grasps) >= cfg.grasps:
+                break
             centre = (float(c.x[n]), float(c.y[n]))
-            if cfg.nms_radius > 0 and near_any(centre, kept_xy, cfg.nms_radius):
-                rejections["near_a_better_grasp"] += 1
+            if radius > 0 and near_any(centre, state.kept_xy, radius):
+                set_aside.append(n)
                 continue
             if avoid_xy and near_any(centre, avoid_xy, cfg.avoid_radius):
                 rejections["near_a_failed_grasp"] += 1
                 continue
             result = self.controller.adapt(image, *centre, float(c.a[n]), int(c.m[n]), cfg.mode, self.bin)
-            if not result.accepted:
-                rejections[result.rejection.value] += 1
-                if (
-                    result.rejection is Rejection.TOO_SHALLOW
-                    and len(shallow) < _FALLBACK_CANDIDATES * cfg.grasps
-                    and not (cfg.nms_radius > 0 and near_any(centre, shallow_xy, cfg.nms_radius))
-                ):
-                    shallow.append(n)
-                    shallow_xy.append(centre)
+            if result.accepted:
+                state.grasps.append(to_grasp(len(state.grasps), c, n, result))
+                state.kept_xy.append(centre)
+                state.order.append(n)
                 continue
-            grasps.append(to_grasp(len(grasps), c, n, result))
-            kept_xy.append(centre)
-            if len(grasps) >= cfg.grasps:
-                break
-        return grasps, shallow
+            rejections[result.rejection.value] += 1
+            if (
+                result.rejection is Rejection.TOO_SHALLOW
+                and len(state.shallow) < _FALLBACK_CANDIDATES * cfg.grasps
+                and not (cfg.nms_radius > 0 and near_any(centre, state.shallow_xy, cfg.nms_radius))
+            ):
+                state.shallow.append(n)
+                state.shallow_xy.append(centre)
+        return set_aside
 
     def _fallback(
         self, image: OrthoImage, c: _Candidates, shallow: list[int], to_grasp: _GraspFrames
@@ -577,6 +600,20 @@ def _candidate_boxes(mask: np.ndarray):
         rows, cols = np.nonzero(cells.any(axis=1))[0], np.nonzero(cells.any(axis=0))[0]
         if rows.size:
             yield k, slice(rows[0], rows[-1] + 1), slice(cols[0], cols[-1] + 1)
+
+
+@dataclass
+class _Ranking:
+    """What :meth:`Planner._adapt_in_order` has accepted and set aside so far."""
+
+    grasps: list = dataclasses.field(default_factory=list)
+    order: list = dataclasses.field(default_factory=list)
+    """Each accepted grasp's position in the selection order (the returned list keeps that order)."""
+    kept_xy: list = dataclasses.field(default_factory=list)
+    """Plane positions (x, y) [m] of the accepted grasps."""
+    shallow: list = dataclasses.field(default_factory=list)
+    """Indices of candidates rejected only as too shallow (the fallback), ``nms_radius`` apart."""
+    shallow_xy: list = dataclasses.field(default_factory=list)
 
 
 @dataclass(frozen=True)
