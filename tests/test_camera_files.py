@@ -14,6 +14,7 @@ from binpick.camera_files import CAMERA_FORMATS, read_camera_file
 from binpick.cli import main
 from binpick.errors import FrameError
 from binpick.synthetic import SyntheticScene
+from cli_runs import setup_then_plan
 
 CAMERA = Intrinsics(640, 480, 386.5, 387.25, 321.5, 238.75)
 
@@ -123,26 +124,6 @@ def test_without_any_depth_unit_plan_says_where_to_give_one(frame, tmp_path, cap
 def test_setup_then_plan_with_each_format(kind, frame, tmp_path):
     camera = write_camera(tmp_path, kind, D435_640x480)
     unit = [] if kind == "binpick JSON" else ["--depth-unit", "mm"]
-    common = ["--depth", str(frame / "depth.png"), "--intrinsics", str(camera), *unit]
-    with contextlib.redirect_stdout(io.StringIO()):
-        assert main(["setup", *common, "--out", str(tmp_path / "cell")]) == 0
-    out = io.StringIO()
-    with contextlib.redirect_stdout(out):
-        assert (
-            main(
-                [
-                    "plan",
-                    *common,
-                    "--pose",
-                    str(tmp_path / "cell" / "pose.json"),
-                    "--bin",
-                    str(tmp_path / "cell" / "bin.json"),
-                    "--model",
-                    "heuristic",
-                    "--json",
-                ]
-            )
-            == 0
-        )
-    payload = json.loads(out.getvalue())
+    options = ["--depth", frame / "depth.png", "--intrinsics", camera, *unit]
+    _, payload = setup_then_plan(options, tmp_path / "cell", "--model", "heuristic")
     assert payload["camera_format"] == kind and payload["grasps"]

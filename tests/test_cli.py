@@ -121,18 +121,7 @@ def test_ortho_on_a_frame_on_disk(synthetic_frame):
     d = synthetic_frame
     result = binpick(
         "ortho",
-        "--depth",
-        d / "depth.png",
-        "--depth-unit",
-        "mm",
-        "--intrinsics",
-        d / "intrinsics.json",
-        "--color",
-        d / "color.png",
-        "--pose",
-        d / "pose.json",
-        "--bin",
-        d / "bin.json",
+        *frame_options(d),
         "--out",
         d / "out",
         "--json",
@@ -235,18 +224,7 @@ def test_plan_on_an_empty_bin_says_so(tmp_path):
     assert payload["grasps"] == [] and payload["rejections"] == {"bin_looks_empty": 1}
     text = binpick(
         "plan",
-        "--depth",
-        d / "depth.png",
-        "--depth-unit",
-        "mm",
-        "--intrinsics",
-        d / "intrinsics.json",
-        "--color",
-        d / "color.png",
-        "--pose",
-        d / "pose.json",
-        "--bin",
-        d / "bin.json",
+        *frame_options(d),
     ).stdout
     assert "bin looks empty" in text
 

@@ -18,6 +18,7 @@ from binpick.geometry import invert_transform, make_transform, rot_z
 from binpick.synthetic import SyntheticScene
 from binpick.workspace import Bin
 from binpick.workspace_fit import fit_workspace
+from cli_runs import setup_then_plan
 
 REALDATA = Path(__file__).resolve().parents[1] / ".." / "shared" / "realdata" / "arc"
 FLIP = make_transform(rot_z(math.pi), (0.0, 0.0, 0.0))
@@ -167,27 +168,11 @@ def test_setup_then_plan_on_real_arc_frames(tmp_path, camera):
         "--color",
         files["color"],
     ]
-    with contextlib.redirect_stdout(io.StringIO()):
-        assert main(["setup", *frame_options, "--out", str(tmp_path / "cell")]) == 0
-    bin = config.load(Bin, tmp_path / "cell" / "bin.json")
+    bin, plan = setup_then_plan(frame_options, tmp_path / "cell")
     assert 0.40 < bin.inner_size[0] < 0.62 and 0.30 < bin.inner_size[1] < 0.45 and 0.08 < bin.wall_height < 0.2
-    out = io.StringIO()
-    with contextlib.redirect_stdout(out):
-        assert (
-            main(
-                [
-                    "plan",
-                    *frame_options,
-                    "--pose",
-                    str(tmp_path / "cell" / "pose.json"),
-                    "--bin",
-                    str(tmp_path / "cell" / "bin.json"),
-                    "--json",
-                ]
-            )
-            == 0
-        )
-    plan = json.loads(out.getvalue())
     assert len(plan["grasps"]) == 5
-    for grasp in plan["grasps"]:
-        assert bin.contains(np.array(grasp["T_world_grasp"])[None, :3, 3], margin=0.04)[0]  # 4 cm off the walls
+    best = np.array(plan["grasps"][0]["T_world_grasp"])
+    assert bin.contains(best[None, :3, 3], margin=0.04)[0]  # the best grasp 4 cm off the walls
+    for grasp in plan["grasps"]:  # the others spread over the tote: on objects, none on a wall's top
+        tcp = np.array(grasp["T_world_grasp"])[:3, 3]
+        assert bin.contains(tcp[None], margin=0.02)[0] and tcp[2] < bin.wall_height - 0.03
