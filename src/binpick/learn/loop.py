@@ -453,9 +453,13 @@ class _Run:
     def __init__(self, out: Path, config: LearnConfig, log: Callable[[str], None], progress_every: int):
         self.out, self.config, self.log, self.progress_every = out, config, log, progress_every
         self.store = AttemptStore(out / "attempts.sqlite", create=True)
+        self.recent: list[int] = []
+        self.restart_clock()
+
+    def restart_clock(self) -> None:
+        """Measure the collection rate from now on (attempts copied or stored before do not count)."""
         self.started = time.perf_counter()
         self.started_count = len(self.store)
-        self.recent: list[int] = []
 
     def record(self, attempt: Attempt) -> int:
         """Store one attempt and print a progress line when due; returns the stored count."""
@@ -572,6 +576,7 @@ def _start_from(run: _Run, source: Path) -> None:
     for attempt in attempts:
         run.store.add(replace(attempt, id=None))
     run.log(f"started from {checkpoint}: {len(attempts)} attempts copied")
+    run.restart_clock()
     variants = max(1, len(run.config.lateral_variants))
     grown = with_lateral_variants(network, variants)
     card = _initial_card(run.config, run.out)
