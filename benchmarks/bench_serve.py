@@ -1,7 +1,7 @@
 """The planning service on localhost: round trip against the warm plan, and a bounded load test.
 
 Run:  python benchmarks/bench_serve.py [--frame small|large] [--sequential 50] [--clients 4]
-      [--requests 250] [--json out.json]
+      [--requests 250] [--http auto h11] [--json out.json]
 
 Starts ``binpick serve`` in a subprocess on a free port, sends one synthetic frame of
 :data:`binpick.eval.timing.FRAMES` (written to files as a camera would give them) and reports:
@@ -13,6 +13,7 @@ concurrent clients sending ``--requests`` each (p50, p99, errors, throughput).
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import socket
@@ -60,8 +61,16 @@ def write_frame(folder: Path, name: str, depth_format: str = "png") -> dict:
     )
 
 
-def start_server(port: int) -> subprocess.Popen:
+def start_server(port: int, http: str = "auto") -> subprocess.Popen:
+    """``binpick serve`` on ``port``; with another ``http`` than ``auto``, the same server with that
+    HTTP protocol of uvicorn (``h11``: the pure-Python one, what uvicorn uses without httptools)."""
     command = [sys.executable, "-m", "binpick", "serve", "--port", str(port), "--max-queue", "16"]
+    if http != "auto":
+        code = (
+            "from binpick.serve.app import run_server; from binpick.serve.service import ServeConfig; "
+            f"run_server(ServeConfig(port={port}, max_queue=16), http={http!r})"
+        )
+        command = [sys.executable, "-c", code]
     server = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     client = PlanClient(f"http://127.0.0.1:{port}")
     for _ in range(600):
@@ -126,33 +135,48 @@ def main() -> None:
     parser.add_argument("--sequential", type=int, default=50)
     parser.add_argument("--clients", type=int, default=4)
     parser.add_argument("--requests", type=int, default=250)
+    parser.add_argument(
+        "--http",
+        nargs="+",
+        default=["auto"],
+        choices=["auto", "h11", "httptools"],
+        help="uvicorn HTTP protocols to compare, one server each in turn (the load test runs on the first)",
+    )
     parser.add_argument("--json", help="also write the report to this file")
     args = parser.parse_args()
+    with tempfile.TemporaryDirectory() as scratch:
+        request = write_frame(Path(scratch), args.frame, args.depth_format)
+    report = {"frame": args.frame, "depth_format": args.depth_format, "by_http": {}}
+    for index, http in enumerate(args.http):
+        with _server(http) as url:
+            report["by_http"][http] = trip = sequential(PlanClient(url), request, args.sequential)
+            print(
+                f"{args.frame}, http {http}: round trip {trip['round_trip_ms_median']:.1f} ms median, warm plan "
+                f"{trip['plan_ms_median']:.1f} ms: {trip['overhead_ms']:.1f} ms over it"
+            )
+            if index == 0:
+                report["sequential"], report["load"] = trip, load(url, request, args.clients, args.requests)
+                print(
+                    f"load: {args.clients} clients x {args.requests} requests: {report['load']['ok']} ok, "
+                    f"{report['load']['errors']} errors, p50 {report['load']['p50_ms']:.0f} ms, p99 "
+                    f"{report['load']['p99_ms']:.0f} ms, {report['load']['requests_per_s']:.1f} requests/s"
+                )
+    if args.json:
+        Path(args.json).write_text(json.dumps(report, indent=2) + "\n")
+
+
+@contextlib.contextmanager
+def _server(http: str):
+    """A server on a free port (see :func:`start_server`) for the ``with`` block; yields its URL."""
     with socket.socket() as probe:
         probe.bind(("127.0.0.1", 0))
         port = probe.getsockname()[1]
-    server = start_server(port)
+    server = start_server(port, http)
     try:
-        with tempfile.TemporaryDirectory() as scratch:
-            request = write_frame(Path(scratch), args.frame, args.depth_format)
-        url = f"http://127.0.0.1:{port}"
-        report = {"frame": args.frame, "depth_format": args.depth_format}
-        report["sequential"] = sequential(PlanClient(url), request, args.sequential)
-        print(
-            f"{args.frame}: round trip {report['sequential']['round_trip_ms_median']:.1f} ms median, warm plan "
-            f"{report['sequential']['plan_ms_median']:.1f} ms: {report['sequential']['overhead_ms']:.1f} ms over it"
-        )
-        report["load"] = load(url, request, args.clients, args.requests)
-        print(
-            f"load: {args.clients} clients x {args.requests} requests: {report['load']['ok']} ok, "
-            f"{report['load']['errors']} errors, p50 {report['load']['p50_ms']:.0f} ms, p99 "
-            f"{report['load']['p99_ms']:.0f} ms, {report['load']['requests_per_s']:.1f} requests/s"
-        )
+        yield f"http://127.0.0.1:{port}"
     finally:
         server.terminate()
         server.wait(timeout=10)
-    if args.json:
-        Path(args.json).write_text(json.dumps(report, indent=2) + "\n")
 
 
 if __name__ == "__main__":

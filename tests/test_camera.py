@@ -49,6 +49,16 @@ def test_metres_read_as_millimetres_is_refused():
         depth_to_metres(np.full((4, 4), 0.6, dtype=np.float32), "mm")
 
 
+def test_unit_check_on_sparse_depth_uses_every_valid_pixel():
+    """The plausibility median samples every 4th row and column; a sparse image whose valid pixels
+    all lie between the samples is still checked on what it has."""
+    depth = np.full((480, 640), np.nan, np.float32)
+    depth[1::4, 1::8] = 0.8  # 9,600 valid pixels, none on the sampled grid
+    assert np.nanmax(depth_to_metres(depth, "m")) == pytest.approx(0.8)
+    with pytest.raises(DepthUnitError, match="median valid depth is 0.0008 m"):
+        depth_to_metres(depth, "mm")
+
+
 @pytest.mark.parametrize("depth", [np.full((3, 3), np.nan), np.zeros((3, 3), dtype=np.uint16)])
 def test_depth_without_any_valid_pixel_is_an_error(depth):
     with pytest.raises(ValueError, match="no valid pixel"):

@@ -97,7 +97,7 @@ def depth_to_metres(depth: np.ndarray, unit: str | float) -> np.ndarray:
     metres[invalid] = np.nan
     if invalid.all():
         raise FrameError("depth image has no valid pixel (all zero, negative, NaN or inf)")
-    median = float(np.nanmedian(metres))
+    median = _median_depth(metres)
     near, far = PLAUSIBLE_DEPTH_RANGE
     if not near <= median <= far:
         raw_median = median / scale
@@ -107,6 +107,15 @@ def depth_to_metres(depth: np.ndarray, unit: str | float) -> np.ndarray:
             f"{near}-{far} m; units that would fit: {fits or 'none'}"
         )
     return metres
+
+
+def _median_depth(metres: np.ndarray) -> float:
+    """The median of the valid depths (H, W) float32 [m]; from every 4th row and column when that
+    still holds enough pixels (the plausibility check needs no more; the full median costs ~1 ms)."""
+    sample = metres[::4, ::4]
+    if np.count_nonzero(np.isfinite(sample)) < 1000:
+        sample = metres
+    return float(np.nanmedian(sample))
 
 
 @dataclass(frozen=True)

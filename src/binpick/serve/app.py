@@ -139,8 +139,9 @@ class _BodyLimit:
         await send({"type": "http.response.body", "body": body})
 
 
-def run_server(config: ServeConfig, log=print) -> None:
-    """Load and warm the model, then serve until interrupted."""
+def run_server(config: ServeConfig, log=print, http: str = "auto") -> None:
+    """Load and warm the model, then serve until interrupted; ``http`` is uvicorn's HTTP protocol
+    (``auto``: httptools when installed, else h11; ``benchmarks/bench_serve.py --http`` compares)."""
     import uvicorn
 
     started = time.perf_counter()
@@ -150,4 +151,4 @@ def run_server(config: ServeConfig, log=print) -> None:
         f"binpick serve: model {config.model} warm in {time.perf_counter() - started:.1f} s (a plan {warm_ms:.0f} ms); "
         f"listening on http://{config.host}:{config.port} (token {'required' if config.token else 'off'})"
     )
-    uvicorn.run(create_app(service), host=config.host, port=config.port, log_level="warning")
+    uvicorn.run(create_app(service), host=config.host, port=config.port, http=http, log_level="warning")

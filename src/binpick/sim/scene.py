@@ -227,6 +227,16 @@ def _object_xml(index: int, spec: ObjectSpec, pos, quat) -> tuple[str, list[str]
     return body, assets
 
 
+def _objects_xml(objects: list[ObjectSpec], poses: list[tuple[np.ndarray, np.ndarray]]) -> tuple[list[str], list[str]]:
+    """The objects' bodies and the mesh assets they use (MJCF lines)."""
+    bodies, assets = [], []
+    for i, (spec, (pos, q)) in enumerate(zip(objects, poses)):
+        body, mesh_assets = _object_xml(i, spec, pos, q)
+        bodies.append(body)
+        assets.extend(mesh_assets)
+    return bodies, assets
+
+
 def build_mjcf(config: SimConfig, objects: list[ObjectSpec], poses: list[tuple[np.ndarray, np.ndarray]]) -> str:
     """MJCF text of the cell with ``objects`` at initial ``poses`` (position (3,), quaternion (4,)).
 
@@ -244,11 +254,7 @@ def build_mjcf(config: SimConfig, objects: list[ObjectSpec], poses: list[tuple[n
     quat = quaternion_from_matrix(T_cam[:3, :3] @ np.diag([1.0, -1.0, -1.0]))
     fovy = math.degrees(2.0 * math.atan(0.5 * config.intrinsics.height / config.intrinsics.fy))
     hand, actuators = _gripper_xml(config.gripper, config)
-    bodies, assets = [], []
-    for i, (spec, (pos, q)) in enumerate(zip(objects, poses)):
-        body, mesh_assets = _object_xml(i, spec, pos, q)
-        bodies.append(body)
-        assets.extend(mesh_assets)
+    bodies, assets = _objects_xml(objects, poses)
     width, height = config.intrinsics.width, config.intrinsics.height
     structure = _bin_geoms("bin", bin_centre, config.bin, config.floor_thickness, "0.3 0.4 0.7 1") + _bin_geoms(
         "filing", filing_centre, config.bin, config.floor_thickness, "0.4 0.6 0.4 1"
