@@ -1,6 +1,7 @@
 """The model-based controller C_bc on analytic depth windows, against values computed by hand."""
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -503,9 +504,11 @@ def test_a_tilted_grasp_near_the_floor_keeps_every_fingertip_corner_above_it():
     # about 0.3 rad, which would put the lower fingertip (3.75 cm out) about 1 cm below the floor.
     height = np.where((np.abs(X) <= 0.05) & (np.abs(Y) <= 0.03), np.clip(0.01 + 0.3 * X, 0.0, None), 0.0)
     bin = Bin((0.4, 0.4), 0.0)
-    controller = LateralController(GRIPPER, CFG)
+    unchecked = LateralController(GRIPPER, CFG).adapt(image(height), 0.0, 0.0, 0.0, 2, bin=bin)
+    controller = LateralController(GRIPPER, replace(CFG, fingertip_floor_check=True))
     result = controller.adapt(image(height), 0.0, 0.0, 0.0, 2, bin=bin)
     assert result.accepted and abs(result.gamma) > 0.2  # the surface's slope is what asks for the tilt
+    assert unchecked.c == pytest.approx(result.gamma, abs=1e-9)  # off (the default): the tilt asked for
     _, _, dz_wanted = controller.fingertip_corners(0.0, 0.0, 0.0, 0.0, result.gamma, 0.055)
     assert result.z + dz_wanted.min() < -0.005  # the tilt it asked for: a corner 5 mm or more under the floor
     _, _, dz = controller.fingertip_corners(0.0, 0.0, 0.0, result.b, result.c, 0.055)

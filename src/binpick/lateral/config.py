@@ -103,9 +103,12 @@ class LateralConfig:
     c_gain: float = 1.0
     """The desired c is ``c_gain`` * gamma before it is clipped into its collision-free interval
     (1: the paper; 0: c only where collisions require it)."""
-    fingertip_floor_check: bool = True
+    fingertip_floor_check: bool = False
     """Keep every corner of the tilted fingertips ``floor_clearance`` above the floor and inside the
-    bin (the tilt reduced, else the TCP raised); False: only the TCP is kept above the floor (before 0.3)."""
+    bin (the tilt reduced, else the TCP raised); False: only the TCP is kept above the floor, and a
+    tilted lower fingertip meets the floor first (the approach stops on contact).  Off by default:
+    on, a flat object on the floor can no longer be grasped with the tilt it needs (camera tilted
+    0.4 rad: 6 against 35 of 43 attempts, docs/experiments.md); in dense bins it changed nothing."""
     reject_planar_collisions: bool = False
     """In planar mode, also reject candidates whose b = c = 0 lies outside the collision-free interval."""
 
