@@ -7,6 +7,7 @@ import subprocess
 import sys
 import textwrap
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -206,3 +207,27 @@ def test_a_second_learn_on_the_same_run_is_refused_and_partial_checkpoints_are_s
             learn(tmp_path, LearnConfig(attempts=1))
     with run_lock(tmp_path):  # released with the block (and by the OS when a holder dies)
         pass
+
+
+def test_a_new_store_appears_with_its_schema_so_a_polling_reader_never_sees_an_empty_file(tmp_path, monkeypatch):
+    import binpick.data.store as store_module
+
+    path = tmp_path / "run" / "attempts.sqlite"
+    path.parent.mkdir()
+    renames = []
+    real_replace = store_module.os.replace
+
+    def replace_and_check(source, target):
+        assert not Path(target).exists(), "the store was visible before its schema was written"
+        with AttemptStore(source, readonly=True) as partial:  # raises if the schema is missing
+            assert len(partial) == 0
+        renames.append(target)
+        real_replace(source, target)
+
+    monkeypatch.setattr(store_module.os, "replace", replace_and_check)
+    with AttemptStore(path, create=True) as store:
+        assert len(store) == 0
+    assert renames == [path]
+    assert sorted(p.name for p in path.parent.iterdir() if not p.name.endswith(("-wal", "-shm"))) == ["attempts.sqlite"]
+    with AttemptStore(path, readonly=True) as reader:
+        assert len(reader) == 0

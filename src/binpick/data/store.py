@@ -119,6 +119,34 @@ def _decode_crop(blob: bytes | None) -> tuple[np.ndarray | None, np.ndarray | No
     return height, color
 
 
+def _schema_statements() -> list[str]:
+    columns = ", ".join(f"{name} {kind}" for name, kind in _COLUMNS)
+    return [
+        f"CREATE TABLE attempts (id INTEGER PRIMARY KEY AUTOINCREMENT, {columns})",
+        "CREATE TABLE meta (key TEXT PRIMARY KEY, value TEXT)",
+        "CREATE INDEX attempts_scene ON attempts (scene_id)",
+        f"PRAGMA application_id = {_APPLICATION_ID}",
+        f"PRAGMA user_version = {SCHEMA_VERSION}",
+    ]
+
+
+def _create_empty_store(path: Path, timeout: float) -> None:
+    """Write an empty store with its schema beside ``path``, then rename it into place (atomic)."""
+    partial = path.with_name(path.name + ".creating")
+    partial.unlink(missing_ok=True)
+    try:
+        connection = sqlite3.connect(str(partial), timeout=timeout, isolation_level=None)
+        try:
+            for statement in _schema_statements():
+                connection.execute(statement)
+        finally:
+            connection.close()
+    except sqlite3.DatabaseError as error:
+        partial.unlink(missing_ok=True)
+        raise StoreError(f"{path}: cannot create the attempt store ({error})") from None
+    os.replace(partial, path)
+
+
 class AttemptStore:
     """Open (or create, with ``create=True``) an attempt store at ``path``.
 
@@ -130,6 +158,10 @@ class AttemptStore:
         exists = self.path.exists()
         if not exists and not create:
             raise StoreError(f"{self.path}: no such attempt store")
+        if not exists and not readonly:
+            # Readers polling a run that is just starting must never see a file without its schema.
+            _create_empty_store(self.path, timeout)
+            exists = True
         if exists and self.path.stat().st_size > 0:
             with open(self.path, "rb") as handle:
                 if handle.read(16) != b"SQLite format 3\x00":
@@ -163,13 +195,9 @@ class AttemptStore:
         if application == 0 and not tables:
             if not create:
                 raise StoreError(f"{self.path}: empty file, not an attempt store")
-            columns = ", ".join(f"{name} {kind}" for name, kind in _COLUMNS)
             with self._transaction():
-                self.connection.execute(f"CREATE TABLE attempts (id INTEGER PRIMARY KEY AUTOINCREMENT, {columns})")
-                self.connection.execute("CREATE TABLE meta (key TEXT PRIMARY KEY, value TEXT)")
-                self.connection.execute("CREATE INDEX attempts_scene ON attempts (scene_id)")
-                self.connection.execute(f"PRAGMA application_id = {_APPLICATION_ID}")
-                self.connection.execute(f"PRAGMA user_version = {SCHEMA_VERSION}")
+                for statement in _schema_statements():
+                    self.connection.execute(statement)
             return
         if application != _APPLICATION_ID:
             raise StoreError(f"{self.path}: not a binpick attempt store (an SQLite file of something else)")
