@@ -131,6 +131,22 @@ def test_selection_methods_honour_seeds_temperatures_and_masks():
         select(rewards, "best", rng(0))
 
 
+def test_the_first_candidates_are_those_of_a_full_stable_sort_ties_included():
+    generator = np.random.default_rng(5)
+    # Coarse rewards give many ties, also at the cut between the kept and the dropped.
+    rewards = np.round(generator.uniform(size=(3, 2, 40, 40)), 2)
+    mask = generator.uniform(size=rewards.shape) < 0.6
+    masked = rewards.ravel()[np.flatnonzero(mask.ravel())]
+    full = np.flatnonzero(mask.ravel())[np.argsort(-masked, kind="stable")]
+    for count in (1, 7, 100, 2000, full.size, full.size + 5):
+        np.testing.assert_array_equal(
+            select(rewards, "greedy", np.random.default_rng(0), mask, count=count), full[:count]
+        )
+    hot = select(rewards, "boltzmann", np.random.default_rng(2), mask, count=50, temperature=0.5)
+    keys = masked / 0.5 - np.log(-np.log(np.random.default_rng(2).uniform(1e-12, 1.0, masked.size)))
+    np.testing.assert_array_equal(hot, np.flatnonzero(mask.ravel())[np.argsort(-keys, kind="stable")[:50]])
+
+
 def test_non_maximum_suppression_keeps_distant_candidates():
     positions = np.array([[0.0, 0.0], [0.005, 0.0], [0.02, 0.0], [0.021, 0.0]])
     kept = non_maximum_suppression(np.arange(4), positions, radius=0.01)

@@ -54,6 +54,7 @@ from .lateral.config import LATERAL_POLICIES
 from .model.checkpoint import CheckpointMismatch
 from .model.inputs import network_input
 from .model.selection import near_any, select
+from .model.sparse import head_layers, rate_candidates
 from .ortho import OrthoImage, OrthoSpec, render_depth
 from .window import PlanarGrid, crop_window, default_angles, rotate_stack
 from .workspace import Bin
@@ -555,24 +556,25 @@ class Planner:
     def _rewards(self, stack: np.ndarray, mask: np.ndarray) -> np.ndarray:
         """(N, M, H', W') float32 rewards of the rotated images ``stack`` (N, S, S, C) float32.
 
-        With ``rate_candidates_only`` the network sees, per rotation, only the part of its image
-        whose output cells can be candidates (the bounding box of ``mask``); the other cells read 0.
-        A fully convolutional network gives those cells what the whole image would give them.
+        With ``rate_candidates_only`` the network rates only the cells where ``mask`` holds for some
+        channel (the others read 0): the split network (:mod:`binpick.model.sparse`) where the
+        model has one, else the whole network on each rotation's bounding box of ``mask``.  A fully
+        convolutional network gives those cells what the whole image would give them.
         """
         channels = self.channels.model  # the model's first openings (those the gripper opens), the variants used
         if not self.config.rate_candidates_only or self.config.smoothing:
             return self.model.rewards(np.ascontiguousarray(np.moveaxis(stack, -1, 1)))[:, channels]
+        split = getattr(self.model, "split", None)
+        layers = head_layers(self.model.card.network) if split is not None else None
+
+        def rate_window(crop):
+            return self.model.rewards(crop)[:, channels]
+
+        def rate_cells(crop, indices):
+            return 1.0 / (1.0 + np.exp(-split(crop, indices)[:, channels]))
+
         stride, window = self.grid.stride, self.grid.window_size
-        rewards = np.zeros(mask.shape, dtype=np.float32)
-        for k, rows, cols in _candidate_boxes(mask):
-            crop = stack[
-                k,
-                rows.start * stride : (rows.stop - 1) * stride + window,
-                cols.start * stride : (cols.stop - 1) * stride + window,
-            ]
-            crop = np.ascontiguousarray(np.moveaxis(crop, -1, 0))[None]
-            rewards[k, :, rows, cols] = self.model.rewards(crop)[0, channels]
-        return rewards
+        return rate_candidates(rate_window, rate_cells, stack, mask.any(axis=1), stride, window, layers, len(channels))
 
     def _candidates(
         self,
@@ -693,15 +695,6 @@ class Planner:
                 if len(grasps) >= self.config.grasps:
                     break
         return grasps
-
-
-def _candidate_boxes(mask: np.ndarray):
-    """(k, row slice, column slice) of the bounding box of each rotation's candidate cells in
-    ``mask`` (N, M, H', W') bool; rotations without a candidate are left out."""
-    for k, cells in enumerate(mask.any(axis=1)):
-        rows, cols = np.nonzero(cells.any(axis=1))[0], np.nonzero(cells.any(axis=0))[0]
-        if rows.size:
-            yield k, slice(rows[0], rows[-1] + 1), slice(cols[0], cols[-1] + 1)
 
 
 @dataclass

@@ -50,7 +50,11 @@ def window_affine(row0: float, col0: float, a: float, size: int | tuple[int, int
     )
 
 
-def _warp(image: np.ndarray, affine: np.ndarray, size, interpolation: int, fill: float) -> np.ndarray:
+def _warp(
+    image: np.ndarray, affine: np.ndarray, size, interpolation: int, fill: float, out: np.ndarray | None = None
+) -> np.ndarray:
+    """``image`` resampled through ``affine`` (output pixel -> input pixel) into ``size`` px, written
+    into ``out`` (C-contiguous, the result's shape) where given and the channels allow one call."""
     rows, cols = (size, size) if isinstance(size, (int, np.integer)) else size
     flags = interpolation | cv2.WARP_INVERSE_MAP
     if image.ndim == 3 and image.shape[2] > _CV_CHANNEL_LIMIT:
@@ -58,9 +62,19 @@ def _warp(image: np.ndarray, affine: np.ndarray, size, interpolation: int, fill:
             _warp(image[:, :, i : i + _CV_CHANNEL_LIMIT], affine, size, interpolation, fill)
             for i in range(0, image.shape[2], _CV_CHANNEL_LIMIT)
         ]
-        return np.concatenate([p if p.ndim == 3 else p[:, :, None] for p in parts], axis=2)
+        result = np.concatenate([p if p.ndim == 3 else p[:, :, None] for p in parts], axis=2)
+        if out is not None:
+            out[...] = result
+        return result
+    direct = out is not None and (image.ndim == 2 or image.shape[2] > 1)  # cv2 would drop a channel axis of 1
     out = cv2.warpAffine(
-        image, affine, (int(cols), int(rows)), flags=flags, borderMode=cv2.BORDER_CONSTANT, borderValue=(fill,) * 4
+        image,
+        affine,
+        (int(cols), int(rows)),
+        dst=out if direct else None,
+        flags=flags,
+        borderMode=cv2.BORDER_CONSTANT,
+        borderValue=(fill,) * 4,
     )
     if image.ndim == 3 and out.ndim == 2:  # cv2 drops a trailing channel axis of length 1
         out = out[:, :, None]
@@ -267,9 +281,10 @@ def rotate_stack(
     image = _check_image(image, spec)
     row0, col0 = spec.plane_to_pixel(*grid.centre)
     mode = _interpolation(interpolation)
-    return np.stack(
-        [
-            _warp(image, window_affine(float(row0), float(col0), a, grid.image_size), grid.image_size, mode, fill)
-            for a in grid.angles
-        ]
-    )
+    size = grid.image_size
+    stack = np.empty((len(grid.angles), size, size) + image.shape[2:], dtype=image.dtype)
+    for k, a in enumerate(grid.angles):  # each rotation written in place (no stacking copy)
+        rotated = _warp(image, window_affine(float(row0), float(col0), a, size), size, mode, fill, out=stack[k])
+        if not np.shares_memory(rotated, stack[k]):  # cv2 could not write in place (over 4 channels, or 1)
+            stack[k] = rotated
+    return stack

@@ -58,7 +58,7 @@ from ..errors import ConfigError
 from ..gripper import ANY_GRIPPER_WIDTHS, Gripper
 from ..lateral import LateralConfig, LateralVariant
 from ..model.architecture import NetworkConfig, architecture
-from ..model.checkpoint import ONNX_FILE, ModelCard, load_checkpoint, read_card, save_checkpoint
+from ..model.checkpoint import ModelCard, load_checkpoint, read_card, save_checkpoint
 from ..model.inputs import InputConfig
 from ..planner import Planner, PlannerConfig
 from ..sim.randomize import CellRanges
@@ -278,16 +278,12 @@ class _Collector:
         ONNX Runtime when the checkpoint has ``model.onnx`` (measured: inference was 268 ms of a
         300 ms plan with torch on one thread beside the simulator), else torch.
         """
-        from ..model.backend import OnnxBackend, RewardModel, TorchBackend
+        from ..model.backend import load_model
 
         newest = newest_checkpoint(self.out)
         if newest is None or int(newest.name) == self.version:
             return
-        if (newest / ONNX_FILE).is_file() and importlib.util.find_spec("onnxruntime"):
-            self.planner.model = RewardModel(OnnxBackend(newest / ONNX_FILE, threads=self.threads), read_card(newest))
-        else:
-            network, card = load_checkpoint(newest)
-            self.planner.model = RewardModel(TorchBackend(network, "cpu"), card)
+        self.planner.model = load_model(newest, "auto", "cpu", threads=self.threads)
         self.version = int(newest.name)
 
     def _new_scene(self, episode: int, count: int) -> int:

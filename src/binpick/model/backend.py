@@ -12,15 +12,18 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import MissingFileError, ModelError, UsageError
-from .checkpoint import ONNX_FILE, ModelCard, read_card
+from .checkpoint import ONNX_FILE, SPLIT_ONNX_FILE, ModelCard, read_card
 
 __all__ = [
     "TorchBackend",
     "OnnxBackend",
+    "OnnxSplit",
+    "TorchSplit",
     "RewardModel",
     "load_model",
     "load_reward_model",
     "export_onnx",
+    "export_split_onnx",
     "write_onnx",
     "BACKENDS",
 ]
@@ -47,30 +50,35 @@ class TorchBackend:
             return self.network(x).float().cpu().numpy()
 
 
+def _onnx_session(path: str | os.PathLike, threads: int | None):
+    """An ONNX Runtime session for ``path`` (CUDA first where offered); ModelError if unreadable."""
+    import onnxruntime
+
+    options = onnxruntime.SessionOptions()
+    if threads:
+        options.intra_op_num_threads = threads
+    providers = [
+        p for p in ("CUDAExecutionProvider", "CPUExecutionProvider") if p in onnxruntime.get_available_providers()
+    ]
+    try:
+        return onnxruntime.InferenceSession(str(path), options, providers=providers)
+    except (
+        onnxruntime.capi.onnxruntime_pybind11_state.Fail,
+        onnxruntime.capi.onnxruntime_pybind11_state.InvalidProtobuf,
+        onnxruntime.capi.onnxruntime_pybind11_state.NoSuchFile,
+    ) as error:
+        first_line = str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__
+        raise ModelError(
+            f"{path}: not a readable ONNX model ({first_line}); export it again "
+            "(binpick.model.backend.export_onnx) or delete it to plan with torch"
+        ) from None
+
+
 class OnnxBackend:
     """psi in ONNX Runtime (CPU, or CUDA when onnxruntime-gpu offers it)."""
 
     def __init__(self, path: str | os.PathLike, threads: int | None = None):
-        import onnxruntime
-
-        options = onnxruntime.SessionOptions()
-        if threads:
-            options.intra_op_num_threads = threads
-        providers = [
-            p for p in ("CUDAExecutionProvider", "CPUExecutionProvider") if p in onnxruntime.get_available_providers()
-        ]
-        try:
-            self.session = onnxruntime.InferenceSession(str(path), options, providers=providers)
-        except (
-            onnxruntime.capi.onnxruntime_pybind11_state.Fail,
-            onnxruntime.capi.onnxruntime_pybind11_state.InvalidProtobuf,
-            onnxruntime.capi.onnxruntime_pybind11_state.NoSuchFile,
-        ) as error:
-            first_line = str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__
-            raise ModelError(
-                f"{path}: not a readable ONNX model ({first_line}); export it again "
-                "(binpick.model.backend.export_onnx) or delete it to plan with torch"
-            ) from None
+        self.session = _onnx_session(path, threads)
         self.device = self.session.get_providers()[0]
         self._input = self.session.get_inputs()[0].name
 
@@ -78,12 +86,56 @@ class OnnxBackend:
         return self.session.run(None, {self._input: np.ascontiguousarray(batch, dtype=np.float32)})[0]
 
 
-class RewardModel:
-    """A trained psi with its card: batch of rotated inputs -> rewards (N, M, H', W') in [0, 1]."""
+class OnnxSplit:
+    """The split network (:class:`binpick.model.network.SplitGraspNetwork`) in ONNX Runtime:
+    (window (1, C, H, W) float32, gather indices) -> (n, output_channels) float32."""
 
-    def __init__(self, backend, card: ModelCard):
+    def __init__(self, path: str | os.PathLike, threads: int | None = None):
+        self.session = _onnx_session(path, threads)
+        self._names = [tensor.name for tensor in self.session.get_inputs()]
+
+    @property
+    def head_layers(self) -> int:
+        return len(self._names) - 1
+
+    def __call__(self, window: np.ndarray, indices: list[np.ndarray]) -> np.ndarray:
+        feeds = {self._names[0]: np.ascontiguousarray(window, dtype=np.float32)}
+        feeds.update({name: np.asarray(index, dtype=np.int64) for name, index in zip(self._names[1:], indices)})
+        return self.session.run(None, feeds)[0]
+
+
+class TorchSplit:
+    """The split network in torch, on the device of the network it is built from."""
+
+    def __init__(self, network, device: str = "cpu"):
+        import torch
+
+        from .network import SplitGraspNetwork
+
+        self.network = SplitGraspNetwork(network).to(device)
+        self.device = device
+        self._torch = torch
+
+    def __call__(self, window: np.ndarray, indices: list[np.ndarray]) -> np.ndarray:
+        torch = self._torch
+        with torch.inference_mode():
+            tensors = [torch.from_numpy(np.ascontiguousarray(window, dtype=np.float32)).to(self.device)]
+            tensors += [torch.from_numpy(np.asarray(index, dtype=np.int64)).to(self.device) for index in indices]
+            return self.network(*tensors).float().cpu().numpy()
+
+
+class RewardModel:
+    """A trained psi with its card: batch of rotated inputs -> rewards (N, M, H', W') in [0, 1].
+
+    ``split`` (optional): the same network split to rate only some output cells
+    (:mod:`binpick.model.sparse`), an :class:`OnnxSplit` or :class:`TorchSplit`; the planner uses
+    it where present.
+    """
+
+    def __init__(self, backend, card: ModelCard, split=None):
         self.backend = backend
         self.card = card
+        self.split = split
 
     def outputs(self, batch: np.ndarray) -> np.ndarray:
         """Raw network outputs (N, output_channels, H', W')."""
@@ -95,14 +147,16 @@ class RewardModel:
 
 
 def export_onnx(network, card: ModelCard, path: str | os.PathLike, image_size: int = 110) -> Path:
-    """Export psi to ONNX with dynamic batch and image size; returns the file."""
+    """Export psi to ONNX (batch norms folded, :class:`~binpick.model.network.InferenceGraspNetwork`)
+    with dynamic batch and image size; returns the file."""
     import torch
 
+    from .network import InferenceGraspNetwork
+
     path = Path(path)
-    network = network.cpu().eval()
     dummy = torch.zeros(1, card.inputs.channels, image_size, image_size)
     torch.onnx.export(
-        network,
+        InferenceGraspNetwork(network.cpu().eval()),
         (dummy,),
         str(path),
         input_names=["images"],
@@ -114,6 +168,12 @@ def export_onnx(network, card: ModelCard, path: str | os.PathLike, image_size: i
         opset_version=17,
         dynamo=False,
     )
+    _bind_to_card(path, card)
+    return path
+
+
+def _bind_to_card(path: Path, card: ModelCard) -> None:
+    """Write the card fields into the ONNX file's metadata (checked when it is loaded)."""
     import onnx
 
     from .checkpoint import CARD_BINDING, card_binding
@@ -121,14 +181,51 @@ def export_onnx(network, card: ModelCard, path: str | os.PathLike, image_size: i
     model = onnx.load(str(path))
     onnx.helper.set_model_props(model, {CARD_BINDING: card_binding(card)})
     onnx.save(model, str(path))
+
+
+def export_split_onnx(network, card: ModelCard, path: str | os.PathLike) -> Path:
+    """Export psi split for rating only some cells (:class:`binpick.model.network.SplitGraspNetwork`)
+    to ONNX, with dynamic window size and cell counts; returns the file."""
+    import torch
+
+    from .network import SplitGraspNetwork
+    from .sparse import gather_indices, head_layers
+
+    path = Path(path)
+    split = SplitGraspNetwork(network.cpu().eval())
+    layers = head_layers(card.network)
+    wanted = np.ones((2, 2), dtype=bool)
+    side = (2 - 1) * card.network.stride + card.network.receptive_field
+    window = torch.zeros(1, card.inputs.channels, side, side)
+    indices = tuple(torch.from_numpy(index) for index in gather_indices(wanted, layers))
+    names = [f"index{n}" for n in range(len(indices))]
+    torch.onnx.export(
+        split,
+        (window,) + indices,
+        str(path),
+        input_names=["window"] + names,
+        output_names=["outputs"],
+        dynamic_axes={
+            "window": {2: "height", 3: "width"},
+            **{name: {0: name} for name in names},
+            "outputs": {0: "cells"},
+        },
+        opset_version=17,
+        dynamo=False,
+    )
+    _bind_to_card(path, card)
     return path
 
 
-def load_model(folder: str | os.PathLike, backend: str = "auto", device: str = "auto") -> RewardModel:
+def load_model(
+    folder: str | os.PathLike, backend: str = "auto", device: str = "auto", threads: int | None = None
+) -> RewardModel:
     """A RewardModel from a checkpoint folder.
 
     ``backend``: ``torch``, ``onnx`` (needs ``model.onnx`` in the folder), or ``auto`` (ONNX Runtime
-    when the folder has ``model.onnx`` and onnxruntime is installed, measured faster on CPU; else torch).
+    when the folder has ``model.onnx`` and onnxruntime is installed, measured faster on CPU; else
+    torch).  The split network comes along where the folder has ``split.onnx`` (ONNX) or the
+    architecture can be split (torch).  ``threads``: ONNX Runtime's intra-op threads (default: all cores).
     """
     folder = Path(folder)
     card = read_card(folder)
@@ -142,55 +239,84 @@ def load_model(folder: str | os.PathLike, backend: str = "auto", device: str = "
             raise MissingFileError(
                 f"{onnx_path}: no such file; export it first (binpick.model.backend.export_onnx) or use --backend torch"
             )
-        backend = OnnxBackend(onnx_path)
-        _check_onnx(backend, card, onnx_path)
-        return RewardModel(backend, card)
+        dense = OnnxBackend(onnx_path, threads)
+        _check_onnx(dense.session, card, onnx_path)
+        split_path = folder / SPLIT_ONNX_FILE
+        split = OnnxSplit(split_path, threads) if split_path.is_file() else None
+        if split is not None:
+            _check_onnx(split.session, card, split_path)
+        return RewardModel(dense, card, split)
     if backend == "torch":
         from .checkpoint import load_checkpoint
+        from .sparse import head_layers
 
         network, card = load_checkpoint(folder)
-        return RewardModel(TorchBackend(network, device), card)
+        dense = TorchBackend(network, device)
+        split = TorchSplit(network, dense.device) if head_layers(card.network) else None
+        return RewardModel(dense, card, split)
     raise UsageError(f"backend must be torch, onnx or auto, got {backend!r}")
 
 
-def _check_onnx(backend: OnnxBackend, card: ModelCard, path: Path) -> None:
-    """Raise ModelError when ``model.onnx`` does not fit the card: its input or output channels, or
+def _check_onnx(session, card: ModelCard, path: Path) -> None:
+    """Raise ModelError when an ONNX file does not fit the card: its input or output channels, or
     the card fields it was exported for (files exported before 0.2.0 carry none)."""
     from .checkpoint import CARD_BINDING, check_binding
 
-    inputs, outputs = backend.session.get_inputs()[0].shape, backend.session.get_outputs()[0].shape
+    inputs, outputs = session.get_inputs()[0].shape, session.get_outputs()[0].shape
+    given = outputs[1] if len(outputs) == 4 else outputs[-1]  # (N, C, H', W') dense, (n, C) split
     expected = (card.inputs.channels, card.network.output_channels)
-    if (inputs[1], outputs[1]) != expected:
+    if (inputs[1], given) != expected:
         raise ModelError(
-            f"{path}: takes {inputs[1]} and gives {outputs[1]} channels, the card says {expected[0]} and "
-            f"{expected[1]}: this model.onnx belongs to another checkpoint (binpick export rewrites it)"
+            f"{path}: takes {inputs[1]} and gives {given} channels, the card says {expected[0]} and "
+            f"{expected[1]}: this file belongs to another checkpoint (binpick export rewrites it)"
         )
-    check_binding(card, backend.session.get_modelmeta().custom_metadata_map.get(CARD_BINDING), str(path))
+    check_binding(card, session.get_modelmeta().custom_metadata_map.get(CARD_BINDING), str(path))
 
 
 def write_onnx(network, card: ModelCard, folder: str | os.PathLike, check: bool = True) -> Path | None:
-    """Write ``folder/model.onnx`` for a torch network and, with ``check``, run ONNX Runtime on a
-    random batch and compare its outputs with torch's (a ``ModelError`` beyond 1e-4).  Returns the
+    """Write ``folder/model.onnx`` for a torch network, and ``folder/split.onnx`` where its
+    architecture can be split (:mod:`binpick.model.sparse`); with ``check``, run ONNX Runtime on a
+    random window and compare both with torch (a ``ModelError`` beyond 1e-4).  Returns the dense
     file, or None where onnx or ONNX Runtime is not installed (planning then uses torch)."""
     import importlib.util
     import warnings
 
+    from .sparse import head_layers
+
     if importlib.util.find_spec("onnxruntime") is None or importlib.util.find_spec("onnx") is None:
         return None
     path = Path(folder) / ONNX_FILE
+    split_path = Path(folder) / SPLIT_ONNX_FILE
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # torch's TorchScript-based exporter announces its deprecation
         export_onnx(network, card, path)
+        if head_layers(card.network):
+            export_split_onnx(network, card, split_path)
+        else:
+            split_path.unlink(missing_ok=True)
     if check:
-        import torch
-
-        batch = np.random.default_rng(0).random((2, card.inputs.channels, 70, 90), dtype=np.float32)
-        with torch.inference_mode():
-            expected = network.cpu().eval()(torch.from_numpy(batch)).numpy()
-        got = OnnxBackend(path)(batch)
-        if got.shape != expected.shape or float(np.abs(got - expected).max()) > 1e-4:
-            raise ModelError(f"{path}: ONNX outputs differ from torch's ({got.shape} vs {expected.shape})")
+        _compare_with_torch(network, card, path, split_path if split_path.is_file() else None)
     return path
+
+
+def _compare_with_torch(network, card: ModelCard, path: Path, split_path: Path | None) -> None:
+    """ModelError where the ONNX files' outputs on a random window differ from torch's by > 1e-4."""
+    import torch
+
+    from .sparse import gather_indices, head_layers
+
+    batch = np.random.default_rng(0).random((1, card.inputs.channels, 70, 90), dtype=np.float32)
+    with torch.inference_mode():
+        expected = network.cpu().eval()(torch.from_numpy(batch)).numpy()
+    got = OnnxBackend(path)(batch)
+    if got.shape != expected.shape or float(np.abs(got - expected).max()) > 1e-4:
+        raise ModelError(f"{path}: ONNX outputs differ from torch's ({got.shape} vs {expected.shape})")
+    if split_path is None:
+        return
+    wanted = np.random.default_rng(1).random(expected.shape[2:]) < 0.3
+    got = OnnxSplit(split_path)(batch, gather_indices(wanted, head_layers(card.network)))
+    if float(np.abs(got - expected[0][:, wanted].T).max()) > 1e-4:
+        raise ModelError(f"{split_path}: the split network's outputs differ from the whole network's")
 
 
 def load_reward_model(name: str | os.PathLike, backend: str = "auto", gripper=None):

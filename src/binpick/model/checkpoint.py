@@ -28,6 +28,8 @@ __all__ = ["ModelCard", "CheckpointMismatch", "save_checkpoint", "load_checkpoin
 CARD_FILE = "model.json"
 WEIGHTS_FILE = "weights.safetensors"
 ONNX_FILE = "model.onnx"
+SPLIT_ONNX_FILE = "split.onnx"
+"""psi split for rating only the candidate cells (:mod:`binpick.model.sparse`); optional."""
 
 
 @dataclass(frozen=True)

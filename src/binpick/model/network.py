@@ -13,12 +13,24 @@ optionally the auxiliary regressions of paper IV-E: 2 M lateral angles (b, c) an
 
 from __future__ import annotations
 
+import copy
+
 import torch
 from torch import nn
 
 from .architecture import ARCHITECTURES, LayerSpec, NetworkConfig, architecture
 
-__all__ = ["LayerSpec", "NetworkConfig", "GraspNetwork", "ARCHITECTURES", "architecture", "with_lateral_variants"]
+__all__ = [
+    "LayerSpec",
+    "NetworkConfig",
+    "GraspNetwork",
+    "InferenceGraspNetwork",
+    "SplitGraspNetwork",
+    "folded_convolutions",
+    "ARCHITECTURES",
+    "architecture",
+    "with_lateral_variants",
+]
 
 
 class GraspNetwork(nn.Module):
@@ -54,6 +66,83 @@ class GraspNetwork(nn.Module):
 
     def parameter_count(self) -> int:
         return sum(p.numel() for p in self.parameters())
+
+
+def folded_convolutions(network: GraspNetwork) -> list[nn.Conv2d]:
+    """Copies of psi's convolutions with every batch norm (its eval statistics) folded into the
+    convolution after it, so that conv -> leaky ReLU -> conv -> ... -> conv gives what ``network``
+    gives in eval mode.  Exact because the convolutions are valid: a per-channel scale and shift of
+    a layer's input is a scale of its weights and a change of its bias (no zero padding to shift).
+    """
+    modules = list(network.body)
+    convolutions = [copy.deepcopy(m) for m in modules if isinstance(m, nn.Conv2d)]
+    norms = [m for m in modules if isinstance(m, nn.BatchNorm2d)]
+    with torch.no_grad():
+        for norm, conv in zip(norms, convolutions[1:]):
+            scale = norm.weight / torch.sqrt(norm.running_var + norm.eps)
+            shift = norm.bias - norm.running_mean * scale
+            conv.bias += (conv.weight * shift[None, :, None, None]).sum(dim=(1, 2, 3))
+            conv.weight *= scale[None, :, None, None]
+    return convolutions
+
+
+def _with_activations(convolutions: list[nn.Conv2d]) -> list[nn.Module]:
+    """conv -> leaky ReLU after each of ``convolutions``."""
+    return [module for conv in convolutions for module in (conv, nn.LeakyReLU(0.2))]
+
+
+class InferenceGraspNetwork(nn.Module):
+    """psi for inference: the same outputs as a :class:`GraspNetwork` in eval mode, with its batch
+    norms folded into the convolutions (:func:`folded_convolutions`; fewer operations to run)."""
+
+    def __init__(self, network: GraspNetwork):
+        super().__init__()
+        convolutions = folded_convolutions(network)
+        self.body = nn.Sequential(*_with_activations(convolutions[:-1]), convolutions[-1]).eval()
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return self.body(x)
+
+
+class SplitGraspNetwork(nn.Module):
+    """psi in eval mode, split for rating only some output cells (:mod:`binpick.model.sparse`).
+
+    ``forward(window, *indices)``: the trunk runs on ``window`` (1, C, H, W) float32; each head
+    layer gathers the rows ``indices[l]`` (:func:`binpick.model.sparse.gather_indices`) of the
+    previous layer's cells, applies its kernel as one matrix product and (but the last) leaky ReLU.
+    Batch norms are folded (:func:`folded_convolutions`).  Returns (n, output_channels) float32 raw
+    outputs at the wanted cells.  Weights are copied: later training of ``network`` does not reach it.
+    """
+
+    def __init__(self, network: GraspNetwork):
+        super().__init__()
+        from .sparse import head_layers
+
+        head = head_layers(network.config)
+        if head is None:
+            raise ValueError(f"the {network.config.name} network cannot be split (a stride in its last layers)")
+        convolutions = folded_convolutions(network)
+        trunk = len(convolutions) - len(head)
+        self.trunk = nn.Sequential(*_with_activations(convolutions[:trunk])).eval()
+        self.layers = len(head)
+        for index, conv in enumerate(convolutions[trunk:]):
+            # (k k C_in, C_out), rows in the gather order (kernel row, kernel column, channel).
+            matrix = conv.weight.detach().permute(2, 3, 1, 0).reshape(-1, conv.weight.shape[0])
+            self.register_buffer(f"matrix{index}", matrix.clone().contiguous())
+            self.register_buffer(f"bias{index}", conv.bias.detach().clone())
+        self.eval()
+
+    def forward(self, window: torch.Tensor, *indices: torch.Tensor) -> torch.Tensor:
+        features = self.trunk(window)  # (1, C, h, w)
+        # (h w, C): one row per cell.  Permuting the batch of one (not indexing it) lets ONNX
+        # Runtime fuse the permute into its layout change after the last convolution.
+        rows = features.permute(0, 2, 3, 1).reshape(-1, features.shape[1])
+        for index, gather in enumerate(indices):
+            matrix = getattr(self, f"matrix{index}")
+            rows = rows.index_select(0, gather).reshape(-1, matrix.shape[0]) @ matrix + getattr(self, f"bias{index}")
+            if index < self.layers - 1:
+                rows = nn.functional.leaky_relu(rows, 0.2)
+        return rows
 
 
 def with_lateral_variants(network: GraspNetwork, variants: int) -> GraspNetwork:

@@ -41,6 +41,21 @@ def _allowed(rewards: np.ndarray, mask: np.ndarray | None) -> tuple[np.ndarray, 
     return index, values
 
 
+def _descending(keys: np.ndarray, count: int) -> np.ndarray:
+    """Positions of the ``count`` largest ``keys`` (n,) float64, largest first, ties in position order.
+
+    Exactly the first ``count`` of a stable ``argsort(-keys)``, but a partition finds them, so only
+    those are sorted (the planner asks for 2,000 of up to ~10^5 cells).
+    """
+    if count >= keys.size:
+        return np.argsort(-keys, kind="stable")
+    threshold = np.partition(keys, keys.size - count)[keys.size - count]  # the count-th largest key
+    above = np.flatnonzero(keys > threshold)
+    tied = np.flatnonzero(keys == threshold)[: count - above.size]  # the earliest of the tied ones
+    chosen = np.sort(np.concatenate([above, tied]))  # position order, which the stable sort keeps for ties
+    return chosen[np.argsort(-keys[chosen], kind="stable")]
+
+
 def select(
     rewards: np.ndarray,
     method: str,
@@ -55,20 +70,20 @@ def select(
     index, values = _allowed(rewards, mask)
     count = index.size if count is None else min(count, index.size)
     if method == "greedy":
-        order = np.argsort(-values, kind="stable")
+        order = _descending(values, count)
     elif method == "top_k":
-        greedy = np.argsort(-values, kind="stable")
+        greedy = _descending(values, max(count, k))
         head = rng.permutation(greedy[:k])
         order = np.concatenate([head, greedy[k:]])
     elif method == "boltzmann":
         if not temperature > 0:
             raise ValueError(f"temperature must be positive, got {temperature}")
         gumbel = -np.log(-np.log(rng.uniform(1e-12, 1.0, values.size)))
-        order = np.argsort(-(values / temperature + gumbel), kind="stable")
+        order = _descending(values / temperature + gumbel, count)
     elif method == "epsilon_greedy":
         if not 0 <= epsilon <= 1:
             raise ValueError(f"epsilon must lie in [0, 1], got {epsilon}")
-        order = rng.permutation(values.size) if rng.random() < epsilon else np.argsort(-values, kind="stable")
+        order = rng.permutation(values.size) if rng.random() < epsilon else _descending(values, count)
     elif method == "uniform":
         order = rng.permutation(values.size)
     else:

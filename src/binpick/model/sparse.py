@@ -1,0 +1,171 @@
+"""Rate psi's last layers only at the output cells that can be candidates.
+
+psi is fully convolutional, so one pass over a rotated image rates every output cell, but in a
+full bin only about 15 % of them can be candidates (raised, over the bin floor, fingertips inside),
+scattered over the image.  Tiling the output does not pay (the receptive field around each tile
+costs more than the empty cells it skips), but the network's cost sits in its last layers (most
+channels), which can be computed cell by cell: the network is split into a *trunk* (every hidden
+layer but the last :data:`SPARSE_HIDDEN_LAYERS`), run densely on each rotation's candidate box as
+before, and a *head* (those last hidden layers and the 1 x 1 output), run only where needed.  Each
+head layer gathers, for every cell it must compute, the k x k input rows its kernel reads, and
+multiplies them with the kernel as one matrix; working back from the candidate cells, a layer must
+compute the cells that the next layer's kernels read.  The outputs equal those of the dense pass
+up to float rounding.  This module holds the cell bookkeeping (NumPy only); the split network is
+:class:`binpick.model.network.SplitGraspNetwork`, run by either backend.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from .architecture import NetworkConfig
+
+__all__ = [
+    "SPARSE_HIDDEN_LAYERS",
+    "SPLIT_BELOW",
+    "HeadLayer",
+    "head_layers",
+    "gather_indices",
+    "candidate_boxes",
+    "rate_candidates",
+]
+
+SPARSE_HIDDEN_LAYERS = 2
+"""Hidden layers in the head.  On the `fast` network's candidate boxes of a 0.6 x 0.4 m bin:
+1 measured slower than 2 (the trunk keeps most of the work), 3 slower too (the gathers grow)."""
+
+
+SPLIT_BELOW = 0.4
+"""The split network rates the boxes when fewer than this fraction of their cells are wanted, else
+the whole network does.  Its cost grows with the wanted cells, the whole network's does not: on the
+`fast` network (2 cores) the split took 0.64 of the whole network's time for boxes with 14-19 %
+wanted (a 0.6 x 0.4 m bin, 30 objects) and 1.06 for 35-53 % (a 0.28 x 0.18 m bin, 20 objects);
+a straight line through both crosses 1 at about 40 %."""
+
+
+@dataclass(frozen=True)
+class HeadLayer:
+    """A head convolution's geometry: kernel side and dilation (stride 1)."""
+
+    kernel: int
+    dilation: int = 1
+
+    @property
+    def reach(self) -> int:
+        """How many more input cells than output cells a side has."""
+        return (self.kernel - 1) * self.dilation
+
+
+def head_layers(network: NetworkConfig) -> tuple[HeadLayer, ...] | None:
+    """The head of ``network`` (its last :data:`SPARSE_HIDDEN_LAYERS` hidden layers and the 1 x 1
+    output), or None where it cannot be split: too few layers, or a stride among the head's."""
+    hidden = network.layers[-SPARSE_HIDDEN_LAYERS:]
+    if len(network.layers) <= SPARSE_HIDDEN_LAYERS or any(layer.stride != 1 for layer in hidden):
+        return None
+    return tuple(HeadLayer(layer.kernel, layer.dilation) for layer in hidden) + (HeadLayer(1),)
+
+
+def _read_by(cells: np.ndarray, layer: HeadLayer) -> np.ndarray:
+    """(h + reach, w + reach) bool: the input cells that ``layer``'s kernels read for ``cells`` (h, w) bool."""
+    rows, cols = cells.shape
+    grown = np.zeros((rows + layer.reach, cols + layer.reach), dtype=np.uint8)
+    grown[:rows, :cols] = cells
+    # Input cell (y, x) is read when any output cell (y - di d, x - dj d) is wanted: a dilation by
+    # the kernel's taps (a symmetric set about the anchor at the far corner).
+    taps = np.zeros((layer.reach + 1, layer.reach + 1), dtype=np.uint8)
+    taps[:: layer.dilation, :: layer.dilation] = 1
+    return cv2.dilate(grown, taps, anchor=(layer.reach, layer.reach), borderType=cv2.BORDER_CONSTANT, borderValue=0) > 0
+
+
+def gather_indices(wanted: np.ndarray, layers: tuple[HeadLayer, ...]) -> list[np.ndarray]:
+    """The rows each head layer gathers to compute the output cells ``wanted`` (h, w) bool of one box.
+
+    Returns one (n_l k_l^2,) int64 array per layer, in the order (cell, kernel row, kernel column):
+    the first indexes the trunk's output flattened row-major (its shape is ``wanted``'s grown by
+    every layer's ``reach``), each later one the cells the previous layer computed, in row-major
+    order.  The last layer computes exactly the cells of ``wanted``, in row-major order.
+    """
+    needed = [wanted]
+    for layer in reversed(layers):
+        needed.insert(0, _read_by(needed[0], layer))
+    position = np.arange(needed[0].size, dtype=np.int64).reshape(needed[0].shape)  # the trunk: every cell
+    indices = []
+    for layer, computed in zip(layers, needed[1:]):
+        rows, cols = np.nonzero(computed)
+        width = position.shape[1]
+        offsets = np.array(
+            [
+                di * layer.dilation * width + dj * layer.dilation
+                for di in range(layer.kernel)
+                for dj in range(layer.kernel)
+            ]
+        )
+        indices.append(position.ravel()[(rows * width + cols)[:, None] + offsets[None, :]].ravel())
+        position = np.full(computed.shape, -1, dtype=np.int64)
+        position[rows, cols] = np.arange(rows.size)
+    return indices
+
+
+def candidate_boxes(cells: np.ndarray) -> Iterator[tuple[int, slice, slice]]:
+    """(k, row slice, column slice) of the bounding box of each rotation's True cells in ``cells``
+    (N, H', W') bool; rotations without one are left out."""
+    for k, plane in enumerate(cells):
+        rows, cols = np.nonzero(plane.any(axis=1))[0], np.nonzero(plane.any(axis=0))[0]
+        if rows.size:
+            yield k, slice(rows[0], rows[-1] + 1), slice(cols[0], cols[-1] + 1)
+
+
+def rate_candidates(
+    rate_window: Callable[[np.ndarray], np.ndarray],
+    rate_cells: Callable[[np.ndarray, list[np.ndarray]], np.ndarray] | None,
+    stack: np.ndarray,
+    cells: np.ndarray,
+    stride: int,
+    window: int,
+    layers: tuple[HeadLayer, ...] | None,
+    channels: int,
+) -> np.ndarray:
+    """Network outputs at ``cells``, per rotation on the bounding box of its wanted cells.
+
+    Parameters
+    ----------
+    rate_window
+        The whole network: (1, C, S_r, S_c) float32 window -> (1, channels, H_r, W_r) float32.
+    rate_cells
+        The split network: (window, :func:`gather_indices`) -> (n, channels) float32 at the wanted
+        cells in row-major order; used for every box when fewer than :data:`SPLIT_BELOW` of the
+        boxes' cells are wanted.  None (or ``layers`` None): the whole network.
+    stack
+        (N, P, P, C) float32 rotated input images, channels last (:func:`binpick.window.rotate_stack`).
+    cells
+        (N, H', W') bool output cells wanted.
+    stride, window
+        The network's output stride and receptive field [px].
+    layers
+        Its head (:func:`head_layers`); ``channels`` its output channels.
+
+    Returns
+    -------
+    (N, channels, H', W') float32: the boxes' cells rated (all of a box the whole network rated,
+    the wanted ones of a split box), 0 elsewhere.
+    """
+    outputs = np.zeros((cells.shape[0], channels) + cells.shape[1:], dtype=np.float32)
+    boxes = list(candidate_boxes(cells))
+    # One network for every box: alternating between two ONNX Runtime sessions measured slower
+    # than either alone (each one's threads spin for a while after its run).
+    box_cells = sum((rows.stop - rows.start) * (cols.stop - cols.start) for _, rows, cols in boxes)
+    split = rate_cells is not None and layers is not None and cells.sum() < SPLIT_BELOW * box_cells
+    for k, rows, cols in boxes:
+        first_row, first_col = rows.start * stride, cols.start * stride
+        crop = stack[k, first_row : (rows.stop - 1) * stride + window, first_col : (cols.stop - 1) * stride + window]
+        crop = np.ascontiguousarray(np.moveaxis(crop, -1, 0))[None]
+        wanted, box = cells[k, rows, cols], outputs[k, :, rows, cols]  # box: a view
+        if split:
+            box[:, wanted] = rate_cells(crop, gather_indices(wanted, layers)).T
+        else:
+            box[:] = rate_window(crop)[0]
+    return outputs
