@@ -6,9 +6,11 @@ objects.  Each configuration plans ``repeats`` times after a warm-up; processing
 image, inputs, rotations, candidate mask), inference (the network) and adaption (controller and
 checks until one grasp is accepted) are reported as median and interquartile range [ms].
 
-Configurations: ``shipped`` (the given or the default shipped model, as ``binpick plan`` runs it),
-``shipped-full-grid`` (the same with every output cell rated, ``rate_candidates_only=False``: the
-planner before 0.2.0, side by side in the same run), and ``paper`` (the paper's 8-layer network,
+Configurations: ``shipped`` (the given or the default shipped model, as ``binpick plan`` runs it:
+the candidate cells rated by the split network where that pays, :mod:`binpick.model.sparse`),
+``shipped-boxes`` (the whole network on each rotation's candidate box: the planner of 0.2.0 and
+0.3.0), ``shipped-full-grid`` (every output cell rated, ``rate_candidates_only=False``: the planner
+before 0.2.0), side by side in the same run, and ``paper`` (the paper's 8-layer network,
 20 rotations of 110 px, randomly initialised: its speed does not depend on its weights; only where
 torch is installed, since it is built in torch).
 """
@@ -38,11 +40,16 @@ FRAMES = {
 
 
 def _untrained_model(architecture_name: str, rotations: int, gripper: Gripper, folder: Path, backend: str):
+    import torch
+
     from ..model.backend import export_onnx, load_model
     from ..model.checkpoint import ModelCard, save_checkpoint
     from ..model.network import GraspNetwork, architecture
 
     config = architecture(architecture_name, primitives=gripper.primitive_count)
+    # Seeded: the adaption's time depends on which candidates random weights rank first (unseeded,
+    # one draw took 25 ms and the next 300 ms, every candidate rejected).
+    torch.manual_seed(0)
     network = GraspNetwork(config).eval()
     card = ModelCard(
         config,
@@ -73,14 +80,19 @@ def run_timing(
     repeats: int = 20, backend: str = "auto", model_folder: str | None = None, log=print, frames=tuple(FRAMES)
 ) -> dict:
     """Timing of every configuration on every frame, 6-DoF and planar; see the module docstring."""
-    from ..model.backend import load_model
+    from ..model.backend import RewardModel, load_model
     from ..pretrained import DEFAULT_MODEL, model_path
 
     gripper = Gripper()
     shipped = load_model(model_folder or model_path(DEFAULT_MODEL), backend)
     report = {"frames": {}, "repeats": repeats, "model": str(model_folder or DEFAULT_MODEL), "configurations": {}}
     with tempfile.TemporaryDirectory() as scratch:
-        models = {"shipped": (shipped, None, True), "shipped-full-grid": (shipped, None, False)}
+        whole = RewardModel(shipped.backend, shipped.card)  # without its split network
+        models = {
+            "shipped": (shipped, None, True),
+            "shipped-boxes": (whole, None, True),
+            "shipped-full-grid": (whole, None, False),
+        }
         if _installed("torch"):
             models["paper"] = (_untrained_model("paper", 20, gripper, Path(scratch) / "paper", backend), 110, False)
         else:
@@ -118,6 +130,7 @@ def _time_planner(planner: Planner, frame, repeats: int) -> dict:
         "image_size": planner.grid.image_size,
         "stride": planner.grid.stride,
         "rate_candidates_only": planner.config.rate_candidates_only,
+        "split_network": getattr(model, "split", None) is not None,
         "backend": type(model.backend).__name__,
         "device": str(getattr(model.backend, "device", "cpu")),
         **{k: _stats(v) for k, v in samples.items()},

@@ -57,6 +57,10 @@ def _onnx_session(path: str | os.PathLike, threads: int | None):
     options = onnxruntime.SessionOptions()
     if threads:
         options.intra_op_num_threads = threads
+    # Threads spin between the operators of a run (much faster than sleeping: off, inference took
+    # 1.4x as long) but stop when it ends, so that the decoding, adaption and the next request's
+    # work do not compete with idle spinning threads on a small machine.
+    options.add_session_config_entry("session.force_spinning_stop", "1")
     providers = [
         p for p in ("CUDAExecutionProvider", "CPUExecutionProvider") if p in onnxruntime.get_available_providers()
     ]
