@@ -565,7 +565,7 @@ class Planner:
         if not self.config.rate_candidates_only or self.config.smoothing:
             return self.model.rewards(np.ascontiguousarray(np.moveaxis(stack, -1, 1)))[:, channels]
         split = getattr(self.model, "split", None)
-        layers = head_layers(self.model.card.network) if split is not None else None
+        layers = head_layers(self.model.card.network, split.hidden_layers) if split is not None else None
 
         def rate_window(crop):
             return self.model.rewards(crop)[:, channels]

@@ -99,8 +99,9 @@ class OnnxSplit:
         self._names = [tensor.name for tensor in self.session.get_inputs()]
 
     @property
-    def head_layers(self) -> int:
-        return len(self._names) - 1
+    def hidden_layers(self) -> int:
+        """Hidden layers in the head (one gather input per head layer, the 1 x 1 output's included)."""
+        return len(self._names) - 2
 
     def __call__(self, window: np.ndarray, indices: list[np.ndarray]) -> np.ndarray:
         feeds = {self._names[0]: np.ascontiguousarray(window, dtype=np.float32)}
@@ -117,6 +118,7 @@ class TorchSplit:
         from .network import SplitGraspNetwork
 
         self.network = SplitGraspNetwork(network).to(device)
+        self.hidden_layers = self.network.layers - 1
         self.device = device
         self._torch = torch
 

@@ -22,6 +22,11 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+try:  # numba is a core dependency; without it the gathers run as (slow) Python
+    import numba
+except ImportError:  # pragma: no cover
+    numba = None
+
 from .architecture import NetworkConfig
 
 __all__ = [
@@ -35,8 +40,9 @@ __all__ = [
 ]
 
 SPARSE_HIDDEN_LAYERS = 2
-"""Hidden layers in the head.  On the `fast` network's candidate boxes of a 0.6 x 0.4 m bin:
-1 measured slower than 2 (the trunk keeps most of the work), 3 slower too (the gathers grow)."""
+"""Hidden layers in the head of a newly exported split network (a split file says its own).  On
+the `fast` network and a 0.6 x 0.4 m bin with 30 objects (2 cores, two rounds): 1, 2 and 3 took
+43.5 / 43.0 / 43.3 and 48.3 / 36.0 / 36.6 ms of inference; 2 is never the slowest."""
 
 
 SPLIT_BELOW = 0.4
@@ -60,12 +66,14 @@ class HeadLayer:
         return (self.kernel - 1) * self.dilation
 
 
-def head_layers(network: NetworkConfig) -> tuple[HeadLayer, ...] | None:
-    """The head of ``network`` (its last :data:`SPARSE_HIDDEN_LAYERS` hidden layers and the 1 x 1
-    output), or None where it cannot be split: too few layers, or a stride among the head's."""
-    hidden = network.layers[-SPARSE_HIDDEN_LAYERS:]
-    if len(network.layers) <= SPARSE_HIDDEN_LAYERS or any(layer.stride != 1 for layer in hidden):
+def head_layers(network: NetworkConfig, hidden: int | None = None) -> tuple[HeadLayer, ...] | None:
+    """The head of ``network``: its last ``hidden`` hidden layers (default
+    :data:`SPARSE_HIDDEN_LAYERS`) and the 1 x 1 output; None where it cannot be split (too few
+    layers, or a stride among the head's)."""
+    hidden = SPARSE_HIDDEN_LAYERS if hidden is None else hidden
+    if not 0 < hidden < len(network.layers) or any(layer.stride != 1 for layer in network.layers[-hidden:]):
         return None
+    hidden = network.layers[-hidden:]
     return tuple(HeadLayer(layer.kernel, layer.dilation) for layer in hidden) + (HeadLayer(1),)
 
 
@@ -81,6 +89,31 @@ def _read_by(cells: np.ndarray, layer: HeadLayer) -> np.ndarray:
     return cv2.dilate(grown, taps, anchor=(layer.reach, layer.reach), borderType=cv2.BORDER_CONSTANT, borderValue=0) > 0
 
 
+def _gather_layer_py(computed, position, kernel, dilation, indices, computed_position):
+    """Fill ``indices`` (n k^2,) int64 with ``position`` (the row of each input cell among the
+    cells the previous layer computed) at every tap of every computed cell, in the order (cell,
+    kernel row, kernel column), and ``computed_position`` (h, w) int64 with each computed cell's
+    row among them (-1 elsewhere)."""
+    rows, cols = computed.shape
+    count = 0
+    for i in range(rows):
+        for j in range(cols):
+            computed_position[i, j] = -1
+            if computed[i, j]:
+                computed_position[i, j] = count
+                base = count * kernel * kernel
+                for di in range(kernel):
+                    for dj in range(kernel):
+                        indices[base + di * kernel + dj] = position[i + di * dilation, j + dj * dilation]
+                count += 1
+
+
+if numba is not None:
+    _gather_layer = numba.njit(cache=True, nogil=True, boundscheck=False)(_gather_layer_py)
+else:  # pragma: no cover - numba is a core dependency; this path is slow but correct
+    _gather_layer = _gather_layer_py
+
+
 def gather_indices(wanted: np.ndarray, layers: tuple[HeadLayer, ...]) -> list[np.ndarray]:
     """The rows each head layer gathers to compute the output cells ``wanted`` (h, w) bool of one box.
 
@@ -89,24 +122,17 @@ def gather_indices(wanted: np.ndarray, layers: tuple[HeadLayer, ...]) -> list[np
     every layer's ``reach``), each later one the cells the previous layer computed, in row-major
     order.  The last layer computes exactly the cells of ``wanted``, in row-major order.
     """
-    needed = [wanted]
+    needed = [np.ascontiguousarray(wanted, dtype=bool)]
     for layer in reversed(layers):
         needed.insert(0, _read_by(needed[0], layer))
     position = np.arange(needed[0].size, dtype=np.int64).reshape(needed[0].shape)  # the trunk: every cell
     indices = []
     for layer, computed in zip(layers, needed[1:]):
-        rows, cols = np.nonzero(computed)
-        width = position.shape[1]
-        offsets = np.array(
-            [
-                di * layer.dilation * width + dj * layer.dilation
-                for di in range(layer.kernel)
-                for dj in range(layer.kernel)
-            ]
-        )
-        indices.append(position.ravel()[(rows * width + cols)[:, None] + offsets[None, :]].ravel())
-        position = np.full(computed.shape, -1, dtype=np.int64)
-        position[rows, cols] = np.arange(rows.size)
+        gathered = np.empty(int(computed.sum()) * layer.kernel**2, dtype=np.int64)
+        computed_position = np.empty(computed.shape, dtype=np.int64)
+        _gather_layer(computed, position, layer.kernel, layer.dilation, gathered, computed_position)
+        indices.append(gathered)
+        position = computed_position
     return indices
 
 
