@@ -104,25 +104,41 @@ def run_timing(
             report["frames"][frame_name] = (
                 f"synthetic 640x480, {bin.inner_size[0]} x {bin.inner_size[1]} m bin, {count} objects, top-down"
             )
+            planners = {}
             for name, (model, size, candidates_only) in models.items():
                 for mode in ("6dof", "planar"):
                     settings = PlannerConfig(mode=mode, image_size=size, grasps=1, rate_candidates_only=candidates_only)
-                    key = f"{frame_name}/{name}/{mode}"
-                    report["configurations"][key] = _time_planner(
-                        Planner(model, gripper, bin, settings), frame, repeats
-                    )
-                    _log_row(log, key, report["configurations"][key])
+                    planners[f"{frame_name}/{name}/{mode}"] = Planner(model, gripper, bin, settings)
+            for key, row in _time_planners(planners, frame, repeats).items():
+                report["configurations"][key] = row
+                _log_row(log, key, row)
     return report
 
 
-def _time_planner(planner: Planner, frame, repeats: int) -> dict:
-    """Medians and IQRs [ms] of ``repeats`` plans after one warm-up, with what was timed."""
-    planner.plan(frame)  # warm-up: compilation, caches, allocator
-    samples = {"processing": [], "inference": [], "adaption": [], "overall": []}
-    for _ in range(repeats):
-        timing = planner.plan(frame).timing_ms
-        for key in samples:
-            samples[key].append(timing[key])
+ROUND = 5
+"""Plans per planner and turn (see :func:`_time_planners`)."""
+
+
+def _time_planners(planners: dict, frame, repeats: int) -> dict:
+    """Per planner, medians and IQRs [ms] of ``repeats`` plans, with what was timed.
+
+    The planners take turns, :data:`ROUND` plans each (the first of a turn is a warm-up and not
+    counted), so that a slower spell of a shared machine falls on all of them alike and their
+    ratios hold, while each plan is timed warm, as a cell that plans frame after frame runs it.
+    """
+    samples = {key: {"processing": [], "inference": [], "adaption": [], "overall": []} for key in planners}
+    while any(len(parts["overall"]) < repeats for parts in samples.values()):
+        for key, planner in planners.items():
+            planner.plan(frame)  # warm-up: compilation, caches, allocator
+            for _ in range(min(ROUND, repeats - len(samples[key]["overall"]))):
+                timing = planner.plan(frame).timing_ms
+                for part, values in samples[key].items():
+                    values.append(timing[part])
+    return {key: _described(planner, samples[key]) for key, planner in planners.items()}
+
+
+def _described(planner: Planner, samples: dict) -> dict:
+    """What was timed, and the medians and IQRs of ``samples`` (part -> list of ms)."""
     model = planner.model
     return {
         "architecture": model.card.network.name,
