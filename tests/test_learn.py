@@ -261,7 +261,8 @@ def test_train_command_trains_from_a_store(tmp_path):
         assert main(["export", str(tmp_path / "ckpt")]) == 0 and onnx.is_file()  # checked against torch
         from binpick.model.backend import load_model
 
-        assert type(load_model(tmp_path / "ckpt", "onnx").backend).__name__ == "OnnxBackend"
+        model = load_model(tmp_path / "ckpt", "onnx")
+        assert type(model.backend).__name__ == "OnnxBackend" and type(model.split).__name__ == "OnnxSplit"
 
 
 def test_ranking_auc_by_hand():

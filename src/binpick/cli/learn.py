@@ -80,7 +80,9 @@ def _register_offline(subparsers) -> None:
     distill.add_argument("--json", action="store_true")
     distill.set_defaults(handler=run_distill)
 
-    export = subparsers.add_parser("export", help="write model.onnx into a checkpoint folder (checked against torch)")
+    export = subparsers.add_parser(
+        "export", help="write model.onnx (and split.onnx) into a checkpoint folder (checked against torch)"
+    )
     export.add_argument("checkpoint", help="checkpoint folder (weights.safetensors and model.json)")
     export.add_argument("--json", action="store_true")
     export.set_defaults(handler=run_export)
@@ -207,11 +209,14 @@ def run_validate(args: argparse.Namespace) -> int:
 def run_export(args: argparse.Namespace) -> int:
     from ..errors import UsageError
     from ..model.backend import write_onnx
-    from ..model.checkpoint import load_checkpoint
+    from ..model.checkpoint import SPLIT_ONNX_FILE, load_checkpoint
 
     network, card = load_checkpoint(args.checkpoint)
     path = write_onnx(network, card, args.checkpoint)
     if path is None:
         raise UsageError("exporting needs onnx and ONNX Runtime: pip install 'binpick[onnx]'")
-    emit(args, {"onnx": str(path)}, f"wrote {path} (its outputs match torch's)")
+    split = path.parent / SPLIT_ONNX_FILE
+    payload = {"onnx": str(path), "split_onnx": str(split) if split.is_file() else None}
+    written = f"{path} and {split.name}" if split.is_file() else str(path)
+    emit(args, payload, f"wrote {written} (outputs match torch's)")
     return 0
