@@ -1,5 +1,7 @@
 """Rating only the candidate cells: folded batch norms, the split network, its ONNX file, the planner."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -145,3 +147,34 @@ def test_the_planner_returns_the_same_grasps_with_the_split_network(monkeypatch)
     candidates = b.rewards > 0
     assert candidates.sum() < a.rewards.size / 2  # the split rated only the candidates
     np.testing.assert_allclose(b.rewards[candidates], a.rewards[candidates], atol=1e-5)
+
+
+REALDATA = Path(__file__).resolve().parents[1] / ".." / "shared" / "realdata" / "arc"
+
+
+@pytest.mark.realdata
+@pytest.mark.skipif(not REALDATA.is_dir(), reason="../shared/realdata is not here")
+@pytest.mark.parametrize("camera", [0, 1])
+def test_the_split_network_plans_real_frames_as_the_whole_network(camera, monkeypatch):
+    pytest.importorskip("onnxruntime")
+    from binpick import config
+    from binpick.frame import assemble_frame, read_color, read_depth, read_intrinsics, read_pose
+    from binpick.gripper import Gripper
+    from binpick.model.backend import RewardModel, load_model
+    from binpick.planner import Planner
+    from binpick.pretrained import model_path
+    from binpick.workspace import Bin
+
+    stem = REALDATA / "parallel-jaw-grasping_"
+    raw = read_depth(f"{stem}input-{camera}.depth.png")
+    intrinsics = read_intrinsics(f"{stem}camera-{camera}.intrinsics.txt", raw.shape)
+    pose, color = read_pose(f"{stem}camera-{camera}.pose.txt"), read_color(f"{stem}input-{camera}.color.png")
+    frame = assemble_frame(raw, intrinsics, "0.1mm", pose, color)
+    bin = config.load(Bin, Path(__file__).parent / "data" / f"arc_camera{camera}_bin.json")
+    model = load_model(model_path("sim-6dof-v8"), "onnx")
+    assert model.split is not None  # the shipped model comes with its split network
+    monkeypatch.setattr(sparse, "SPLIT_BELOW", 1.0)
+    split, whole = (Planner(m, Gripper(), bin).plan(frame) for m in (model, RewardModel(model.backend, model.card)))
+    assert split.grasps and [g.index for g in split.grasps] == [g.index for g in whole.grasps]
+    rated = split.rewards > 0
+    np.testing.assert_allclose(split.rewards[rated], whole.rewards[rated], atol=1e-5)
