@@ -464,6 +464,12 @@ def test_a_learned_lateral_model_plans_with_the_variant_it_rates_best(cluttered)
     assert learned.rewards.shape[1] == 4 * 6 and learned.grasps
     assert {g.lateral_variant for g in learned.grasps} == {"upright"}
     assert all(g.to_dict()["lateral_variant"] == "upright" for g in learned.grasps)
+    margin = PlannerConfig(lateral_policy="learned", lateral_margin=1.0)  # no variant beats the model-based by 1
+    cautious = Planner(model, GRIPPER, cluttered.bin, margin).plan(frame)
+    assert cautious.grasps and {g.lateral_variant for g in cautious.grasps} == {"model"}
+    k, primitive, i, j = cautious.grasps[0].index
+    model_channel = primitive * 6  # channels are (primitive, variant) pairs; variant 0 is the model-based one
+    assert cautious.grasps[0].reward == pytest.approx(float(cautious.rewards[k, model_channel, i, j]))  # not less 1
     model_based = Planner(model, GRIPPER, cluttered.bin).plan(frame)  # only the first variant's channels
     assert model_based.rewards.shape[1] == 4 and {g.lateral_variant for g in model_based.grasps} == {"model"}
     plain = RewardModel(model.backend, ModelCard(architecture("fast", layers=layers), rotations=6))

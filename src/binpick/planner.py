@@ -136,6 +136,10 @@ class PlannerConfig:
     takes the variant the network rates best, clipped into the collision-free intervals as the
     controller's own angles are).  A learned-lateral model planned ``model-based`` uses only its
     first variant, the controller's."""
+    lateral_margin: float = 0.0
+    """With ``lateral_policy="learned"``: how much higher than the model-based variant's an other
+    variant must be rated to be taken, in reward (the order of candidates subtracts it from every
+    other variant's rating; returned grasps keep their own rewards).  0: the best-rated variant."""
 
     def __post_init__(self) -> None:
         ControllerMode(self.mode)
@@ -149,6 +153,8 @@ class PlannerConfig:
             raise ConfigError(f"refine must be at least 0, got {self.refine}")
         if not self.spread >= 0:
             raise ConfigError(f"spread must be at least 0 m, got {self.spread}")
+        if not 0 <= self.lateral_margin <= 1:
+            raise ConfigError(f"lateral_margin must lie in [0, 1], got {self.lateral_margin}")
         if self.lateral_policy not in LATERAL_POLICIES:
             raise ConfigError(
                 f"lateral_policy must be one of {', '.join(LATERAL_POLICIES)}, got {self.lateral_policy!r}"
@@ -576,6 +582,15 @@ class Planner:
         stride, window = self.grid.stride, self.grid.window_size
         return rate_candidates(rate_window, rate_cells, stack, mask.any(axis=1), stride, window, layers, len(channels))
 
+    def _ranked(self, rewards: np.ndarray) -> np.ndarray:
+        """(N, P, H', W') what the candidates are ordered by: the rewards, smoothed where asked, less
+        ``lateral_margin`` for every variant other than the model-based one."""
+        ranked = self._smoothed(rewards)
+        if self.config.lateral_margin:
+            other = np.array([variant is not None for variant in self.channels.variant])
+            ranked = ranked - self.config.lateral_margin * other[None, :, None, None]
+        return ranked
+
     def _candidates(
         self,
         image: OrthoImage,
@@ -590,7 +605,7 @@ class Planner:
         ``rejections`` as an empty bin or as nothing over the bin."""
         cfg = self.config
         order = select(
-            self._smoothed(rewards),
+            self._ranked(rewards),
             selection or cfg.selection,
             rng,
             mask,
