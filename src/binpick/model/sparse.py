@@ -10,7 +10,8 @@ before, and a *head* (those last hidden layers and the 1 x 1 output), run only w
 head layer gathers, for every cell it must compute, the k x k input rows its kernel reads, and
 multiplies them with the kernel as one matrix; working back from the candidate cells, a layer must
 compute the cells that the next layer's kernels read.  The outputs equal those of the dense pass
-up to float rounding.  This module holds the cell bookkeeping (NumPy only); the split network is
+up to float rounding.  This module holds the cell bookkeeping (core dependencies only: NumPy,
+OpenCV, numba); the split network is
 :class:`binpick.model.network.SplitGraspNetwork`, run by either backend.
 """
 
@@ -73,8 +74,7 @@ def head_layers(network: NetworkConfig, hidden: int | None = None) -> tuple[Head
     hidden = SPARSE_HIDDEN_LAYERS if hidden is None else hidden
     if not 0 < hidden < len(network.layers) or any(layer.stride != 1 for layer in network.layers[-hidden:]):
         return None
-    hidden = network.layers[-hidden:]
-    return tuple(HeadLayer(layer.kernel, layer.dilation) for layer in hidden) + (HeadLayer(1),)
+    return tuple(HeadLayer(layer.kernel, layer.dilation) for layer in network.layers[-hidden:]) + (HeadLayer(1),)
 
 
 def _read_by(cells: np.ndarray, layer: HeadLayer) -> np.ndarray:
