@@ -96,6 +96,14 @@ def test_onnx_split_file_is_written_checked_and_loaded_with_the_model(tmp_path):
     indices = gather_indices(wanted, head_layers(SMALL))
     for model in (onnx_model, torch_model):
         np.testing.assert_allclose(model.split(window, indices), dense[:, wanted].T, atol=1e-4)
+    workers = load_model(tmp_path, "onnx", threads=3).split  # three single-threaded sessions
+    windows = [window[:, :, : 70 - 2 * n, :] for n in range(5)]
+    wanted_of = [np.ones((dense.shape[1] - n, dense.shape[2]), dtype=bool) for n in range(5)]
+    rated = workers.map(lambda n: workers(windows[n], gather_indices(wanted_of[n], head_layers(SMALL))), range(5))
+    for n, values in enumerate(rated):  # in order, each box's own cells
+        assert values.shape == (wanted_of[n].size, SMALL.output_channels)
+        expected = dense[:, : dense.shape[1] - n].reshape(SMALL.output_channels, -1).T
+        np.testing.assert_allclose(values, expected, atol=1e-4)
     (tmp_path / "split.onnx").unlink()
     assert load_model(tmp_path, "onnx").split is None  # a folder exported before 0.3.0
 
@@ -118,12 +126,16 @@ def test_rate_candidates_gives_the_whole_networks_rewards_at_the_wanted_cells(mo
             return split(torch.from_numpy(crop), *[torch.from_numpy(i) for i in indices]).numpy()
 
     channels = SMALL.output_channels
-    for threshold in (1.0, 0.0):  # every frame split, no frame split
-        monkeypatch.setattr(sparse, "SPLIT_BELOW", threshold)
-        rated = rate_candidates(rate_window, rate_cells, stack, cells, stride, window, head_layers(SMALL), channels)
-        wanted = np.broadcast_to(cells[:, None], rated.shape)
-        np.testing.assert_allclose(rated[wanted], whole[wanted], atol=1e-5)
-        assert not rated[1].any()
+    from concurrent.futures import ThreadPoolExecutor
+
+    with ThreadPoolExecutor(2) as pool:
+        for threshold, parallel in ((1.0, None), (1.0, pool.map), (0.0, None)):  # split, split in threads, whole
+            monkeypatch.setattr(sparse, "SPLIT_BELOW", threshold)
+            layers = head_layers(SMALL)
+            rated = rate_candidates(rate_window, rate_cells, stack, cells, stride, window, layers, channels, parallel)
+            wanted = np.broadcast_to(cells[:, None], rated.shape)
+            np.testing.assert_allclose(rated[wanted], whole[wanted], atol=1e-5)
+            assert not rated[1].any()
 
 
 def test_the_planner_returns_the_same_grasps_with_the_split_network(monkeypatch):

@@ -579,8 +579,9 @@ class Planner:
         def rate_cells(crop, indices):
             return 1.0 / (1.0 + np.exp(-split(crop, indices)[:, channels]))
 
-        stride, window = self.grid.stride, self.grid.window_size
-        return rate_candidates(rate_window, rate_cells, stack, mask.any(axis=1), stride, window, layers, len(channels))
+        stride, window, cells = self.grid.stride, self.grid.window_size, mask.any(axis=1)
+        parallel = getattr(split, "map", None)
+        return rate_candidates(rate_window, rate_cells, stack, cells, stride, window, layers, len(channels), parallel)
 
     def _ranked(self, rewards: np.ndarray) -> np.ndarray:
         """(N, P, H', W') what the candidates are ordered by: the rewards, smoothed where asked, less

@@ -7,6 +7,8 @@ Both map a batch (N, C, H, W) float32 of pre-rotated input images to raw outputs
 from __future__ import annotations
 
 import os
+import queue
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -92,10 +94,22 @@ class OnnxBackend:
 
 class OnnxSplit:
     """The split network (:class:`binpick.model.network.SplitGraspNetwork`) in ONNX Runtime:
-    (window (1, C, H, W) float32, gather indices) -> (n, output_channels) float32."""
+    (window (1, C, H, W) float32, gather indices) -> (n, output_channels) float32.
+
+    On the CPU it holds one single-threaded session per worker (``threads``, default: every core)
+    and :meth:`map` rates boxes concurrently, one per worker: the per-box graphs are small, and
+    splitting boxes between threads measured faster than splitting each box's operators.
+    """
 
     def __init__(self, path: str | os.PathLike, threads: int | None = None):
-        self.session = _onnx_session(path, threads)
+        first = _onnx_session(path, 1)
+        on_gpu = first.get_providers()[0] != "CPUExecutionProvider"
+        workers = 1 if on_gpu else max(1, threads or os.cpu_count() or 1)
+        self.session = first if not on_gpu else _onnx_session(path, threads)
+        self._free: queue.SimpleQueue = queue.SimpleQueue()
+        for session in [self.session] + [_onnx_session(path, 1) for _ in range(workers - 1)]:
+            self._free.put(session)
+        self._pool = ThreadPoolExecutor(workers, thread_name_prefix="binpick-split") if workers > 1 else None
         self._names = [tensor.name for tensor in self.session.get_inputs()]
 
     @property
@@ -106,7 +120,17 @@ class OnnxSplit:
     def __call__(self, window: np.ndarray, indices: list[np.ndarray]) -> np.ndarray:
         feeds = {self._names[0]: np.ascontiguousarray(window, dtype=np.float32)}
         feeds.update({name: np.asarray(index, dtype=np.int64) for name, index in zip(self._names[1:], indices)})
-        return self.session.run(None, feeds)[0]
+        session = self._free.get()  # a session no other thread is running
+        try:
+            return session.run(None, feeds)[0]
+        finally:
+            self._free.put(session)
+
+    def map(self, function, items) -> list:
+        """``[function(item) for item in items]``, on the workers' threads where there are several."""
+        if self._pool is None:
+            return [function(item) for item in items]
+        return list(self._pool.map(function, items))
 
 
 class TorchSplit:

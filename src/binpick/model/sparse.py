@@ -145,6 +145,13 @@ def candidate_boxes(cells: np.ndarray) -> Iterator[tuple[int, slice, slice]]:
             yield k, slice(rows[0], rows[-1] + 1), slice(cols[0], cols[-1] + 1)
 
 
+def _window(stack: np.ndarray, k: int, rows: slice, cols: slice, stride: int, window: int) -> np.ndarray:
+    """(1, C, S_r, S_c) float32: rotation ``k``'s input pixels that give the output cells ``rows`` x ``cols``."""
+    first_row, first_col = rows.start * stride, cols.start * stride
+    crop = stack[k, first_row : (rows.stop - 1) * stride + window, first_col : (cols.stop - 1) * stride + window]
+    return np.ascontiguousarray(np.moveaxis(crop, -1, 0))[None]
+
+
 def rate_candidates(
     rate_window: Callable[[np.ndarray], np.ndarray],
     rate_cells: Callable[[np.ndarray, list[np.ndarray]], np.ndarray] | None,
@@ -154,6 +161,7 @@ def rate_candidates(
     window: int,
     layers: tuple[HeadLayer, ...] | None,
     channels: int,
+    parallel_map: Callable | None = None,
 ) -> np.ndarray:
     """Network outputs at ``cells``, per rotation on the bounding box of its wanted cells.
 
@@ -173,6 +181,9 @@ def rate_candidates(
         The network's output stride and receptive field [px].
     layers
         Its head (:func:`head_layers`); ``channels`` its output channels.
+    parallel_map
+        ``map``-like (function, boxes) -> results, to rate the split boxes concurrently (e.g.
+        :meth:`binpick.model.backend.OnnxSplit.map`); None: one after another.
 
     Returns
     -------
@@ -184,14 +195,16 @@ def rate_candidates(
     # One network for every box: alternating between two ONNX Runtime sessions measured slower
     # than either alone (each one's threads spin for a while after its run).
     box_cells = sum((rows.stop - rows.start) * (cols.stop - cols.start) for _, rows, cols in boxes)
-    split = rate_cells is not None and layers is not None and cells.sum() < SPLIT_BELOW * box_cells
-    for k, rows, cols in boxes:
-        first_row, first_col = rows.start * stride, cols.start * stride
-        crop = stack[k, first_row : (rows.stop - 1) * stride + window, first_col : (cols.stop - 1) * stride + window]
-        crop = np.ascontiguousarray(np.moveaxis(crop, -1, 0))[None]
-        wanted, box = cells[k, rows, cols], outputs[k, :, rows, cols]  # box: a view
-        if split:
-            box[:, wanted] = rate_cells(crop, gather_indices(wanted, layers)).T
-        else:
-            box[:] = rate_window(crop)[0]
+    if rate_cells is None or layers is None or cells.sum() >= SPLIT_BELOW * box_cells:
+        for k, rows, cols in boxes:
+            outputs[k, :, rows, cols] = rate_window(_window(stack, k, rows, cols, stride, window))[0]
+        return outputs
+
+    def rated(box):
+        k, rows, cols = box
+        return rate_cells(_window(stack, k, rows, cols, stride, window), gather_indices(cells[k, rows, cols], layers))
+
+    for (k, rows, cols), values in zip(boxes, (parallel_map or map)(rated, boxes)):
+        box = outputs[k, :, rows, cols]  # a view
+        box[:, cells[k, rows, cols]] = values.T
     return outputs
