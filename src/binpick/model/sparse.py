@@ -49,9 +49,10 @@ the `fast` network and a 0.6 x 0.4 m bin with 30 objects (2 cores, two rounds): 
 SPLIT_BELOW = 0.4
 """The split network rates the boxes when fewer than this fraction of their cells are wanted, else
 the whole network does.  Its cost grows with the wanted cells, the whole network's does not: on the
-`fast` network (2 cores) the split took 0.64 of the whole network's time for boxes with 14-19 %
-wanted (a 0.6 x 0.4 m bin, 30 objects) and 1.06 for 35-53 % (a 0.28 x 0.18 m bin, 20 objects);
-a straight line through both crosses 1 at about 40 %."""
+`fast` network (2 cores, one session) the split took 0.64 of the whole network's time for boxes
+with 14-19 % wanted (a 0.6 x 0.4 m bin, 30 objects) and 1.06 for 35-53 % (a 0.28 x 0.18 m bin, 20
+objects): a straight line through both crosses 1 at about 40 %.  With the boxes in parallel the
+small bin's split took 1.00 of the whole network's time."""
 
 
 @dataclass(frozen=True)
