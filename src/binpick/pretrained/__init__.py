@@ -18,7 +18,9 @@ simulator (train objects) by the self-supervised loop:
     cell ``sim-6dof-v8`` picks more (CHANGELOG.md), so it stays the default.
 
 In each folder ``learn_config.json`` is the run's resolved configuration and ``curve.csv`` its
-learning curve; the weights are those of the curve's last row.  Why each was chosen over its
+learning curve; the weights are those of the curve's last row; ``model.onnx`` and ``split.onnx``
+are their exports (``binpick export``: the whole network, and the one split for rating only the
+candidate cells, :mod:`binpick.model.sparse`).  Why each was chosen over its
 predecessor (paired comparisons on development scenes) is in ``CHANGELOG.md`` and
 ``docs/experiments.md``; what they measure is in the README and ``results/REPORT.md``.
 """
