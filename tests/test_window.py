@@ -122,6 +122,23 @@ def test_network_window_in_rotated_stack_equals_cropped_window_of_its_pose(strid
         np.testing.assert_allclose(seen, expected, atol=2e-3)
 
 
+@pytest.mark.parametrize("channels", [1, 4, 6])
+def test_rotated_stack_of_a_multichannel_image_is_its_channel_groups_rotated(channels):
+    # 4 channels go through cv2 in place; 1 and more than 4 take other paths (cv2 resamples at
+    # most 4 channels at once, so 6 are rotated as 4 + 2; cv2's 2-channel path rounds differently
+    # from its 1-channel one, hence groups, not single channels).
+    rng = np.random.default_rng(1)
+    image = rng.random(SPEC.shape + (channels,), dtype=np.float32)
+    grid = PlanarGrid(default_angles(3), 64, 32, SPEC.pixels_per_metre, 2)
+    stack = rotate_stack(image, SPEC, grid, fill=0.0)
+    assert stack.shape == (3, 64, 64, channels) and stack.dtype == np.float32
+    for first in range(0, channels, 4):
+        group = np.ascontiguousarray(image[..., first : first + 4])
+        expected = rotate_stack(group if group.shape[2] > 1 else group[..., 0], SPEC, grid, fill=0.0)
+        got = stack[..., first : first + 4]
+        np.testing.assert_array_equal(got, expected.reshape(got.shape))
+
+
 def test_stack_resolution_must_match_the_grid():
     grid = PlanarGrid((0.0,), 64, 32, 300.0)
     with pytest.raises(ValueError, match="px/m"):

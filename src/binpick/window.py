@@ -63,9 +63,10 @@ def _warp(
             for i in range(0, image.shape[2], _CV_CHANNEL_LIMIT)
         ]
         result = np.concatenate([p if p.ndim == 3 else p[:, :, None] for p in parts], axis=2)
-        if out is not None:
-            out[...] = result
-        return result
+        if out is None:
+            return result
+        out[...] = result
+        return out
     direct = out is not None and (image.ndim == 2 or image.shape[2] > 1)  # cv2 would drop a channel axis of 1
     out = cv2.warpAffine(
         image,
@@ -285,6 +286,6 @@ def rotate_stack(
     stack = np.empty((len(grid.angles), size, size) + image.shape[2:], dtype=image.dtype)
     for k, a in enumerate(grid.angles):  # each rotation written in place (no stacking copy)
         rotated = _warp(image, window_affine(float(row0), float(col0), a, size), size, mode, fill, out=stack[k])
-        if not np.shares_memory(rotated, stack[k]):  # cv2 could not write in place (over 4 channels, or 1)
+        if not np.shares_memory(rotated, stack[k]):  # cv2 could not write in place (one channel)
             stack[k] = rotated
     return stack
