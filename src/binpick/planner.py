@@ -577,7 +577,7 @@ class Planner:
             return self.model.rewards(crop)[:, channels]
 
         def rate_cells(crop, indices):
-            return 1.0 / (1.0 + np.exp(-split(crop, indices)[:, channels]))
+            return self.model.cell_rewards(crop, indices)[:, channels]
 
         stride, window, cells = self.grid.stride, self.grid.window_size, mask.any(axis=1)
         parallel = getattr(split, "map", None)

@@ -173,7 +173,17 @@ class RewardModel:
 
     def rewards(self, batch: np.ndarray) -> np.ndarray:
         logits = self.outputs(batch)[:, : self.card.network.primitives]
-        return (1.0 / (1.0 + np.exp(-logits))).astype(np.float32)
+        return _probability(logits)
+
+    def cell_rewards(self, window: np.ndarray, indices: list[np.ndarray]) -> np.ndarray:
+        """(n, M) float32 rewards at the cells the gather ``indices`` name, by the split network
+        (:func:`binpick.model.sparse.gather_indices`; only where ``split`` is set)."""
+        return _probability(self.split(window, indices)[:, : self.card.network.primitives])
+
+
+def _probability(logits: np.ndarray) -> np.ndarray:
+    """float32 sigmoid of reward logits (any shape)."""
+    return (1.0 / (1.0 + np.exp(-logits))).astype(np.float32)
 
 
 def export_onnx(network, card: ModelCard, path: str | os.PathLike, image_size: int = 110) -> Path:
@@ -344,7 +354,7 @@ def _compare_with_torch(network, card: ModelCard, path: Path, split_path: Path |
     if split_path is None:
         return
     wanted = np.random.default_rng(1).random(expected.shape[2:]) < 0.3
-    got = OnnxSplit(split_path)(batch, gather_indices(wanted, head_layers(card.network)))
+    got = OnnxSplit(split_path, threads=1)(batch, gather_indices(wanted, head_layers(card.network)))
     if float(np.abs(got - expected[0][:, wanted].T).max()) > 1e-4:
         raise ModelError(f"{split_path}: the split network's outputs differ from the whole network's")
 
