@@ -434,6 +434,31 @@ def test_a_learned_lateral_run_starts_from_a_model_based_run_and_records_its_var
     assert all(a.controller["lateral_variant"] in names for a in new)
     assert len({a.controller["lateral_variant"] for a in new}) >= 2  # Boltzmann explores the variants
 
+    from_model = replace(lateral, attempts=6, start_from=str(tmp_path / "base" / "checkpoints" / "000012"))
+    lines = []
+    learn(tmp_path / "from-model", from_model, log=lines.append)
+    assert any("0 attempts copied" in line for line in lines)
+    first = json.loads((tmp_path / "from-model" / "checkpoints" / "000000" / "model.json").read_text())
+    assert first["provenance"]["started_from"].endswith("000012") and first["network"]["primitives"] == 4 * 6
+    with AttemptStore(tmp_path / "from-model" / "attempts.sqlite", readonly=True) as store:
+        assert len(store) == 6 and all("lateral_variant" in a.controller for a in store.attempts())
+
+
+def test_start_from_neither_a_run_nor_a_model_is_refused_in_one_line(tmp_path):
+    from binpick.errors import ConfigError
+    from binpick.learn.loop import _start_point
+
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(ConfigError, match="neither a run folder with attempts nor a model"):
+        _start_point(str(tmp_path / "empty"))
+    (tmp_path / "run").mkdir()
+    (tmp_path / "run" / "attempts.sqlite").touch()
+    with pytest.raises(ConfigError, match="a run folder without a checkpoint"):
+        _start_point(str(tmp_path / "run"))
+    from binpick.pretrained import model_path
+
+    assert _start_point("sim-anycell-v1") == (model_path("sim-anycell-v1"), [])
+
 
 def test_variant_labels_are_primitive_major_channels_and_unknown_variants_are_refused():
     from binpick.data.store import Attempt

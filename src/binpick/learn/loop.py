@@ -126,9 +126,10 @@ class LearnConfig:
     the collectors plan ``lateral_policy="learned"`` and each attempt records the variant it
     executed (``controller["lateral_variant"]``).  Empty: the model-based controller (the paper)."""
     start_from: str | None = None
-    """A finished run folder to begin from: a new run copies its attempts (they executed the
-    model-based controller: the first variant) and starts from its newest checkpoint, each output
-    channel repeated per lateral variant (:func:`binpick.model.network.with_lateral_variants`)."""
+    """What a new run begins from: a finished run folder (its attempts are copied: they executed the
+    model-based controller, the first variant; and its newest checkpoint), or a model-based model (a
+    shipped model's name or a checkpoint folder: no attempts).  The model's output channels are
+    repeated per lateral variant (:func:`binpick.model.network.with_lateral_variants`)."""
     ray: str | None = None
     """Collect with Ray actors (:mod:`binpick.learn.ray_collect`): ``local`` (a Ray instance on this
     machine) or a cluster's address; None: local processes (``workers``)."""
@@ -553,35 +554,49 @@ def _check_store_config(store: AttemptStore, config: LearnConfig, out: Path) -> 
     store.set_meta("config_sha256", hashlib.sha256(json.dumps(resolved, sort_keys=True).encode()).hexdigest())
 
 
-def _start_from(run: _Run, source: Path) -> None:
-    """Copy the attempts of the run in ``source`` into ``run`` and start from its newest checkpoint,
-    grown to the run's lateral variants (see :attr:`LearnConfig.start_from`)."""
+def _start_from(run: _Run, source: str) -> None:
+    """Begin ``run`` from ``source`` (see :attr:`LearnConfig.start_from`): copy a run folder's
+    attempts up to its newest checkpoint, and write that checkpoint, or a model's, grown to the
+    run's lateral variants, as the run's first."""
+    from ..model.backend import write_onnx
     from ..model.network import with_lateral_variants
 
-    checkpoint = newest_checkpoint(source)
-    if checkpoint is None or not (source / "attempts.sqlite").is_file():
-        raise ConfigError(f"start_from {source}: not a run folder with attempts and a checkpoint")
+    checkpoint, attempts = _start_point(source)
     network, card = load_checkpoint(checkpoint)
     expected = _model_based_card(run.config, run.out)
     if card.lateral_variants or card.network.layers != expected.network.layers or card.inputs != expected.inputs:
         raise ConfigError(
             f"start_from {checkpoint}: its model is not a model-based one of this run's network and inputs"
         )
-    with AttemptStore(source / "attempts.sqlite", readonly=True) as store:
-        attempts = store.attempts(end=int(checkpoint.name))
     for attempt in attempts:
         run.store.add(replace(attempt, id=None))
     run.log(f"started from {checkpoint}: {len(attempts)} attempts copied")
     run.restart_clock()
-    variants = max(1, len(run.config.lateral_variants))
-    grown = with_lateral_variants(network, variants)
+    grown = with_lateral_variants(network, max(1, len(run.config.lateral_variants)))
     card = _initial_card(run.config, run.out)
     card = replace(card, provenance={**card.provenance, "started_from": str(checkpoint)})
     folder = run.out / "checkpoints" / f"{len(attempts):06d}"
     save_checkpoint(folder, grown, card)
-    from ..model.backend import write_onnx
-
     write_onnx(grown, card, folder)
+
+
+def _start_point(source: str) -> tuple[Path, list]:
+    """The checkpoint folder a run begins from and the attempts it was trained on (none for a model)."""
+    from ..pretrained import model_folder
+
+    folder = Path(source)
+    if (folder / "attempts.sqlite").is_file():
+        checkpoint = newest_checkpoint(folder)
+        if checkpoint is None:
+            raise ConfigError(f"start_from {folder}: a run folder without a checkpoint")
+        with AttemptStore(folder / "attempts.sqlite", readonly=True) as store:
+            return checkpoint, store.attempts(end=int(checkpoint.name))
+    checkpoint = model_folder(source)
+    if not (checkpoint / "model.json").is_file():
+        raise ConfigError(
+            f"start_from {source}: neither a run folder with attempts nor a model (shipped name or checkpoint)"
+        )
+    return checkpoint, []
 
 
 def _retrain_if_due(run: _Run) -> None:
@@ -620,7 +635,7 @@ def _learn_locked(out: Path, config: LearnConfig, log, progress_every: int, make
         _check_store_config(run.store, config, out)
         config_io.save(config, out / "config.json")
         if config.start_from is not None and not len(run.store):
-            _start_from(run, Path(config.start_from))
+            _start_from(run, config.start_from)
         if len(run.store) and newest_checkpoint(out) is not None:
             log(f"resuming from {newest_checkpoint(out)} with {len(run.store)} attempts in the store")
         _retrain_if_due(run)
