@@ -122,3 +122,20 @@ def test_timing_runs_the_shipped_model_without_torch():
     """
     result = _run_with_blocked(["torch"], code)
     assert result.returncode == 0, result.stderr
+
+
+def test_importing_the_package_and_the_cli_leaves_numba_and_opencv_to_planning():
+    code = textwrap.dedent("""
+        import binpick, binpick.cli, binpick.lateral
+        assert not any(name.split(".")[0] in ("numba", "cv2") for name in sys.modules), "imported too early"
+        assert {"Pose", "OrthoSpec"} <= set(dir(binpick)) and "LateralController" in dir(binpick.lateral)
+        assert binpick.lateral.LateralController.__module__ == "binpick.lateral.controller"
+        assert binpick.render_points is binpick.ortho.render_points and "numba" in sys.modules
+        try:
+            binpick.no_such_name
+        except AttributeError as error:
+            print(error)
+    """)
+    result = _run_with_blocked([], code)
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.strip() == "module 'binpick' has no attribute 'no_such_name'"

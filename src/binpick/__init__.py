@@ -17,14 +17,29 @@ The layers, bottom up (each imports only those below it; ``tests/test_layers.py`
 - :mod:`binpick.cli` (``binpick ...``).  Shipped weights are in ``binpick/pretrained/``.
 """
 
-from .camera import Camera, Intrinsics, depth_to_metres
-from .frame import RGBDFrame, load_frame
-from .geometry import Pose
-from .ortho import OrthoImage, OrthoSpec, render_depth, render_points
-from .window import PlanarGrid, crop_window, rotate_stack
-from .workspace import Bin
+from .lazy_exports import lazy_exports
 
 __version__ = "0.2.0"
+
+__getattr__, __dir__ = lazy_exports(
+    __name__,
+    {
+        "Bin": "workspace",
+        "Camera": "camera",
+        "Intrinsics": "camera",
+        "OrthoImage": "ortho",
+        "OrthoSpec": "ortho",
+        "PlanarGrid": "window",
+        "Pose": "geometry",
+        "RGBDFrame": "frame",
+        "crop_window": "window",
+        "depth_to_metres": "camera",
+        "load_frame": "frame",
+        "render_depth": "ortho",
+        "render_points": "ortho",
+        "rotate_stack": "window",
+    },
+)
 
 __all__ = [
     "Bin",

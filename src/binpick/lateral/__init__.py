@@ -5,9 +5,12 @@
 is in ``docs/controller.md``.
 """
 
+from ..lazy_exports import lazy_exports
 from .config import LEARNED_VARIANTS, Adaptation, ControllerMode, LateralConfig, LateralVariant, Rejection
-from .controller import LateralController
-from .kernels import first_contact_angle
+
+__getattr__, __dir__ = lazy_exports(
+    __name__, {"LateralController": "controller", "first_contact_angle": "kernels"}
+)  # the controller imports numba and OpenCV; the configuration alone does not
 
 __all__ = [
     "LateralConfig",

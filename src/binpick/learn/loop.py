@@ -560,6 +560,7 @@ def _start_from(run: _Run, source: str) -> None:
     run's lateral variants, as the run's first."""
     from ..model.backend import write_onnx
     from ..model.network import with_lateral_variants
+    from ..pretrained import SHIPPED
 
     checkpoint, attempts = _start_point(source)
     network, card = load_checkpoint(checkpoint)
@@ -574,7 +575,8 @@ def _start_from(run: _Run, source: str) -> None:
     run.restart_clock()
     grown = with_lateral_variants(network, max(1, len(run.config.lateral_variants)))
     card = _initial_card(run.config, run.out)
-    card = replace(card, provenance={**card.provenance, "started_from": str(checkpoint)})
+    started_from = source if source in SHIPPED else str(checkpoint)  # a shipped model by its name, not its path
+    card = replace(card, provenance={**card.provenance, "started_from": started_from})
     folder = run.out / "checkpoints" / f"{len(attempts):06d}"
     save_checkpoint(folder, grown, card)
     write_onnx(grown, card, folder)
