@@ -179,6 +179,23 @@ def test_onnx_equals_torch(tmp_path):
     assert np.abs(a - b).max() < 1e-4
 
 
+def test_onnx_sessions_rate_a_batch_in_chunks_and_nested_maps_run_in_place(tmp_path):
+    pytest.importorskip("onnxruntime")
+    from binpick.model.backend import export_onnx, load_model
+
+    network = GraspNetwork(TINY).eval()
+    card = ModelCard(TINY, rotations=8)
+    save_checkpoint(tmp_path, network, card)
+    export_onnx(network, card, tmp_path / "model.onnx")
+    batch = np.random.default_rng(1).random((5, 4, 60, 60), dtype=np.float32)
+    one, three = load_model(tmp_path, "onnx", threads=1), load_model(tmp_path, "onnx", threads=3)
+    assert three.backend.sessions.workers == 3 and one.backend.sessions.workers == 1
+    np.testing.assert_allclose(three.outputs(batch), one.outputs(batch), rtol=0, atol=1e-6)  # chunks of 2, 2, 1
+    # a map called from a pool thread (a box rated inside a rated box) runs there instead of waiting on the pool
+    nested = three.map(lambda k: three.map(lambda j: three.outputs(batch[j : j + 1]).sum(), range(k, k + 2)), range(4))
+    assert np.allclose(nested, [[one.outputs(batch[j : j + 1]).sum() for j in range(k, k + 2)] for k in range(4)])
+
+
 def test_weights_and_onnx_are_bound_to_their_card(tmp_path):
     pytest.importorskip("onnxruntime")
     import json

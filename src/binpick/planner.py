@@ -580,7 +580,7 @@ class Planner:
             return self.model.cell_rewards(crop, indices)[:, channels]
 
         stride, window, cells = self.grid.stride, self.grid.window_size, mask.any(axis=1)
-        parallel = getattr(split, "map", None)
+        parallel = getattr(self.model, "map", None)
         return rate_candidates(rate_window, rate_cells, stack, cells, stride, window, layers, len(channels), parallel)
 
     def _ranked(self, rewards: np.ndarray) -> np.ndarray:

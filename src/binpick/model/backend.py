@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import os
 import queue
+import threading
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
@@ -80,16 +81,67 @@ def _onnx_session(path: str | os.PathLike, threads: int | None):
         ) from None
 
 
-class OnnxBackend:
-    """psi in ONNX Runtime (CPU, or CUDA when onnxruntime-gpu offers it)."""
+class _SessionPool:
+    """ONNX Runtime sessions of one model file and the threads that run them.
+
+    On the CPU: one single-threaded session per worker (``threads``, default: every core); a run
+    takes a session no other thread is running, and :meth:`map` runs calls on the workers'
+    threads.  Splitting the work (boxes, batch chunks) between sessions measured faster than
+    splitting each run's operators between intra-op threads (docs/performance.md).  On a GPU: one
+    session, no threads.
+    """
 
     def __init__(self, path: str | os.PathLike, threads: int | None = None):
-        self.session = _onnx_session(path, threads)
+        first = _onnx_session(path, 1)
+        on_gpu = first.get_providers()[0] != "CPUExecutionProvider"
+        self.workers = 1 if on_gpu else max(1, threads or os.cpu_count() or 1)
+        self.session = first if not on_gpu else _onnx_session(path, threads)
+        self._free: queue.SimpleQueue = queue.SimpleQueue()
+        for session in [self.session] + [_onnx_session(path, 1) for _ in range(self.workers - 1)]:
+            self._free.put(session)
+        self._worker = threading.local()
+        self._pool = None
+        if self.workers > 1:
+            self._pool = ThreadPoolExecutor(self.workers, "binpick-onnx", lambda: setattr(self._worker, "inside", True))
+
+    def run(self, feeds: dict[str, np.ndarray]) -> np.ndarray:
+        """The first output of one run, on a session no other thread is running."""
+        session = self._free.get()
+        try:
+            return session.run(None, feeds)[0]
+        finally:
+            self._free.put(session)
+
+    def map(self, function, items) -> list:
+        """``[function(item) for item in items]``, on the workers' threads where there are several
+        (one after another when called from one of them: waiting on the pool there could deadlock)."""
+        if self._pool is None or getattr(self._worker, "inside", False):
+            return [function(item) for item in items]
+        return list(self._pool.map(function, items))
+
+
+class OnnxBackend:
+    """psi in ONNX Runtime (CPU, or CUDA when onnxruntime-gpu offers it).
+
+    On the CPU a batch is split into one chunk per worker, rated concurrently (:class:`_SessionPool`).
+    """
+
+    def __init__(self, path: str | os.PathLike, threads: int | None = None):
+        self.sessions = _SessionPool(path, threads)
+        self.session = self.sessions.session
         self.device = self.session.get_providers()[0]
         self._input = self.session.get_inputs()[0].name
 
     def __call__(self, batch: np.ndarray) -> np.ndarray:
-        return self.session.run(None, {self._input: np.ascontiguousarray(batch, dtype=np.float32)})[0]
+        batch = np.ascontiguousarray(batch, dtype=np.float32)
+        if len(batch) < 2 or self.sessions.workers < 2:
+            return self.sessions.run({self._input: batch})
+        chunks = np.array_split(batch, min(self.sessions.workers, len(batch)))
+        return np.concatenate(self.sessions.map(lambda chunk: self.sessions.run({self._input: chunk}), chunks))
+
+    def map(self, function, items) -> list:
+        """``[function(item) for item in items]`` on the sessions' threads (see :meth:`_SessionPool.map`)."""
+        return self.sessions.map(function, items)
 
 
 class OnnxSplit:
@@ -102,14 +154,8 @@ class OnnxSplit:
     """
 
     def __init__(self, path: str | os.PathLike, threads: int | None = None):
-        first = _onnx_session(path, 1)
-        on_gpu = first.get_providers()[0] != "CPUExecutionProvider"
-        workers = 1 if on_gpu else max(1, threads or os.cpu_count() or 1)
-        self.session = first if not on_gpu else _onnx_session(path, threads)
-        self._free: queue.SimpleQueue = queue.SimpleQueue()
-        for session in [self.session] + [_onnx_session(path, 1) for _ in range(workers - 1)]:
-            self._free.put(session)
-        self._pool = ThreadPoolExecutor(workers, thread_name_prefix="binpick-split") if workers > 1 else None
+        self.sessions = _SessionPool(path, threads)
+        self.session = self.sessions.session
         self._names = [tensor.name for tensor in self.session.get_inputs()]
 
     @property
@@ -120,17 +166,11 @@ class OnnxSplit:
     def __call__(self, window: np.ndarray, indices: list[np.ndarray]) -> np.ndarray:
         feeds = {self._names[0]: np.ascontiguousarray(window, dtype=np.float32)}
         feeds.update({name: np.asarray(index, dtype=np.int64) for name, index in zip(self._names[1:], indices)})
-        session = self._free.get()  # a session no other thread is running
-        try:
-            return session.run(None, feeds)[0]
-        finally:
-            self._free.put(session)
+        return self.sessions.run(feeds)
 
     def map(self, function, items) -> list:
         """``[function(item) for item in items]``, on the workers' threads where there are several."""
-        if self._pool is None:
-            return [function(item) for item in items]
-        return list(self._pool.map(function, items))
+        return self.sessions.map(function, items)
 
 
 class TorchSplit:
@@ -174,6 +214,12 @@ class RewardModel:
     def rewards(self, batch: np.ndarray) -> np.ndarray:
         logits = self.outputs(batch)[:, : self.card.network.primitives]
         return _probability(logits)
+
+    def map(self, function, items) -> list:
+        """``[function(item) for item in items]``, concurrently where the backend runs several
+        sessions (ONNX Runtime on the CPU: the split network's, else the whole network's)."""
+        concurrent = getattr(self.split, "map", None) or getattr(self.backend, "map", None)
+        return concurrent(function, items) if concurrent is not None else [function(item) for item in items]
 
     def cell_rewards(self, window: np.ndarray, indices: list[np.ndarray]) -> np.ndarray:
         """(n, M) float32 rewards at the cells the gather ``indices`` name, by the split network

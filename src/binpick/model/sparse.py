@@ -183,7 +183,7 @@ def rate_candidates(
     layers
         Its head (:func:`head_layers`); ``channels`` its output channels.
     parallel_map
-        ``map``-like (function, boxes) -> results, to rate the split boxes concurrently (e.g.
+        ``map``-like (function, boxes) -> results, to rate the boxes concurrently (e.g.
         :meth:`binpick.model.backend.OnnxSplit.map`); None: one after another.
 
     Returns
@@ -193,12 +193,17 @@ def rate_candidates(
     """
     outputs = np.zeros((cells.shape[0], channels) + cells.shape[1:], dtype=np.float32)
     boxes = list(candidate_boxes(cells))
-    # One network for every box: alternating between two ONNX Runtime sessions measured slower
-    # than either alone (each one's threads spin for a while after its run).
+    # One network for every box: alternating between the whole and the split network measured
+    # slower than either alone (with intra-op threads, each one's threads spun after its run).
     box_cells = sum((rows.stop - rows.start) * (cols.stop - cols.start) for _, rows, cols in boxes)
     if rate_cells is None or layers is None or cells.sum() >= SPLIT_BELOW * box_cells:
-        for k, rows, cols in boxes:
-            outputs[k, :, rows, cols] = rate_window(_window(stack, k, rows, cols, stride, window))[0]
+
+        def rated_whole(box):
+            k, rows, cols = box
+            return rate_window(_window(stack, k, rows, cols, stride, window))[0]
+
+        for (k, rows, cols), values in zip(boxes, (parallel_map or map)(rated_whole, boxes)):
+            outputs[k, :, rows, cols] = values
         return outputs
 
     def rated(box):
