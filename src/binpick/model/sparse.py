@@ -196,21 +196,17 @@ def rate_candidates(
     # One network for every box: alternating between the whole and the split network measured
     # slower than either alone (with intra-op threads, each one's threads spun after its run).
     box_cells = sum((rows.stop - rows.start) * (cols.stop - cols.start) for _, rows, cols in boxes)
-    if rate_cells is None or layers is None or cells.sum() >= SPLIT_BELOW * box_cells:
-
-        def rated_whole(box):
-            k, rows, cols = box
-            return rate_window(_window(stack, k, rows, cols, stride, window))[0]
-
-        for (k, rows, cols), values in zip(boxes, (parallel_map or map)(rated_whole, boxes)):
-            outputs[k, :, rows, cols] = values
-        return outputs
+    split = rate_cells is not None and layers is not None and cells.sum() < SPLIT_BELOW * box_cells
 
     def rated(box):
         k, rows, cols = box
-        return rate_cells(_window(stack, k, rows, cols, stride, window), gather_indices(cells[k, rows, cols], layers))
+        crop = _window(stack, k, rows, cols, stride, window)
+        return rate_cells(crop, gather_indices(cells[k, rows, cols], layers)) if split else rate_window(crop)[0]
 
     for (k, rows, cols), values in zip(boxes, (parallel_map or map)(rated, boxes)):
         box = outputs[k, :, rows, cols]  # a view
-        box[:, cells[k, rows, cols]] = values.T
+        if split:
+            box[:, cells[k, rows, cols]] = values.T
+        else:
+            box[...] = values
     return outputs
