@@ -460,6 +460,17 @@ def test_start_from_neither_a_run_nor_a_model_is_refused_in_one_line(tmp_path):
     assert _start_point("sim-anycell-v1") == (model_path("sim-anycell-v1"), [])
 
 
+def test_start_from_a_model_of_other_openings_is_refused_before_anything_is_collected(tmp_path):
+    pytest.importorskip("torch")
+    from binpick.errors import ConfigError
+    from binpick.learn.loop import LearnConfig, learn
+
+    # the any-cell model rates six openings, a run in the default cell four
+    with pytest.raises(ConfigError, match="network, inputs and openings"):
+        learn(tmp_path / "run", LearnConfig(attempts=2, start_from="sim-anycell-v1"), log=lambda line: None)
+    assert not list((tmp_path / "run").glob("checkpoints/*"))
+
+
 def test_variant_labels_are_primitive_major_channels_and_unknown_variants_are_refused():
     from binpick.data.store import Attempt
     from binpick.errors import StoreError

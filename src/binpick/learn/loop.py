@@ -565,9 +565,14 @@ def _start_from(run: _Run, source: str) -> None:
     checkpoint, attempts = _start_point(source)
     network, card = load_checkpoint(checkpoint)
     expected = _model_based_card(run.config, run.out)
-    if card.lateral_variants or card.network.layers != expected.network.layers or card.inputs != expected.inputs:
+    if (
+        card.lateral_variants
+        or card.network.layers != expected.network.layers
+        or card.inputs != expected.inputs
+        or card.primitive_widths != expected.primitive_widths
+    ):
         raise ConfigError(
-            f"start_from {checkpoint}: its model is not a model-based one of this run's network and inputs"
+            f"start_from {checkpoint}: its model is not a model-based one of this run's network, inputs and openings"
         )
     for attempt in attempts:
         run.store.add(replace(attempt, id=None))
