@@ -10,8 +10,9 @@ turns (:func:`binpick.eval.timing._time_planners`):
   session whose operators use every core (the dense backend of 0.3.0 before this change);
 - ``per-core``: the same boxes rated concurrently, one single-threaded session per core
   (:class:`binpick.model.backend.OnnxBackend` now);
-- ``full-grid intra-op`` / ``full-grid per-core``: every cell rated (the batch of rotations in one
-  run, or in one chunk per core);
+- ``full-grid intra-op`` / ``full-grid chunks``: every cell rated, the batch of rotations in one
+  run with intra-op threads (what ``OnnxBackend`` does with a batch), or split into one chunk per
+  core rated concurrently on the per-core sessions (measured 2-3 % slower, so not adopted);
 - ``split``: the model as ``binpick plan`` runs it (the split network where it pays).
 Reports the median and interquartile range of each part [ms].
 """
@@ -26,7 +27,7 @@ import numpy as np
 from binpick.camera import Camera, D435_640x480, look_at
 from binpick.eval.timing import FRAMES, _time_planners
 from binpick.gripper import Gripper
-from binpick.model.backend import RewardModel, _onnx_session, load_model
+from binpick.model.backend import OnnxBackend, RewardModel, _onnx_session, load_model
 from binpick.model.checkpoint import ONNX_FILE
 from binpick.planner import Planner, PlannerConfig
 from binpick.pretrained import model_folder
@@ -45,6 +46,18 @@ class IntraOpBackend:
         return self.session.run(None, {self._input: np.ascontiguousarray(batch, dtype=np.float32)})[0]
 
 
+class ChunkedBackend:
+    """A batch split into one chunk per core, rated concurrently on single-threaded sessions."""
+
+    def __init__(self, backend: OnnxBackend):
+        self.sessions, self.device = backend.sessions, backend.device
+        self._input = backend.session.get_inputs()[0].name
+
+    def __call__(self, batch: np.ndarray) -> np.ndarray:
+        chunks = np.array_split(np.ascontiguousarray(batch, dtype=np.float32), min(self.sessions.workers, len(batch)))
+        return np.concatenate(self.sessions.map(lambda chunk: self.sessions.run({self._input: chunk}), chunks))
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=20)
@@ -59,7 +72,7 @@ def main() -> None:
         "intra-op": (intra_op, True),
         "per-core": (per_core, True),
         "full-grid intra-op": (intra_op, False),
-        "full-grid per-core": (per_core, False),
+        "full-grid chunks": (RewardModel(ChunkedBackend(shipped.backend), shipped.card), False),
         "split": (shipped, True),
     }
     gripper, report = Gripper(), {"model": args.model, "repeats": args.repeats, "frames": {}}

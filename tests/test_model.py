@@ -179,7 +179,7 @@ def test_onnx_equals_torch(tmp_path):
     assert np.abs(a - b).max() < 1e-4
 
 
-def test_onnx_sessions_rate_a_batch_in_chunks_and_nested_maps_run_in_place(tmp_path):
+def test_onnx_sessions_per_core_give_the_same_outputs_and_nested_maps_run_in_place(tmp_path):
     pytest.importorskip("onnxruntime")
     from binpick.model.backend import export_onnx, load_model
 
@@ -190,8 +190,10 @@ def test_onnx_sessions_rate_a_batch_in_chunks_and_nested_maps_run_in_place(tmp_p
     batch = np.random.default_rng(1).random((5, 4, 60, 60), dtype=np.float32)
     one, three = load_model(tmp_path, "onnx", threads=1), load_model(tmp_path, "onnx", threads=3)
     assert three.backend.sessions.workers == 3 and one.backend.sessions.workers == 1
-    np.testing.assert_allclose(three.outputs(batch), one.outputs(batch), rtol=0, atol=1e-6)  # chunks of 2, 2, 1
+    np.testing.assert_allclose(three.outputs(batch), one.outputs(batch), rtol=0, atol=1e-6)
     # a map called from a pool thread (a box rated inside a rated box) runs there instead of waiting on the pool
+    single = [three.outputs(batch[j : j + 1]) for j in range(5)]  # on the single-threaded sessions
+    np.testing.assert_allclose(np.concatenate(single), one.outputs(batch), rtol=0, atol=1e-6)
     nested = three.map(lambda k: three.map(lambda j: three.outputs(batch[j : j + 1]).sum(), range(k, k + 2)), range(4))
     assert np.allclose(nested, [[one.outputs(batch[j : j + 1]).sum() for j in range(k, k + 2)] for k in range(4)])
 

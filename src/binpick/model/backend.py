@@ -123,21 +123,22 @@ class _SessionPool:
 class OnnxBackend:
     """psi in ONNX Runtime (CPU, or CUDA when onnxruntime-gpu offers it).
 
-    On the CPU a batch is split into one chunk per worker, rated concurrently (:class:`_SessionPool`).
+    On the CPU, single windows (the planner's candidate boxes, rated concurrently through
+    :meth:`map`) run on one single-threaded session per core (:class:`_SessionPool`), and a batch
+    of several on one session with intra-op threads: split into one chunk per core, a batch
+    measured 2-3 % slower (docs/experiments.md).
     """
 
     def __init__(self, path: str | os.PathLike, threads: int | None = None):
         self.sessions = _SessionPool(path, threads)
         self.session = self.sessions.session
         self.device = self.session.get_providers()[0]
+        self._batch_session = _onnx_session(path, threads) if self.sessions.workers > 1 else self.session
         self._input = self.session.get_inputs()[0].name
 
     def __call__(self, batch: np.ndarray) -> np.ndarray:
-        batch = np.ascontiguousarray(batch, dtype=np.float32)
-        if len(batch) < 2 or self.sessions.workers < 2:
-            return self.sessions.run({self._input: batch})
-        chunks = np.array_split(batch, min(self.sessions.workers, len(batch)))
-        return np.concatenate(self.sessions.map(lambda chunk: self.sessions.run({self._input: chunk}), chunks))
+        feeds = {self._input: np.ascontiguousarray(batch, dtype=np.float32)}
+        return self._batch_session.run(None, feeds)[0] if len(batch) > 1 else self.sessions.run(feeds)
 
     def map(self, function, items) -> list:
         """``[function(item) for item in items]`` on the sessions' threads (see :meth:`_SessionPool.map`)."""
