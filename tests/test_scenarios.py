@@ -27,10 +27,11 @@ def models():
 def test_every_scenario_builds_observes_and_plans(name, models):
     scenario = SCENARIOS[name]
     cell, planning_bin = scenario_cell(scenario, SEED)
-    if scenario.cells:  # a held-out tray is lower than ours: now and then an object bounces out when dropped
-        assert cell.remaining() + cell.state.lost == scenario.m and cell.remaining() >= scenario.m - 2
-    else:
-        assert cell.remaining() == scenario.m, "objects left the bin while the scene settled"
+    # Now and then a dropped object bounces out while the scene settles (20 of 30, seeds 0-11: two
+    # scenes lose one with MuJoCo 4.1 and with 4.2, not the same two; a held-out tray is lower than
+    # ours): it must be counted as lost, and at most two may go.
+    assert cell.remaining() + cell.state.lost == scenario.m, "an object left the bin without being counted as lost"
+    assert cell.remaining() >= scenario.m - 2, "objects left the bin while the scene settled"
     frame = cell.observe()
     valid = np.isfinite(frame.depth)
     assert frame.depth.shape == (frame.camera.intrinsics.height, frame.camera.intrinsics.width)
