@@ -86,9 +86,9 @@ class _SessionPool:
 
     On the CPU: one single-threaded session per worker (``threads``, default: every core); a run
     takes a session no other thread is running, and :meth:`map` runs calls on the workers'
-    threads.  Splitting the work (boxes, batch chunks) between sessions measured faster than
-    splitting each run's operators between intra-op threads (docs/performance.md).  On a GPU: one
-    session, no threads.
+    threads.  Many small runs (candidate boxes) split between sessions measured faster than each
+    run's operators split between intra-op threads (docs/performance.md).  On a GPU: one session,
+    no threads.
     """
 
     def __init__(self, path: str | os.PathLike, threads: int | None = None):
