@@ -434,14 +434,30 @@ def test_a_learned_lateral_run_starts_from_a_model_based_run_and_records_its_var
     assert all(a.controller["lateral_variant"] in names for a in new)
     assert len({a.controller["lateral_variant"] for a in new}) >= 2  # Boltzmann explores the variants
 
-    from_model = replace(lateral, attempts=6, start_from=str(tmp_path / "base" / "checkpoints" / "000012"))
+    start = str(tmp_path / "base" / "checkpoints" / "000012")
+    from_model = replace(lateral, attempts=6, start_from=start, model_based_share=1.0)
     lines = []
     learn(tmp_path / "from-model", from_model, log=lines.append)
     assert any("0 attempts copied" in line for line in lines)
     first = json.loads((tmp_path / "from-model" / "checkpoints" / "000000" / "model.json").read_text())
     assert first["provenance"]["started_from"].endswith("000012") and first["network"]["primitives"] == 4 * 6
     with AttemptStore(tmp_path / "from-model" / "attempts.sqlite", readonly=True) as store:
-        assert len(store) == 6 and all("lateral_variant" in a.controller for a in store.attempts())
+        assert len(store) == 6 and all(a.controller["lateral_variant"] == "model" for a in store.attempts())
+
+
+def test_a_share_of_episodes_plans_with_the_model_based_controller():
+    from binpick.errors import ConfigError
+    from binpick.lateral import LEARNED_VARIANTS
+    from binpick.learn.loop import LearnConfig, _lateral_policy
+
+    config = LearnConfig(lateral_variants=LEARNED_VARIANTS, model_based_share=0.3)
+    policies = [_lateral_policy(config, episode) for episode in range(1000)]
+    assert 0.25 < policies.count("model-based") / 1000 < 0.35 and set(policies) == {"model-based", "learned"}
+    assert policies == [_lateral_policy(config, episode) for episode in range(1000)]  # reproducible on resume
+    assert _lateral_policy(LearnConfig(), 5) == "model-based"
+    for bad in ({"model_based_share": 1.5, "lateral_variants": LEARNED_VARIANTS}, {"model_based_share": 0.3}):
+        with pytest.raises(ConfigError, match="model_based_share"):
+            LearnConfig(**bad)
 
 
 def test_start_from_neither_a_run_nor_a_model_is_refused_in_one_line(tmp_path):

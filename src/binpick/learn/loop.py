@@ -125,6 +125,11 @@ class LearnConfig:
     primitive (the first must be the model-based one, e.g. :data:`binpick.lateral.LEARNED_VARIANTS`),
     the collectors plan ``lateral_policy="learned"`` and each attempt records the variant it
     executed (``controller["lateral_variant"]``).  Empty: the model-based controller (the paper)."""
+    model_based_share: float = 0.0
+    """With ``lateral_variants``: the share of episodes whose collector plans with the model-based
+    controller (the first variant) instead of the learned choice.  Without them the first variant's
+    channel learns only from the grasps where it happened to be rated best, so the model-based
+    policy a paired comparison holds against the learned one would be starved of its own attempts."""
     start_from: str | None = None
     """What a new run begins from: a finished run folder (its attempts are copied: they executed the
     model-based controller, the first variant; and its newest checkpoint), or a model-based model (a
@@ -139,6 +144,8 @@ class LearnConfig:
             raise ConfigError("short_fingers and cells exclude each other (cells draw the finger length)")
         if self.cell is not None and (self.cells is not None or ":" not in self.cell):
             raise ConfigError(f"cell must be 'module:function' and excludes cells, got {self.cell!r}")
+        if not 0.0 <= self.model_based_share <= 1.0 or (self.model_based_share and not self.lateral_variants):
+            raise ConfigError(f"model_based_share must be in [0, 1] with lateral_variants, got {self.model_based_share}")
         primitives = len(_card_widths(self)) * max(1, len(self.lateral_variants))
         if self.network.primitives != primitives:  # one output channel per opening (and variant) the model rates
             object.__setattr__(self, "network", replace(self.network, primitives=primitives))
@@ -239,6 +246,14 @@ def _simulated_cell(config: LearnConfig):
     return SimCell(sim_config, config.object_set, count=0, seed=TRAINING_SEED_OFFSET)
 
 
+def _lateral_policy(config: LearnConfig, episode: int) -> str:
+    """The lateral policy the collectors plan ``episode`` with (drawn from the run's seed and the episode)."""
+    if not config.lateral_variants:
+        return "model-based"
+    draw = np.random.default_rng([config.seed, episode, 37]).random()
+    return "model-based" if draw < config.model_based_share else "learned"
+
+
 class _Collector:
     """One cell with its planner: plays training scenes and yields their attempts.
 
@@ -269,7 +284,7 @@ class _Collector:
                 grasps=1,
                 max_candidates=150,
                 lateral=config.lateral,
-                lateral_policy="learned" if config.lateral_variants else "model-based",
+                lateral_policy=_lateral_policy(config, 0),
             ),
         )
 
@@ -316,6 +331,7 @@ class _Collector:
         """
         config, schedule = self.config, self.config.schedule
         objects = self._new_scene(episode, count)
+        self.planner.config = replace(self.planner.config, lateral_policy=_lateral_policy(config, episode))
         limit = int(objects * config.attempts_per_object) + 3
         step = 0
         while step < limit and _objects_left(self.cell):
