@@ -442,7 +442,9 @@ def test_a_learned_lateral_run_starts_from_a_model_based_run_and_records_its_var
     first = json.loads((tmp_path / "from-model" / "checkpoints" / "000000" / "model.json").read_text())
     assert first["provenance"]["started_from"].endswith("000012") and first["network"]["primitives"] == 4 * 6
     with AttemptStore(tmp_path / "from-model" / "attempts.sqlite", readonly=True) as store:
-        assert len(store) == 6 and all(a.controller["lateral_variant"] == "model" for a in store.attempts())
+        new = store.attempts()
+    assert len(new) == 6 and all(a.controller["lateral_variant"] == "model" for a in new)
+    assert {a.method for a in new} == {"boltzmann"}  # planned with the model it started from, not at random
 
 
 def test_a_share_of_episodes_plans_with_the_model_based_controller():

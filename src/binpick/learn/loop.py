@@ -145,7 +145,8 @@ class LearnConfig:
         if self.cell is not None and (self.cells is not None or ":" not in self.cell):
             raise ConfigError(f"cell must be 'module:function' and excludes cells, got {self.cell!r}")
         if not 0.0 <= self.model_based_share <= 1.0 or (self.model_based_share and not self.lateral_variants):
-            raise ConfigError(f"model_based_share must be in [0, 1] with lateral_variants, got {self.model_based_share}")
+            share = self.model_based_share
+            raise ConfigError(f"model_based_share must be in [0, 1] with lateral_variants, got {share}")
         primitives = len(_card_widths(self)) * max(1, len(self.lateral_variants))
         if self.network.primitives != primitives:  # one output channel per opening (and variant) the model rates
             object.__setattr__(self, "network", replace(self.network, primitives=primitives))
@@ -274,7 +275,9 @@ class _Collector:
         self.cell = make_cell() if self.own_cell else _simulated_cell(config)
         gripper = self.cell.gripper
         self.version = 0
-        """Attempts the checkpoint in use was trained on; 0 before the first (uniform random grasps)."""
+        """Attempts the checkpoint in use was trained on (0 also for a ``start_from`` model's)."""
+        self.loaded = False
+        """Whether a checkpoint is in use; before the first, grasps are uniform random."""
         self.planner = Planner(
             _ConstantModel(_initial_card(config, out)),
             gripper,
@@ -297,10 +300,10 @@ class _Collector:
         from ..model.backend import load_model
 
         newest = newest_checkpoint(self.out)
-        if newest is None or int(newest.name) == self.version:
+        if newest is None or (self.loaded and int(newest.name) == self.version):
             return
         self.planner.model = load_model(newest, "auto", "cpu", threads=self.threads)
-        self.version = int(newest.name)
+        self.version, self.loaded = int(newest.name), True
 
     def _new_scene(self, episode: int, count: int) -> int:
         """Fill the bin for ``episode`` (in a new cell when ``cells`` are randomized); returns the
@@ -337,7 +340,7 @@ class _Collector:
         while step < limit and _objects_left(self.cell):
             self.refresh_model()
             rng = np.random.default_rng([config.seed, count, episode])
-            method, params = schedule.selection(count) if self.version else ("uniform", {})
+            method, params = schedule.selection(count) if self.loaded else ("uniform", {})
             self.planner.config = replace(self.planner.config, selection=method, **params)
             result = self.planner.plan(self.cell.observe(), rng)
             step += 1
