@@ -447,6 +447,20 @@ def test_a_learned_lateral_run_starts_from_a_model_based_run_and_records_its_var
     assert {a.method for a in new} == {"boltzmann"}  # planned with the model it started from, not at random
 
 
+def test_a_collector_switches_its_planner_to_each_episodes_lateral_policy(tmp_path):
+    from binpick.lateral import LEARNED_VARIANTS
+    from binpick.learn.loop import LearnConfig, _Collector, _lateral_policy
+
+    config = LearnConfig(lateral_variants=LEARNED_VARIANTS, model_based_share=0.5)
+    first = {p: [e for e in range(100) if _lateral_policy(config, e) == p][:2] for p in ("learned", "model-based")}
+    collector = _Collector(config, tmp_path)
+    interleaved = [(p, first[p][k]) for k in range(2) for p in ("learned", "model-based")]
+    for policy, episode in interleaved:
+        attempt = next(collector.play_scene(episode, 0))
+        assert len(collector.planner.channels.model) == 4 * (6 if policy == "learned" else 1)
+        assert policy == "learned" or attempt.controller["lateral_variant"] == "model"
+
+
 def test_a_share_of_episodes_plans_with_the_model_based_controller():
     from binpick.errors import ConfigError
     from binpick.lateral import LEARNED_VARIANTS

@@ -326,6 +326,13 @@ class _Collector:
         self.planner = Planner(self.planner.model, cell_config.gripper, self.cell.bin, self.planner.config)
         return objects
 
+    def _use_lateral_policy(self, policy: str) -> None:
+        """Plan with ``policy`` (a new planner: its reward channels are chosen when it is made)."""
+        planner = self.planner
+        if planner.config.lateral_policy != policy:
+            config = replace(planner.config, lateral_policy=policy)
+            self.planner = Planner(planner.model, planner.gripper, planner.bin, config)
+
     def play_scene(self, episode: int, count: int) -> Iterator[Attempt]:
         """Fill the bin for ``episode`` and yield its attempts until it is empty or its attempt limit is reached.
 
@@ -334,7 +341,7 @@ class _Collector:
         """
         config, schedule = self.config, self.config.schedule
         objects = self._new_scene(episode, count)
-        self.planner.config = replace(self.planner.config, lateral_policy=_lateral_policy(config, episode))
+        self._use_lateral_policy(_lateral_policy(config, episode))
         limit = int(objects * config.attempts_per_object) + 3
         step = 0
         while step < limit and _objects_left(self.cell):
