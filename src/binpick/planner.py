@@ -362,6 +362,8 @@ class Planner:
 
     Reward arrays and candidate channel indices (``m``) refer to :attr:`channels`: one per
     primitive for a model-based-lateral plan, one per (primitive, variant) for a learned one.
+    The image size, margin and ``lateral_policy`` of :attr:`config` are read when the planner is
+    made; on a live planner change only how grasps are selected (a new policy needs a new planner).
     """
 
     def __init__(self, model, gripper: Gripper, bin: Bin, config: PlannerConfig | None = None):
