@@ -131,7 +131,7 @@ def test_report_states_the_share_of_near_planar_and_limit_angles(tmp_path):
     ) in text
 
 
-def test_table_one_gets_an_any_cell_column_when_its_results_are_there(tmp_path):
+def test_table_one_gets_a_column_per_other_model_when_its_results_are_there(tmp_path):
     from binpick.eval.report import write_report
 
     def result(scenario, rate, attempts):
@@ -148,12 +148,14 @@ def test_table_one_gets_an_any_cell_column_when_its_results_are_there(tmp_path):
             "episodes_run": 1,
         }
 
-    for folder, rate in (("bench", 0.5), ("bench-anycell", 0.75)):
+    for folder, rate in (("bench", 0.5), ("bench-anycell", 0.75), ("bench-lateral", 0.25)):
         (tmp_path / folder).mkdir()
         for scenario in ("5-of-20", "held-out-clutter"):
             (tmp_path / folder / f"{scenario}.model.json").write_text(json.dumps(result(scenario, rate, 40)))
     text = write_report(tmp_path, log=lambda *_: None).read_text()
-    assert "| ours (model) | attempts | episodes done | ours (any-cell model) | attempts |" in text
+    header = "| ours (model) | attempts | episodes done | ours (any-cell model) | attempts | ours (learned lateral) |"
+    assert header in text
     row = next(line for line in text.splitlines() if line.startswith("| 5-of-20 |"))
-    assert "| 50.0 ± 1.0 % | 40 | 1/1 | 75.0 ± 1.0 % | 40 |" in row
+    assert "| 50.0 ± 1.0 % | 40 | 1/1 | 75.0 ± 1.0 % | 40 | 25.0 ± 1.0 % | 40 |" in row
+    assert "held-out-clutter protocol (learned lateral): grasp success 25.0 ± 1.0 %" in text
     assert "held-out-clutter protocol (any-cell model): grasp success 75.0 ± 1.0 %, declutter rate 90.0 %" in text

@@ -98,16 +98,20 @@ def _episodes_done(result: dict) -> str:
     return f"{done}/{len(episodes)}" + (f" ({', '.join(notes)})" if notes else "")
 
 
+_OTHER_MODELS = {"anycell": ("bench-anycell", "any-cell model"), "lateral": ("bench-lateral", "learned lateral")}
+"""Columns beside the default models': key -> (results folder, what the column shows)."""
+
+
 def _table_one(results: dict) -> list[str]:
-    """Table I rows; ``results`` maps (scenario, policy) to a bench result, policy ``anycell`` being
-    the any-cell model's (from ``bench-anycell/``): its column appears when there is one."""
-    anycell = any(policy == "anycell" for _, policy in results)
-    extra = " ours (any-cell model) | attempts |" if anycell else ""
+    """Table I rows; ``results`` maps (scenario, policy) to a bench result, a policy of
+    :data:`_OTHER_MODELS` being another model's (from its folder): its column appears when there is one."""
+    others = [key for key in _OTHER_MODELS if any(policy == key for _, policy in results)]
+    extra = "".join(f" ours ({_OTHER_MODELS[key][1]}) | attempts |" for key in others)
     lines = [
         "| scenario | what | ours (model) | attempts | episodes done |"
         + extra
         + " random | heuristic | paper (real robot) |",
-        "|---|---|---|---|---|" + "---|---|" * anycell + "---|---|---|",
+        "|---|---|---|---|---|" + "---|---|" * len(others) + "---|---|---|",
     ]
     for name, scenario in SCENARIOS.items():
         model = results.get((name, "model"))
@@ -115,8 +119,8 @@ def _table_one(results: dict) -> list[str]:
         cells.append(_percent(model["grasp_rate"], model["standard_error"]) if model else "not run")
         cells.append(str(model["attempts"]) if model else "--")
         cells.append(_episodes_done(model) if model else "--")
-        if anycell:
-            other = results.get((name, "anycell"))
+        for key in others:
+            other = results.get((name, key))
             cells.append(_percent(other["grasp_rate"], other["standard_error"]) if other else "--")
             cells.append(str(other["attempts"]) if other else "--")
         for policy in ("random", "heuristic"):
@@ -125,12 +129,12 @@ def _table_one(results: dict) -> list[str]:
         paper = scenario.paper_rate
         cells.append(f"{100 * paper:.1f} % ({scenario.paper_attempts})" if paper is not None else "--")
         lines.append("| " + " | ".join(cells) + " |")
-    protocol = [(n, p) for n in ("clutter", "held-out-clutter") for p in ("model", "anycell") if (n, p) in results]
+    protocol = [(n, p) for n in ("clutter", "held-out-clutter") for p in ("model", *others) if (n, p) in results]
     lines += [""] if protocol else []
     for name, policy in protocol:
         row = results[(name, policy)]
         lines.append(
-            f"{name} protocol ({'any-cell model' if policy == 'anycell' else 'model'}): grasp success "
+            f"{name} protocol ({_OTHER_MODELS[policy][1] if policy in _OTHER_MODELS else 'model'}): grasp success "
             f"{_percent(row['grasp_rate'], row['standard_error'])}, declutter rate "
             f"{_percent(row['declutter_rate'])} over {row['episodes_run']} rounds."
         )
@@ -249,9 +253,10 @@ def _section_table_one(folder: Path) -> list[str]:
     for path in sorted((folder / "bench").glob("*.json")):
         result = json.loads(path.read_text())
         results[(result["scenario"], result["policy"])] = result
-    for path in sorted((folder / "bench-anycell").glob("*.model.json")):
-        result = json.loads(path.read_text())
-        results[(result["scenario"], "anycell")] = result
+    for key, (subfolder, _) in _OTHER_MODELS.items():
+        for path in sorted((folder / subfolder).glob("*.model.json")):
+            result = json.loads(path.read_text())
+            results[(result["scenario"], key)] = result
     lines = [
         "## Table I: grasp rate",
         "",

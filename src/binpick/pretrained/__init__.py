@@ -16,6 +16,11 @@ simulator (train objects) by the self-supervised loop:
     attempts: ``binpick learn --out runs/any-cell-v1 --config learn_config.json --workers 2``
     (``experiments/learn_any_cell.json``).  For cells other than the paper's; in the paper's own
     cell ``sim-6dof-v8`` picks more (CHANGELOG.md), so it stays the default.
+``sim-lateral-v1``
+    6-DoF mode with learned lateral angles (``--lateral learned``): rates six variants of the
+    controller's (b, c) per planar pose; 30,000 attempts in the paper's cell from ``sim-6dof-v8``:
+    ``binpick learn --out runs/lateral-home-v1 --config learn_config.json --attempts 30000``
+    (``experiments/learn_lateral_home.json``).
 
 In each folder ``learn_config.json`` is the run's resolved configuration and ``curve.csv`` its
 learning curve; the weights are those of the curve's last row; ``model.onnx`` and ``split.onnx``
@@ -33,7 +38,7 @@ from ..errors import MissingFileError, ModelError
 
 __all__ = ["SHIPPED", "DEFAULT_MODEL", "DEFAULT_FOR_KIND", "model_path", "model_folder"]
 
-SHIPPED = ("sim-6dof-v8", "sim-planar-v3", "sim-anycell-v1")
+SHIPPED = ("sim-6dof-v8", "sim-planar-v3", "sim-anycell-v1", "sim-lateral-v1")
 DEFAULT_MODEL = "sim-6dof-v8"
 DEFAULT_FOR_KIND = {"6dof": "sim-6dof-v8", "planar": "sim-planar-v3"}
 """The shipped model trained in each controller mode (the benchmarks' defaults)."""
