@@ -253,6 +253,18 @@ def test_timing_json_has_the_table_ii_breakdown():
         entry = report["configurations"][key]
         for part in ("processing", "inference", "adaption", "overall"):
             assert entry[part]["median"] > 0
+    assert not any("shipped-learned" in key for key in report["configurations"])  # v8 rates no variants
+
+
+@pytest.mark.slow
+def test_timing_times_a_learned_lateral_model_with_its_learned_policy_too():
+    from binpick.eval.timing import run_timing
+    from binpick.pretrained import model_path
+
+    report = run_timing(1, "onnx", str(model_path("sim-lateral-v1")), log=lambda line: None, frames=("small",))
+    assert {"small/shipped/6dof", "small/shipped-learned/6dof"} <= set(report["configurations"])
+    assert "small/shipped-learned/planar" not in report["configurations"]
+    assert report["configurations"]["small/shipped-learned/6dof"]["overall"]["median"] > 0
 
 
 @pytest.mark.slow

@@ -10,9 +10,10 @@ Configurations: ``shipped`` (the given or the default shipped model, as ``binpic
 the candidate cells rated by the split network where that pays, :mod:`binpick.model.sparse`),
 ``shipped-boxes`` (the whole network on each rotation's candidate box: the planner of 0.2.0 and
 0.3.0), ``shipped-full-grid`` (every output cell rated, ``rate_candidates_only=False``: the planner
-before 0.2.0), side by side in the same run, and ``paper`` (the paper's 8-layer network,
-20 rotations of 110 px, randomly initialised: its speed does not depend on its weights; only where
-torch is installed, since it is built in torch).
+before 0.2.0), ``shipped-learned`` (for a model that rates lateral variants: the shipped
+configuration with ``lateral_policy="learned"``), side by side in the same run, and ``paper`` (the
+paper's 8-layer network, 20 rotations of 110 px, randomly initialised: its speed does not depend on
+its weights; only where torch is installed, since it is built in torch).
 """
 
 from __future__ import annotations
@@ -89,12 +90,15 @@ def run_timing(
     with tempfile.TemporaryDirectory() as scratch:
         whole = RewardModel(shipped.backend, shipped.card)  # without its split network
         models = {
-            "shipped": (shipped, None, True),
-            "shipped-boxes": (whole, None, True),
-            "shipped-full-grid": (whole, None, False),
+            "shipped": (shipped, None, True, "model-based"),
+            "shipped-boxes": (whole, None, True, "model-based"),
+            "shipped-full-grid": (whole, None, False, "model-based"),
         }
+        if shipped.card.lateral_variants:  # also as it plans with --lateral learned (6-DoF only)
+            models["shipped-learned"] = (shipped, None, True, "learned")
         if _installed("torch"):
-            models["paper"] = (_untrained_model("paper", 20, gripper, Path(scratch) / "paper", backend), 110, False)
+            paper = _untrained_model("paper", 20, gripper, Path(scratch) / "paper", backend)
+            models["paper"] = (paper, 110, False, "model-based")
         else:
             log("paper: skipped (the paper's network is built in torch, which is not installed)")
         for frame_name in frames:
@@ -105,9 +109,15 @@ def run_timing(
                 f"synthetic 640x480, {bin.inner_size[0]} x {bin.inner_size[1]} m bin, {count} objects, top-down"
             )
             planners = {}
-            for name, (model, size, candidates_only) in models.items():
-                for mode in ("6dof", "planar"):
-                    settings = PlannerConfig(mode=mode, image_size=size, grasps=1, rate_candidates_only=candidates_only)
+            for name, (model, size, candidates_only, policy) in models.items():
+                for mode in ("6dof",) if policy == "learned" else ("6dof", "planar"):
+                    settings = PlannerConfig(
+                        mode=mode,
+                        image_size=size,
+                        grasps=1,
+                        rate_candidates_only=candidates_only,
+                        lateral_policy=policy,
+                    )
                     planners[f"{frame_name}/{name}/{mode}"] = Planner(model, gripper, bin, settings)
             for key, row in _time_planners(planners, frame, repeats).items():
                 report["configurations"][key] = row
