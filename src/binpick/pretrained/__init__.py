@@ -18,7 +18,8 @@ simulator (train objects) by the self-supervised loop:
     cell ``sim-6dof-v8`` picks more (CHANGELOG.md), so it stays the default.
 ``sim-lateral-v1``
     6-DoF mode with learned lateral angles (``--lateral learned``): rates six variants of the
-    controller's (b, c) per planar pose; 30,000 attempts in the paper's cell from ``sim-6dof-v8``:
+    controller's (b, c) per planar pose; not from scratch: 30,000 attempts in the paper's cell
+    continuing from ``sim-6dof-v8``'s weights:
     ``binpick learn --out runs/lateral-home-v1 --config learn_config.json --attempts 30000``
     (``experiments/learn_lateral_home.json``).
 
