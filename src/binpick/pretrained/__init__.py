@@ -1,7 +1,7 @@
 """Trained models shipped with binpick, each a checkpoint folder with its run's config and curve.
 
-All are the ``fast`` network (stride 2, receptive field 32 px, RGBD) trained from scratch in the
-simulator (train objects) by the self-supervised loop:
+All are the ``fast`` network (stride 2, receptive field 32 px, RGBD) trained in the simulator
+(train objects) by the self-supervised loop, from scratch but for ``sim-lateral-v1``:
 
 ``sim-6dof-v8``
     6-DoF mode; the controller's fingertips 3 cm below the surface (``grasp_depth`` 0.03), the
