@@ -3,8 +3,8 @@
 Run:  python experiments/collector_policies.py runs/lateral-home-v1 [--from 8001] [--json out.json]
 
 A run with ``model_based_share`` draws each episode's policy (model-based or learned) at random
-(:func:`binpick.learn.loop._lateral_policy`), so the success rates of the two policies over the
-same stretch of attempts are a randomized comparison, though under the run's exploration
+(:meth:`binpick.learn.loop.LearnConfig.lateral_policy_for`), so the success rates of the two
+policies over the same stretch of attempts are a randomized comparison, though under the run's exploration
 (Boltzmann or epsilon-greedy) and with the model changing as it goes: it describes the run, it is
 no substitute for a paired comparison on development scenes.  The rates per executed variant are
 of the grasps each variant was chosen for, so they are confounded by that choice.
@@ -19,7 +19,7 @@ from pathlib import Path
 
 from binpick import config as config_io
 from binpick.data.store import AttemptStore
-from binpick.learn.loop import LearnConfig, _lateral_policy
+from binpick.learn.loop import LearnConfig
 
 
 def tally(run: Path, first: int) -> dict:
@@ -30,7 +30,7 @@ def tally(run: Path, first: int) -> dict:
     counts: dict[str, Counter] = {"policy": Counter(), "policy_successes": Counter()}
     counts |= {"variant": Counter(), "variant_successes": Counter()}
     for attempt in attempts:
-        policy = _lateral_policy(config, attempt.episode)
+        policy = config.lateral_policy_for(attempt.episode)
         variant = attempt.controller.get("lateral_variant", "model")
         success = attempt.reward > 0.5
         counts["policy"][policy] += 1

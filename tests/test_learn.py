@@ -449,10 +449,10 @@ def test_a_learned_lateral_run_starts_from_a_model_based_run_and_records_its_var
 
 def test_a_collector_switches_its_planner_to_each_episodes_lateral_policy(tmp_path):
     from binpick.lateral import LEARNED_VARIANTS
-    from binpick.learn.loop import LearnConfig, _Collector, _lateral_policy
+    from binpick.learn.loop import LearnConfig, _Collector
 
     config = LearnConfig(lateral_variants=LEARNED_VARIANTS, model_based_share=0.5)
-    first = {p: [e for e in range(100) if _lateral_policy(config, e) == p][:2] for p in ("learned", "model-based")}
+    first = {p: [e for e in range(100) if config.lateral_policy_for(e) == p][:2] for p in ("learned", "model-based")}
     collector = _Collector(config, tmp_path)
     interleaved = [(p, first[p][k]) for k in range(2) for p in ("learned", "model-based")]
     for policy, episode in interleaved:
@@ -464,13 +464,13 @@ def test_a_collector_switches_its_planner_to_each_episodes_lateral_policy(tmp_pa
 def test_a_share_of_episodes_plans_with_the_model_based_controller():
     from binpick.errors import ConfigError
     from binpick.lateral import LEARNED_VARIANTS
-    from binpick.learn.loop import LearnConfig, _lateral_policy
+    from binpick.learn.loop import LearnConfig
 
     config = LearnConfig(lateral_variants=LEARNED_VARIANTS, model_based_share=0.3)
-    policies = [_lateral_policy(config, episode) for episode in range(1000)]
+    policies = [config.lateral_policy_for(episode) for episode in range(1000)]
     assert 0.25 < policies.count("model-based") / 1000 < 0.35 and set(policies) == {"model-based", "learned"}
-    assert policies == [_lateral_policy(config, episode) for episode in range(1000)]  # reproducible on resume
-    assert _lateral_policy(LearnConfig(), 5) == "model-based"
+    assert policies == [config.lateral_policy_for(episode) for episode in range(1000)]  # reproducible on resume
+    assert LearnConfig().lateral_policy_for(5) == "model-based"
     for bad in ({"model_based_share": 1.5, "lateral_variants": LEARNED_VARIANTS}, {"model_based_share": 0.3}):
         with pytest.raises(ConfigError, match="model_based_share"):
             LearnConfig(**bad)

@@ -151,6 +151,14 @@ class LearnConfig:
         if self.network.primitives != primitives:  # one output channel per opening (and variant) the model rates
             object.__setattr__(self, "network", replace(self.network, primitives=primitives))
 
+    def lateral_policy_for(self, episode: int) -> str:
+        """The lateral policy the collectors plan ``episode`` with (drawn from the run's seed and the
+        episode, so a resumed run draws the same; see :attr:`model_based_share`)."""
+        if not self.lateral_variants:
+            return "model-based"
+        draw = np.random.default_rng([self.seed, episode, 37]).random()
+        return "model-based" if draw < self.model_based_share else "learned"
+
     def objects(self, count: int, bin_area: float) -> int:
         """Objects in a scene after ``count`` attempts: the curriculum's, times up to 2 in a bin
         larger than the default one (the square root of the area ratio), so big bins are not sparse."""
@@ -247,14 +255,6 @@ def _simulated_cell(config: LearnConfig):
     return SimCell(sim_config, config.object_set, count=0, seed=TRAINING_SEED_OFFSET)
 
 
-def _lateral_policy(config: LearnConfig, episode: int) -> str:
-    """The lateral policy the collectors plan ``episode`` with (drawn from the run's seed and the episode)."""
-    if not config.lateral_variants:
-        return "model-based"
-    draw = np.random.default_rng([config.seed, episode, 37]).random()
-    return "model-based" if draw < config.model_based_share else "learned"
-
-
 class _Collector:
     """One cell with its planner: plays training scenes and yields their attempts.
 
@@ -287,7 +287,7 @@ class _Collector:
                 grasps=1,
                 max_candidates=150,
                 lateral=config.lateral,
-                lateral_policy=_lateral_policy(config, 0),
+                lateral_policy=config.lateral_policy_for(0),
             ),
         )
 
@@ -323,7 +323,8 @@ class _Collector:
         objects = config.objects(count, float(np.prod(cell_config.bin.inner_size)))
         self.cell.camera.close()
         self.cell = SimCell(cell_config, config.object_set, count=objects, seed=seed)
-        self.planner = Planner(self.planner.model, cell_config.gripper, self.cell.bin, self.planner.config)
+        settings = replace(self.planner.config, lateral_policy=config.lateral_policy_for(episode))
+        self.planner = Planner(self.planner.model, cell_config.gripper, self.cell.bin, settings)
         return objects
 
     def _use_lateral_policy(self, policy: str) -> None:
@@ -341,7 +342,7 @@ class _Collector:
         """
         config, schedule = self.config, self.config.schedule
         objects = self._new_scene(episode, count)
-        self._use_lateral_policy(_lateral_policy(config, episode))
+        self._use_lateral_policy(config.lateral_policy_for(episode))  # a no-op where _new_scene made the planner
         limit = int(objects * config.attempts_per_object) + 3
         step = 0
         while step < limit and _objects_left(self.cell):
