@@ -34,10 +34,11 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import numpy as np  # noqa: E402
 
 from binpick.config import ConfigError, replaced_from_text  # noqa: E402
-from binpick.eval.episode import PlannerPolicy, run_episode  # noqa: E402
+from binpick.eval.episode import run_episode  # noqa: E402
 from binpick.eval.scenarios import SCENARIOS, scenario_cell  # noqa: E402
 from binpick.model.backend import load_model  # noqa: E402
 from binpick.planner import Planner, PlannerConfig  # noqa: E402
+from binpick.planner.policy import PlannerPolicy  # noqa: E402
 from binpick.pretrained import model_folder  # noqa: E402
 
 STOPPED_HIGH = 0.01

@@ -22,10 +22,11 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 import numpy as np  # noqa: E402
 
-from binpick.eval.episode import PlannerPolicy, run_episode  # noqa: E402
+from binpick.eval.episode import run_episode  # noqa: E402
 from binpick.gripper import Gripper  # noqa: E402
 from binpick.model.backend import load_model  # noqa: E402
 from binpick.planner import Planner, PlannerConfig  # noqa: E402
+from binpick.planner.policy import PlannerPolicy  # noqa: E402
 from binpick.pretrained import model_folder  # noqa: E402
 from binpick.sim.scene import SimConfig  # noqa: E402
 from binpick.sim.world import SimCell  # noqa: E402

@@ -1,4 +1,4 @@
-"""Warnings for cells outside a model's training ranges (binpick.coverage)."""
+"""Warnings for cells outside a model's training ranges (binpick.cell.coverage)."""
 
 import math
 import warnings
@@ -8,9 +8,9 @@ import pytest
 
 from binpick import config
 from binpick.camera import Camera, D435_640x480, look_at
-from binpick.coverage import camera_outside_training, outside_training
+from binpick.cell.coverage import camera_outside_training, outside_training
+from binpick.cell.ranges import CellRanges
 from binpick.gripper import Gripper
-from binpick.sim.randomize import CellRanges
 from binpick.workspace import Bin
 
 RANGES = config.to_dict(CellRanges())

@@ -3,12 +3,12 @@
 import pytest
 
 from binpick import config
+from binpick.cell.coverage import outside_training
+from binpick.cell.ranges import CellRanges
 from binpick.cli.inputs import load_gripper
-from binpick.coverage import outside_training
 from binpick.errors import ConfigError
 from binpick.gripper import ANY_GRIPPER_WIDTHS, Gripper
 from binpick.gripper_presets import GRIPPER_PRESETS, PRESET_SOURCES, gripper_preset, is_preset_name
-from binpick.sim.randomize import CellRanges
 from binpick.workspace import Bin
 
 

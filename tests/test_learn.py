@@ -61,7 +61,7 @@ def test_split_never_puts_one_scene_on_both_sides():
 def _tiny_config(tmp_path, attempts):
     pytest.importorskip("torch")
     pytest.importorskip("mujoco")
-    from binpick.learn.loop import LearnConfig
+    from binpick.learn.config import LearnConfig
     from binpick.learn.train import TrainConfig
     from binpick.model.network import LayerSpec, architecture
 
@@ -81,6 +81,16 @@ def _tiny_config(tmp_path, attempts):
 
 
 @pytest.mark.slow
+def _learn(out, learn_config, **kwargs):
+    """``learn`` in the simulator (the cell source the CLI wires)."""
+    from binpick.cli.learn import simulator_source
+    from binpick.learn import loop
+    from binpick.learn.checkpoints import newest_checkpoint
+    from binpick.learn.config import LearnConfig
+
+    return loop.learn(out, learn_config, simulator_source(learn_config), **kwargs)
+
+
 def test_toy_learn_run_end_to_end_and_resume(tmp_path):
     path = _tiny_config(tmp_path, attempts=12)
     run = tmp_path / "run"
@@ -187,12 +197,15 @@ def test_parallel_collectors_with_one_writer_and_training_beside_them(tmp_path):
 def test_collector_switches_to_a_checkpoint_once_it_is_complete(tmp_path):
     from binpick import config as config_io
     from binpick.data.store import AttemptStore
-    from binpick.learn.loop import LearnConfig, _Collector, retrain
+    from binpick.cli.learn import simulator_source
+    from binpick.learn.collector import Collector
+    from binpick.learn.config import LearnConfig
+    from binpick.learn.retrain import retrain
 
     learn_config = config_io.load(LearnConfig, _tiny_config(tmp_path, attempts=6))
     run = tmp_path / "run"
     run.mkdir()
-    collector = _Collector(learn_config, run)
+    collector = Collector(learn_config, run, simulator_source(learn_config))
     with AttemptStore(run / "attempts.sqlite", create=True) as store:
         for attempt in collector.play_scene(episode=1, count=0):
             store.add(attempt)
@@ -278,15 +291,15 @@ def test_ranking_auc_by_hand():
 def test_a_run_over_randomized_cells_learns_every_opening_and_records_the_ranges(tmp_path):
     from dataclasses import replace
 
+    from binpick.cell.ranges import CellRanges
     from binpick.data.store import AttemptStore
     from binpick.gripper import ANY_GRIPPER_WIDTHS
-    from binpick.learn.loop import LearnConfig, learn
-    from binpick.sim.randomize import CellRanges
+    from binpick.learn.config import LearnConfig
 
     tiny = config.load(LearnConfig, _tiny_config(tmp_path, attempts=12))
     ranges = CellRanges(home_fraction=0.0, bin_side=(0.2, 0.3), sensors=("realsense-d435-640x480",))
     run = tmp_path / "run"
-    learn(run, replace(tiny, cells=ranges), log=lambda line: None)
+    _learn(run, replace(tiny, cells=ranges), log=lambda line: None)
     card = json.loads((run / "checkpoints" / "000012" / "model.json").read_text())
     assert card["primitive_widths"] == list(ANY_GRIPPER_WIDTHS) and card["network"]["primitives"] == 6
     assert card["provenance"]["cells"]["bin_side"] == [0.2, 0.3]
@@ -355,8 +368,10 @@ def test_killing_the_writer_ends_its_collectors_and_trainer(tmp_path):
 @pytest.mark.slow
 def test_a_resume_after_a_killed_retraining_retrains_first(tmp_path, monkeypatch):
     from binpick.learn import loop
+    from binpick.learn.checkpoints import newest_checkpoint
+    from binpick.learn.config import LearnConfig
 
-    learn_config = config.load(loop.LearnConfig, _tiny_config(tmp_path, attempts=12))
+    learn_config = config.load(LearnConfig, _tiny_config(tmp_path, attempts=12))
     run = tmp_path / "run"
 
     def killed(*args, **kwargs):
@@ -364,11 +379,11 @@ def test_a_resume_after_a_killed_retraining_retrains_first(tmp_path, monkeypatch
 
     monkeypatch.setattr(loop, "retrain", killed)
     with pytest.raises(KeyboardInterrupt):
-        loop.learn(run, learn_config, log=lambda line: None)
-    assert loop.newest_checkpoint(run) is None
+        _learn(run, learn_config, log=lambda line: None)
+    assert newest_checkpoint(run) is None
     monkeypatch.undo()
     messages = []
-    loop.learn(run, learn_config, log=messages.append)
+    _learn(run, learn_config, log=messages.append)
     assert (run / "checkpoints" / "000006" / "model.json").is_file()
     assert any("retraining first" in m for m in messages)
     from binpick.data.store import AttemptStore
@@ -385,18 +400,20 @@ def test_the_store_remembers_its_configuration_when_config_json_is_gone(tmp_path
     from binpick.data.store import AttemptStore
     from binpick.errors import ConfigError
     from binpick.learn import loop
+    from binpick.learn.checkpoints import newest_checkpoint
+    from binpick.learn.config import LearnConfig
 
-    learn_config = config.load(loop.LearnConfig, _tiny_config(tmp_path, attempts=6))
+    learn_config = config.load(LearnConfig, _tiny_config(tmp_path, attempts=6))
     run = tmp_path / "run"
-    loop.learn(run, learn_config, log=lambda line: None)
+    _learn(run, learn_config, log=lambda line: None)
     with AttemptStore(run / "attempts.sqlite", readonly=True) as store:
         assert store.get_meta("config") == config.to_dict(learn_config)
         assert len(store.get_meta("config_sha256")) == 64
     (run / "config.json").unlink()
     with pytest.raises(ConfigError, match="collected with another configuration.*mode"):
-        loop.learn(run, dataclasses.replace(learn_config, mode="planar", attempts=8), log=lambda line: None)
+        _learn(run, dataclasses.replace(learn_config, mode="planar", attempts=8), log=lambda line: None)
     assert not (run / "config.json").exists()  # nothing written by the refused resume
-    loop.learn(run, dataclasses.replace(learn_config, attempts=8), log=lambda line: None)  # the same: resumes
+    _learn(run, dataclasses.replace(learn_config, attempts=8), log=lambda line: None)  # the same: resumes
     with AttemptStore(run / "attempts.sqlite", readonly=True) as store:
         assert len(store) == 8
 
@@ -407,11 +424,11 @@ def test_a_learned_lateral_run_starts_from_a_model_based_run_and_records_its_var
 
     from binpick.data.store import AttemptStore
     from binpick.lateral import LEARNED_VARIANTS
-    from binpick.learn.loop import LearnConfig, learn
+    from binpick.learn.config import LearnConfig
     from binpick.learn.schedule import Schedule
 
     base = config.load(LearnConfig, _tiny_config(tmp_path, attempts=12))
-    learn(tmp_path / "base", base, log=lambda line: None)
+    _learn(tmp_path / "base", base, log=lambda line: None)
     lateral = replace(
         base,
         attempts=18,
@@ -421,7 +438,7 @@ def test_a_learned_lateral_run_starts_from_a_model_based_run_and_records_its_var
         schedule=Schedule(random_attempts=0, boltzmann_until=18, retrain_every=6, curriculum=((0, 3),)),
     )
     lines = []
-    learn(tmp_path / "lateral", lateral, log=lines.append)
+    _learn(tmp_path / "lateral", lateral, log=lines.append)
     assert any("12 attempts copied" in line for line in lines)
     card = json.loads((tmp_path / "lateral" / "checkpoints" / "000018" / "model.json").read_text())
     assert card["network"]["primitives"] == 4 * 6 and [v["name"] for v in card["lateral_variants"]][0] == "model"
@@ -437,7 +454,7 @@ def test_a_learned_lateral_run_starts_from_a_model_based_run_and_records_its_var
     start = str(tmp_path / "base" / "checkpoints" / "000012")
     from_model = replace(lateral, attempts=6, start_from=start, model_based_share=1.0)
     lines = []
-    learn(tmp_path / "from-model", from_model, log=lines.append)
+    _learn(tmp_path / "from-model", from_model, log=lines.append)
     assert any("0 attempts copied" in line for line in lines)
     first = json.loads((tmp_path / "from-model" / "checkpoints" / "000000" / "model.json").read_text())
     assert first["provenance"]["started_from"].endswith("000012") and first["network"]["primitives"] == 4 * 6
@@ -447,24 +464,33 @@ def test_a_learned_lateral_run_starts_from_a_model_based_run_and_records_its_var
     assert {a.method for a in new} == {"boltzmann"}  # planned with the model it started from, not at random
 
 
-def test_a_collector_switches_its_planner_to_each_episodes_lateral_policy(tmp_path):
+def test_a_collector_plans_each_episode_with_its_lateral_policy_on_one_planner(tmp_path):
+    from binpick.cli.learn import simulator_source
     from binpick.lateral import LEARNED_VARIANTS
-    from binpick.learn.loop import LearnConfig, _Collector
+    from binpick.learn.collector import Collector
+    from binpick.learn.config import LearnConfig
 
     config = LearnConfig(lateral_variants=LEARNED_VARIANTS, model_based_share=0.5)
     first = {p: [e for e in range(100) if config.lateral_policy_for(e) == p][:2] for p in ("learned", "model-based")}
-    collector = _Collector(config, tmp_path)
+    collector = Collector(config, tmp_path, simulator_source(config))
     interleaved = [(p, first[p][k]) for k in range(2) for p in ("learned", "model-based")]
+    planners, rated = set(), []
     for policy, episode in interleaved:
         attempt = next(collector.play_scene(episode, 0))
-        assert len(collector.planner.channels.model) == 4 * (6 if policy == "learned" else 1)
+        planners.add(id(collector.planner))
+        result_channels = collector.planner.channels_for(policy).model
+        rated.append(len(result_channels))
         assert policy == "learned" or attempt.controller["lateral_variant"] == "model"
+    assert rated == [4 * 6, 4, 4 * 6, 4]  # the policy is an argument of each plan ...
+    assert len(planners) == 1  # ... so one planner serves both
+    with pytest.raises(AttributeError):
+        collector.planner.config = collector.planner.config  # settings are fixed when a planner is made
 
 
 def test_a_share_of_episodes_plans_with_the_model_based_controller():
     from binpick.errors import ConfigError
     from binpick.lateral import LEARNED_VARIANTS
-    from binpick.learn.loop import LearnConfig
+    from binpick.learn.config import LearnConfig
 
     config = LearnConfig(lateral_variants=LEARNED_VARIANTS, model_based_share=0.3)
     policies = [config.lateral_policy_for(episode) for episode in range(1000)]
@@ -478,28 +504,28 @@ def test_a_share_of_episodes_plans_with_the_model_based_controller():
 
 def test_start_from_neither_a_run_nor_a_model_is_refused_in_one_line(tmp_path):
     from binpick.errors import ConfigError
-    from binpick.learn.loop import _start_point
+    from binpick.learn.start import start_point
 
     (tmp_path / "empty").mkdir()
     with pytest.raises(ConfigError, match="neither a run folder with attempts nor a model"):
-        _start_point(str(tmp_path / "empty"))
+        start_point(str(tmp_path / "empty"))
     (tmp_path / "run").mkdir()
     (tmp_path / "run" / "attempts.sqlite").touch()
     with pytest.raises(ConfigError, match="a run folder without a checkpoint"):
-        _start_point(str(tmp_path / "run"))
+        start_point(str(tmp_path / "run"))
     from binpick.pretrained import model_path
 
-    assert _start_point("sim-anycell-v1") == (model_path("sim-anycell-v1"), [])
+    assert start_point("sim-anycell-v1") == (model_path("sim-anycell-v1"), [])
 
 
 def test_start_from_a_model_of_other_openings_is_refused_before_anything_is_collected(tmp_path):
     pytest.importorskip("torch")
     from binpick.errors import ConfigError
-    from binpick.learn.loop import LearnConfig, learn
+    from binpick.learn.config import LearnConfig
 
     # the any-cell model rates six openings, a run in the default cell four
     with pytest.raises(ConfigError, match="network, inputs and openings"):
-        learn(tmp_path / "run", LearnConfig(attempts=2, start_from="sim-anycell-v1"), log=lambda line: None)
+        _learn(tmp_path / "run", LearnConfig(attempts=2, start_from="sim-anycell-v1"), log=lambda line: None)
     assert not list((tmp_path / "run").glob("checkpoints/*"))
 
 

@@ -65,7 +65,7 @@ def test_grasps_near_points_to_avoid_are_skipped(cluttered):
 
 def test_the_episode_policy_avoids_the_failures_since_the_last_success(cluttered):
     from binpick.cell import GraspCommand, GraspOutcome
-    from binpick.eval.episode import PlannerPolicy
+    from binpick.planner.policy import PlannerPolicy
 
     frame = frame_of(cluttered)
     planner = Planner(HeightHeuristic(GRIPPER.primitive_widths), GRIPPER, cluttered.bin)

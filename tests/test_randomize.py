@@ -9,15 +9,16 @@ import numpy as np
 import pytest
 
 from binpick.camera import Camera
+from binpick.cell.ranges import SENSORS, CellRanges, sensor_intrinsics
 from binpick.gripper import ANY_GRIPPER_WIDTHS
 from binpick.sim.camera import apply_depth_noise, clustered_holes
-from binpick.sim.randomize import SENSORS, CellRanges, sensor_intrinsics
+from binpick.sim.randomize import draw_cell
 from binpick.sim.scene import DepthNoise, SimConfig, camera_pose
 
 
 def _draws(count: int, ranges: CellRanges | None = None) -> list[SimConfig]:
     ranges = ranges or CellRanges(home_fraction=0.0)
-    return [ranges.draw(np.random.default_rng([7, i])) for i in range(count)]
+    return [draw_cell(ranges, np.random.default_rng([7, i])) for i in range(count)]
 
 
 def _bin_in_view(cell: SimConfig) -> bool:

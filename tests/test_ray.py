@@ -50,7 +50,7 @@ def test_ray_collection_survives_a_crashed_actor_and_a_killed_run(tmp_path):
 
     from binpick import config
     from binpick.data.store import AttemptStore
-    from binpick.learn.loop import LearnConfig
+    from binpick.learn.config import LearnConfig
     from binpick.learn.schedule import Schedule
 
     tiny = config.load(LearnConfig, _tiny_config(tmp_path, attempts=200))

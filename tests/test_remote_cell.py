@@ -1,4 +1,4 @@
-"""A cell in another process over HTTP (binpick.remote_cell), driven by the real learning loop."""
+"""A cell in another process over HTTP (binpick.cell.remote), driven by the real learning loop."""
 
 import json
 import os
@@ -16,7 +16,7 @@ pytestmark = pytest.mark.slow  # each test starts a simulated cell in a server p
 
 SERVER = """
 import sys
-from binpick.remote_cell import cell_server
+from binpick.cell.remote import cell_server
 from binpick.sim.world import SimCell
 server = cell_server(SimCell(count=2, seed=5), port=0)
 print(server.server_port, flush=True)
@@ -39,7 +39,7 @@ def served_cell():
 
 
 def test_a_served_cell_observes_resets_and_executes_like_the_local_one(served_cell):
-    from binpick.remote_cell import RemoteCell
+    from binpick.cell.remote import RemoteCell
     from binpick.sim.world import SimCell
 
     remote, local = RemoteCell(served_cell), SimCell(count=2, seed=5)
@@ -56,7 +56,7 @@ def test_a_served_cell_observes_resets_and_executes_like_the_local_one(served_ce
 
 
 def test_a_failing_cell_and_an_absent_one_are_one_line_errors(served_cell):
-    from binpick.remote_cell import RemoteCell
+    from binpick.cell.remote import RemoteCell
 
     remote = RemoteCell(served_cell)
     with pytest.raises(UsageError, match="failed on /execute"):
@@ -70,7 +70,7 @@ def test_the_learning_loop_trains_on_a_cell_in_another_process(served_cell, tmp_
     from binpick import config
     from binpick.data.store import AttemptStore
     from binpick.gripper import ANY_GRIPPER_WIDTHS
-    from binpick.learn.loop import TRAINING_SEED_OFFSET, LearnConfig
+    from binpick.learn.config import TRAINING_SEED_OFFSET, LearnConfig
     from binpick.learn.schedule import Schedule
     from binpick.learn.train import TrainConfig
     from binpick.model.network import LayerSpec, architecture
@@ -88,7 +88,7 @@ def test_the_learning_loop_trains_on_a_cell_in_another_process(served_cell, tmp_
     path = config.save(learn_config, tmp_path / "learn.json")
     run = tmp_path / "run"
     command = [sys.executable, "-m", "binpick", "learn", "--out", str(run), "--config", str(path), "--json"]
-    command += ["--cell", "binpick.remote_cell:from_env"]
+    command += ["--cell", "binpick.cell.remote:from_env"]
     done = subprocess.run(
         command, capture_output=True, text=True, timeout=600, env={**os.environ, "BINPICK_CELL_URL": served_cell}
     )
@@ -99,7 +99,7 @@ def test_the_learning_loop_trains_on_a_cell_in_another_process(served_cell, tmp_
     assert [a.scene_seed - TRAINING_SEED_OFFSET for a in attempts][0] == attempts[0].episode  # the loop's seeds
     card = json.loads((run / "checkpoints" / "000008" / "model.json").read_text())
     assert card["primitive_widths"] == list(ANY_GRIPPER_WIDTHS)
-    assert json.loads((run / "config.json").read_text())["cell"] == "binpick.remote_cell:from_env"
+    assert json.loads((run / "config.json").read_text())["cell"] == "binpick.cell.remote:from_env"
     # Without the address: one line, exit 2.
     env = {k: v for k, v in os.environ.items() if k != "BINPICK_CELL_URL"}
     elsewhere = [*command[:5], str(tmp_path / "other"), *command[6:]]

@@ -182,7 +182,9 @@ def test_validate_names_damaged_rows(tmp_path, damage, words):
 
 def test_a_second_learn_on_the_same_run_is_refused_and_partial_checkpoints_are_swept(tmp_path):
     from binpick.errors import UsageError
-    from binpick.learn.loop import LearnConfig, learn
+    from binpick.learn.config import LearnConfig
+    from binpick.cli.learn import simulator_source
+    from binpick.learn.loop import learn
     from binpick.learn.run_lock import run_lock
 
     partial = tmp_path / "checkpoints" / ".partial-000200-123"
@@ -204,7 +206,7 @@ def test_a_second_learn_on_the_same_run_is_refused_and_partial_checkpoints_are_s
         assert holder.returncode != 0 and "another binpick learn is running" in holder.stderr
         assert str(os.getpid()) in holder.stderr
         with pytest.raises(UsageError, match="another binpick learn"):
-            learn(tmp_path, LearnConfig(attempts=1))
+            learn(tmp_path, LearnConfig(attempts=1), simulator_source(LearnConfig(attempts=1)))
     with run_lock(tmp_path):  # released with the block (and by the OS when a holder dies)
         pass
 

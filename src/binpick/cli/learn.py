@@ -47,7 +47,7 @@ def _register_learn(subparsers) -> None:
         "--cell",
         metavar="MODULE:FUNCTION",
         help="learn on the cell this function returns (a binpick.cell.Cell with gripper and bin) instead of "
-        "the simulator; e.g. binpick.remote_cell:from_env for a cell served over HTTP",
+        "the simulator; e.g. binpick.cell.remote:from_env for a cell served over HTTP",
     )
     learn.add_argument("--json", action="store_true", help="print one JSON object at the end")
     learn.set_defaults(handler=run_learn)
@@ -106,7 +106,7 @@ def _store_config(run: Path) -> dict | None:
 
 def _learn_config(args: argparse.Namespace):
     """The run's LearnConfig: ``--config``, else the run's own on resume, else the defaults; then the options."""
-    from ..learn.loop import LearnConfig
+    from ..learn.config import LearnConfig
 
     saved = Path(args.out) / "config.json"
     if args.config:
@@ -125,10 +125,21 @@ def _learn_config(args: argparse.Namespace):
     return dataclasses.replace(learn_config, **overrides)
 
 
+def simulator_source(learn_config):
+    """The simulator's cell source for a run (None with ``cell``: the loop imports the user's cell)."""
+    if learn_config.cell is not None:
+        return None
+    from ..learn.config import simulator_settings
+    from ..sim.cell_source import SimCellSource
+
+    return SimCellSource(**simulator_settings(learn_config))
+
+
 def run_learn(args: argparse.Namespace) -> int:
     from ..learn.loop import learn
 
-    summary = learn(Path(args.out), _learn_config(args), log=progress(args))
+    learn_config = _learn_config(args)
+    summary = learn(Path(args.out), learn_config, simulator_source(learn_config), log=progress(args))
     emit(
         args,
         summary,

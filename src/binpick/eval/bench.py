@@ -95,7 +95,8 @@ def _reward_model(config: BenchConfig, scenario: Scenario, gripper):
 def _run_episodes(config: BenchConfig, scenario: Scenario, cells: ScenarioCells, log) -> tuple[list[dict], list[float]]:
     """Episodes on consecutive benchmark seeds until ``config.attempts`` attempts were made: (one row
     per episode, every plan's time [ms]).  ``cells(seed)`` gives the (cell, planner) of a seed."""
-    from .episode import PlannerPolicy, run_episode
+    from ..planner.policy import PlannerPolicy
+    from .episode import run_episode
 
     selection = "uniform" if config.policy == "random" else "greedy"
     episodes, successes, attempts, plan_ms = [], 0, 0, []

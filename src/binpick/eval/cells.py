@@ -19,8 +19,8 @@ from __future__ import annotations
 
 from dataclasses import replace
 
+from ..cell.ranges import centred_intrinsics
 from ..gripper import Gripper
-from ..sim.randomize import centred_intrinsics
 from ..sim.scene import DepthNoise, SimConfig
 from ..workspace import Bin
 

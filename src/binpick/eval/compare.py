@@ -139,7 +139,8 @@ def _paired_episode(cell, variants, scenario, seed: int, remember: int, rows: li
 
     Appends one row per driver attempt to ``rows``: ``{seed, attempt, LABEL: 0/1/None, LABEL_bc: [b, c]}``.
     """
-    from .episode import PlannerPolicy, run_episode
+    from ..planner.policy import PlannerPolicy
+    from .episode import run_episode
 
     labels = [label for label, _ in variants]
     policies = [

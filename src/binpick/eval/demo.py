@@ -136,10 +136,11 @@ def run_sim_demo(out: Path, settings: SimDemoConfig = SimDemoConfig(), log=print
     from ..gripper import Gripper
     from ..model.backend import load_model
     from ..planner import Planner, PlannerConfig
+    from ..planner.policy import PlannerPolicy
     from ..pretrained import model_folder
     from ..sim.scene import SimConfig
     from ..sim.world import SimCell
-    from .episode import PlannerPolicy, run_episode
+    from .episode import run_episode
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)

@@ -1,8 +1,8 @@
 """``binpick learn --ray [ADDRESS]``: collectors and the trainer as Ray actors, this process the one writer.
 
 The same run folder and results as the local paths (:mod:`binpick.learn.loop`).  Each collector
-actor holds one cell and its planner (:class:`~binpick.learn.loop._Collector`: the simulator, a
-randomized one, or ``LearnConfig.cell``) and plays the scenes it is given one attempt per call (two
+actor holds one cell and its planner (:class:`~binpick.learn.collector.Collector`, with a copy of the
+run's cell source) and plays the scenes it is given one attempt per call (two
 calls queued, so it never waits for the driver), so a crashed actor loses at most the attempt it
 was playing: Ray restarts it and it gets a new scene.  The
 driver (the ``binpick learn`` process) stores every attempt, hands out scenes and starts the
@@ -21,8 +21,12 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
+from ..cell.source import CellSource
 from ..errors import UsageError
-from .loop import _Collector, _Run, newest_checkpoint, retrain
+from .checkpoints import newest_checkpoint
+from .collector import Collector as _CellCollector
+from .retrain import retrain
+from .run import Run
 
 __all__ = ["learn_on_ray"]
 
@@ -32,7 +36,7 @@ _RESTARTS = 10
 """How often Ray restarts a crashed collector or trainer actor before the run gives up."""
 
 
-def _actors(config, out: Path):
+def _actors(config, out: Path, cells: CellSource):
     """(collector actor class, trainer actor class) for this run."""
     import ray
 
@@ -44,7 +48,7 @@ def _actors(config, out: Path):
             import torch
 
             torch.set_num_threads(1)
-            self.collector = _Collector(config, out, threads=1)
+            self.collector = _CellCollector(config, out, cells, threads=1)
             self.scene = None
 
         def start(self, episode: int, count: int) -> None:
@@ -70,12 +74,12 @@ def _actors(config, out: Path):
 class _RayRun:
     """The driver's side: collectors in flight, the trainer, the store (through ``run``)."""
 
-    def __init__(self, run: _Run):
+    def __init__(self, run: Run, cells: CellSource):
         import ray
 
         self.ray, self.run = ray, run
         config = run.config
-        Collector, Trainer = _actors(config, run.out)
+        Collector, Trainer = _actors(config, run.out, cells)
         self.collectors = [Collector.remote() for _ in range(max(1, config.workers))]
         self.trainer = Trainer.remote()
         self.training = None
@@ -136,7 +140,7 @@ class _RayRun:
             self.training = None
 
 
-def learn_on_ray(run: _Run, address: str | None) -> None:
+def learn_on_ray(run: Run, cells: CellSource, address: str | None) -> None:
     """Collect ``run.config.attempts`` attempts with Ray actors (see the module docstring)."""
     try:
         import ray
@@ -147,7 +151,7 @@ def learn_on_ray(run: _Run, address: str | None) -> None:
         address = None if address in (None, "", "local") else address
         ray.init(address=address, include_dashboard=False, log_to_driver=False, configure_logging=False)
     started = time.perf_counter()
-    ray_run = _RayRun(run)
+    ray_run = _RayRun(run, cells)
     try:
         while len(run.store) < run.config.attempts:
             ray_run.step()

@@ -18,12 +18,36 @@ Disallowed cells never appear.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["select", "METHODS", "non_maximum_suppression", "near_any"]
+from ..errors import ConfigError
+
+__all__ = ["select", "Selection", "METHODS", "non_maximum_suppression", "near_any"]
 
 METHODS = ("greedy", "top_k", "boltzmann", "epsilon_greedy", "uniform")
+
+
+@dataclass(frozen=True)
+class Selection:
+    """How one plan orders its candidates: a method of :data:`METHODS` and its parameters."""
+
+    method: str = "greedy"
+    temperature: float = 0.1
+    """``boltzmann``: T of exp(r / T)."""
+    epsilon: float = 0.1
+    """``epsilon_greedy``: the chance of a uniformly random order."""
+    top_k: int = 5
+    """``top_k``: how many of the best are shuffled."""
+
+    def __post_init__(self) -> None:
+        if self.method not in METHODS:
+            raise ConfigError(f"unknown selection method {self.method!r}; choose one of {', '.join(METHODS)}")
+
+    def order(self, rewards: np.ndarray, rng: np.random.Generator, mask: np.ndarray | None, count: int) -> np.ndarray:
+        """Flat indices of ``rewards`` (at most ``count``) in the order to try them (:func:`select`)."""
+        return select(rewards, self.method, rng, mask, count, self.temperature, self.epsilon, self.top_k)
 
 
 def _allowed(rewards: np.ndarray, mask: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:

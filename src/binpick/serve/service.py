@@ -3,7 +3,7 @@
 One :class:`PlanningService` holds one reward model (loaded and warmed once), a small cache of
 planners (one per gripper, bin, mode and grasp count asked for), and sessions: a session is one
 cell's sequence of plans and reported outcomes, planned by the benchmark's policy
-(:class:`binpick.eval.episode.PlannerPolicy`: after a failure one of the best five, the failures
+(:class:`binpick.planner.policy.PlannerPolicy`: after a failure one of the best five, the failures
 since the last success avoided).  Plans run one at a time (the network uses every core); at most
 ``max_queue`` requests wait, a request beyond that is refused with :class:`Overloaded`.
 """
@@ -149,7 +149,7 @@ class PlanningService:
         return {"session": request.session, "failures_since_success": _failures_since_success(session.history)}
 
     def _plan_in_session(self, name: str, planner: Planner, frame: RGBDFrame):
-        from ..eval.episode import PlannerPolicy
+        from ..planner.policy import PlannerPolicy
 
         with self._state_lock:
             session = self._sessions.pop(name, None) or _Session()

@@ -361,6 +361,12 @@ class SimCell:
         """The cell's gripper (:class:`binpick.gripper.Gripper`), as a learning loop plans with it."""
         return self.config.gripper
 
+    def close(self) -> None:
+        """Release the renderer (the cell is not used again)."""
+        if self.camera is not None:
+            self.camera.close()
+            self.camera = None
+
     def remaining(self) -> int:
         """Objects still in the pick bin."""
         return int(sum(self.state.in_pick_bin))

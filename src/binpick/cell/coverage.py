@@ -13,8 +13,8 @@ import math
 
 import numpy as np
 
-from .gripper import Gripper
-from .workspace import Bin
+from ..gripper import Gripper
+from ..workspace import Bin
 
 __all__ = ["outside_training", "camera_outside_training"]
 

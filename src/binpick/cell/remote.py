@@ -2,7 +2,7 @@
 drive it with :class:`RemoteCell` (the learning loop, the benchmarks, a script).
 
 Typical use: the robot's own computer runs ``serve_cell(MyRobotCell(...), host, port)`` beside its
-controller; the training machine runs ``binpick learn --cell binpick.remote_cell:from_env`` with
+controller; the training machine runs ``binpick learn --cell binpick.cell.remote:from_env`` with
 ``BINPICK_CELL_URL=http://robot:8765``.  Only the standard library and NumPy are used.
 
 Routes (JSON bodies; arrays as base64 ``.npy`` bytes, poses as 4 x 4 lists, SI units, world frame):
@@ -30,13 +30,13 @@ from http.server import BaseHTTPRequestHandler, HTTPServer
 
 import numpy as np
 
-from . import config as config_io
-from .camera import Camera, Intrinsics
-from .cell import GraspCommand, GraspOutcome
-from .errors import UsageError
-from .frame import RGBDFrame
-from .gripper import Gripper
-from .workspace import Bin
+from .. import config as config_io
+from ..camera import Camera, Intrinsics
+from ..errors import UsageError
+from ..frame import RGBDFrame
+from ..gripper import Gripper
+from ..workspace import Bin
+from .protocol import GraspCommand, GraspOutcome
 
 __all__ = ["RemoteCell", "serve_cell", "cell_server", "from_env"]
 
@@ -161,7 +161,7 @@ class RemoteCell:
 
 
 def from_env() -> RemoteCell:
-    """The cell at ``$BINPICK_CELL_URL`` (for ``binpick learn --cell binpick.remote_cell:from_env``)."""
+    """The cell at ``$BINPICK_CELL_URL`` (for ``binpick learn --cell binpick.cell.remote:from_env``)."""
     url = os.environ.get("BINPICK_CELL_URL")
     if not url:
         raise UsageError("set BINPICK_CELL_URL to the address of the cell's server (e.g. http://robot:8765)")

@@ -35,7 +35,7 @@ What the loop relies on:
   attempt (nothing is learned from it).  Exceptions end the run (the store keeps every attempt
   before them; the same command resumes).
 
-A cell in another process or on another machine: :mod:`binpick.remote_cell`.
+A cell in another process or on another machine: :mod:`binpick.cell.remote`.
 """
 
 from __future__ import annotations
@@ -45,11 +45,11 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-from .errors import ConfigError
-from .frame import RGBDFrame
-from .geometry import Pose, as_transform
+from ..errors import ConfigError
+from ..frame import RGBDFrame
+from ..geometry import Pose, as_transform
 
-__all__ = ["GraspCommand", "GraspOutcome", "Cell", "COLLISION_KINDS"]
+__all__ = ["GraspCommand", "GraspOutcome", "Cell", "COLLISION_KINDS", "reset_cell", "objects_left"]
 
 COLLISION_KINDS = ("wall", "floor", "object", "table")
 """What the gripper can touch on its way in, as reported in ``GraspOutcome.collisions``."""
@@ -136,3 +136,18 @@ class Cell(Protocol):
     def execute(self, command: GraspCommand) -> GraspOutcome: ...
 
     def reset(self, seed: int | None = None) -> int | None: ...
+
+
+def reset_cell(cell: Cell, seed: int, count: int) -> int | None:
+    """``cell.reset(seed, count)``, or ``cell.reset(seed)`` for a cell that cannot choose the object
+    count (a real one); returns the number of objects in the pick bin (None if unknown)."""
+    try:
+        return cell.reset(seed, count)
+    except TypeError:
+        return cell.reset(seed)
+
+
+def objects_left(cell: Cell) -> bool:
+    """Whether the pick bin still holds something (True where the cell cannot tell: no ``remaining()``)."""
+    remaining = cell.remaining() if hasattr(cell, "remaining") else None
+    return remaining is None or remaining > 0

@@ -1,0 +1,62 @@
+"""A run's checkpoints: where they are, the card a run's models carry, the stand-in before the first.
+
+``checkpoints/NNNNNN/`` holds the network retrained after NNNNNN attempts (safetensors, ONNX and
+its card, :mod:`binpick.model.checkpoint`); a folder counts once its ``model.json`` is there
+(checkpoints are written to a temporary folder and renamed, :func:`binpick.learn.retrain.retrain`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+from .. import config as config_io
+from ..model.checkpoint import ModelCard
+from .config import LearnConfig, card_widths
+
+__all__ = ["newest_checkpoint", "initial_card", "model_based_card", "ConstantModel"]
+
+
+def newest_checkpoint(run: Path) -> Path | None:
+    """The complete checkpoint folder of ``run`` trained on the most attempts (None before the first)."""
+    candidates = sorted(p for p in (Path(run) / "checkpoints").glob("[0-9]" * 6) if (p / "model.json").is_file())
+    return candidates[-1] if candidates else None
+
+
+def initial_card(config: LearnConfig, out: Path) -> ModelCard:
+    """The card of the run's models: its network, inputs, openings, lateral variants and provenance."""
+    return replace(model_based_card(config, out), network=config.network, lateral_variants=config.lateral_variants)
+
+
+def model_based_card(config: LearnConfig, out: Path) -> ModelCard:
+    """The card of ``config`` without lateral variants (what a ``start_from`` run's model had)."""
+    primitives = len(card_widths(config))
+    return ModelCard(
+        replace(config.network, primitives=primitives),
+        config.inputs,
+        320.0,
+        config.network.receptive_field,
+        config.rotations,
+        card_widths(config),
+        config.mode,
+        {
+            "command": f"binpick learn --out {out}",
+            "object_set": config.object_set,
+            "controller": config_io.to_dict(config.lateral),
+            **({"cells": config_io.to_dict(config.cells)} if config.cells is not None else {}),
+        },
+    )
+
+
+class ConstantModel:
+    """Rewards 0.5 everywhere, with a real network's output geometry (before the first model)."""
+
+    def __init__(self, card: ModelCard):
+        self.card = card
+
+    def rewards(self, batch: np.ndarray) -> np.ndarray:
+        """(N, M, H', W') float32 0.5 for a batch (N, C, H, W) of any image size."""
+        rows, cols = (self.card.network.output_size(side) for side in batch.shape[-2:])
+        return np.full((batch.shape[0], self.card.network.primitives, rows, cols), 0.5, dtype=np.float32)

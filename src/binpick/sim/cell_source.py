@@ -1,0 +1,56 @@
+"""The simulator as the learning loop's cell source: the home cell, or a randomized cell per episode.
+
+:class:`SimCellSource` is a :class:`~binpick.cell.source.CellSource`: ``source(episode, seed)``
+returns the :class:`~binpick.sim.world.SimCell` to play ``episode`` in.  Without ``ranges`` that
+is one cell (the given gripper, the default bin and camera) kept for every episode; with them, a
+new cell per episode drawn from the ranges (:func:`~binpick.sim.randomize.draw_cell`) with a
+generator seeded by the run's seed and the episode, so a resumed run draws the same cells.  The
+loop then resets the cell with the scene's seed and object count.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..cell.ranges import CellRanges
+from ..gripper import Gripper
+from .randomize import draw_cell
+from .scene import DepthNoise, SimConfig
+from .world import SimCell
+
+__all__ = ["SimCellSource"]
+
+
+@dataclass(frozen=True)
+class SimCellSource:
+    """Simulated training cells (see the module docstring)."""
+
+    object_set: str = "train"
+    """Object set name or folder (:func:`binpick.sim.objects.object_set`)."""
+    gripper: Gripper = field(default_factory=Gripper)
+    """The home cell's gripper (a randomized cell draws its own)."""
+    noise: bool = True
+    """Depth noise on the camera's frames."""
+    ranges: CellRanges | None = None
+    """Draw a cell per episode from these; None: the home cell for every episode."""
+    run_seed: int = 0
+    """The learning run's seed (with the episode, it seeds each randomized cell's draw)."""
+
+    def __call__(self, episode: int, seed: int) -> SimCell:
+        cell = self.__dict__.get("_cell")
+        if cell is not None and self.ranges is None:
+            return cell
+        if cell is not None:
+            cell.close()
+        if self.ranges is None:
+            config = SimConfig(gripper=self.gripper, noise=DepthNoise(enabled=self.noise))
+        else:
+            config = draw_cell(self.ranges, np.random.default_rng([self.run_seed, episode, 31]))
+        cell = SimCell(config, self.object_set, count=0, seed=seed)
+        object.__setattr__(self, "_cell", cell)  # the cell in use is state, not a setting
+        return cell
+
+    def __getstate__(self) -> dict:
+        return {k: v for k, v in self.__dict__.items() if k != "_cell"}
