@@ -29,9 +29,28 @@ import numpy as np
 from .camera import Intrinsics
 from .errors import FrameError, MissingFileError
 
-__all__ = ["CameraFile", "read_camera_file", "read_json_object", "CAMERA_FORMATS"]
+__all__ = ["CameraFile", "read_camera_file", "read_json_object", "intrinsics_from_dict", "CAMERA_FORMATS"]
 
 CAMERA_FORMATS = ("binpick JSON", "Open3D PinholeCameraIntrinsic JSON", "ROS CameraInfo YAML", "3x3 text matrix")
+
+
+def intrinsics_from_dict(data: dict, name: str = "intrinsics") -> Intrinsics:
+    """Intrinsics from our JSON object: width, height [px] and fx, fy, cx, cy [px] (or a 3 x 3 ``K``)."""
+    try:
+        if "K" in data:
+            return Intrinsics.from_matrix(data["K"], data["width"], data["height"])
+        return Intrinsics(
+            int(data["width"]),
+            int(data["height"]),
+            float(data["fx"]),
+            float(data["fy"]),
+            float(data["cx"]),
+            float(data["cy"]),
+        )
+    except KeyError as error:
+        raise FrameError(f"{name}: missing key {error}; need width, height and fx, fy, cx, cy (or K)") from None
+    except (TypeError, ValueError) as error:  # null, text or a nested value where a number belongs
+        raise FrameError(f"{name}: width, height, fx, fy, cx, cy must be numbers ({error})") from None
 
 
 @dataclass(frozen=True)
@@ -71,8 +90,6 @@ def read_json_object(path: Path) -> dict:
 
 
 def _from_json(data: dict, name: str) -> CameraFile:
-    from .frame import intrinsics_from_dict
-
     if "intrinsic_matrix" in data:  # Open3D: column-major [fx, 0, 0, 0, fy, 0, cx, cy, 1]
         matrix = _matrix(data["intrinsic_matrix"], name, "intrinsic_matrix").reshape(3, 3).T
         return CameraFile(_sized(matrix, data, "width", "height", name), CAMERA_FORMATS[1])

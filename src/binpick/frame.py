@@ -26,7 +26,7 @@ import cv2
 import numpy as np
 
 from .camera import Camera, Intrinsics, depth_to_metres
-from .camera_files import read_json_object
+from .camera_files import intrinsics_from_dict, read_json_object
 from .errors import ConfigError, FrameError, MissingFileError
 from .geometry import as_transform
 
@@ -40,7 +40,6 @@ __all__ = [
     "read_pose",
     "decode_depth",
     "decode_color",
-    "intrinsics_from_dict",
     "pose_from_matrix",
     "DEPTH_FORMATS",
 ]
@@ -163,25 +162,6 @@ def read_intrinsics(path: str | os.PathLike, image_shape: tuple[int, int] | None
     from .camera_files import read_camera_file
 
     return read_camera_file(path, image_shape).intrinsics
-
-
-def intrinsics_from_dict(data: dict, name: str = "intrinsics") -> Intrinsics:
-    """Intrinsics from our JSON object: width, height [px] and fx, fy, cx, cy [px] (or a 3 x 3 ``K``)."""
-    try:
-        if "K" in data:
-            return Intrinsics.from_matrix(data["K"], data["width"], data["height"])
-        return Intrinsics(
-            int(data["width"]),
-            int(data["height"]),
-            float(data["fx"]),
-            float(data["fy"]),
-            float(data["cx"]),
-            float(data["cy"]),
-        )
-    except KeyError as error:
-        raise FrameError(f"{name}: missing key {error}; need width, height and fx, fy, cx, cy (or K)") from None
-    except (TypeError, ValueError) as error:  # null, text or a nested value where a number belongs
-        raise FrameError(f"{name}: width, height, fx, fy, cx, cy must be numbers ({error})") from None
 
 
 def pose_from_matrix(matrix, name: str = "pose") -> np.ndarray:

@@ -24,7 +24,8 @@ from .. import __version__
 from .. import config as config_io
 from ..cell import GraspCommand, GraspOutcome
 from ..errors import BinpickError, ConfigError, FrameError
-from ..frame import RGBDFrame, assemble_frame, decode_color, decode_depth, intrinsics_from_dict, pose_from_matrix
+from ..camera_files import intrinsics_from_dict
+from ..frame import RGBDFrame, assemble_frame, decode_color, decode_depth, pose_from_matrix
 from ..gripper import Gripper
 from ..gripper_presets import gripper_preset
 from ..planner import Planner, PlannerConfig, plan_report
