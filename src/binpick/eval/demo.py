@@ -135,8 +135,7 @@ def run_sim_demo(out: Path, settings: SimDemoConfig = SimDemoConfig(), log=print
     from ..draw import plan_picture
     from ..gripper import Gripper
     from ..model.backend import load_model
-    from ..planner import Planner, PlannerConfig
-    from ..planner.policy import PlannerPolicy
+    from ..planner import Planner, PlannerConfig, PlannerPolicy
     from ..pretrained import model_folder
     from ..sim.scene import SimConfig
     from ..sim.world import SimCell
