@@ -157,7 +157,7 @@ MAX_FILE_LINES = 450
 
 def test_functions_are_short_and_files_small():
     long_functions, large_files = [], []
-    for module, (path, _) in _modules().items():
+    for path, _ in _modules().values():
         text = path.read_text()
         if text.count("\n") > MAX_FILE_LINES:
             large_files.append(f"{path.relative_to(SOURCE)}: {text.count(chr(10))} lines")

@@ -78,6 +78,7 @@ def test_bench_runs_a_scenario_and_report_puts_it_in_table_one(tmp_path):
         assert result["paper"]["grasp_rate"] == 1.0
         assert result["config"]["sim"]["gripper"]["finger_length"] > 0  # the resolved defaults are written out
         assert result["config"]["packages"]["mujoco"] == mujoco.__version__  # chaotic physics: say which build
+        assert result["config"]["provenance"]["version"] == result["config"]["binpick"]  # and which code
         assert [e["seed"] for e in result["episodes"]] == list(range(len(result["episodes"])))
     assert sorted(p.name for p in (out / "bench").iterdir()) == ["1-of-1.heuristic.json", "1-of-1.random.json"]
     report = subprocess.run(

@@ -1,4 +1,5 @@
-"""The layering contract: the core never needs the simulator or torch (DESIGN.md, "Layers")."""
+"""The layering contract at run time: the core never needs the simulator or torch (the package map in
+``binpick/__init__.py``; tests/test_architecture.py checks the imports in the source)."""
 
 import subprocess
 import sys
@@ -139,3 +140,24 @@ def test_importing_the_package_and_the_cli_leaves_numba_and_opencv_to_planning()
     result = _run_with_blocked([], code)
     assert result.returncode == 0, result.stderr
     assert result.stdout.strip() == "module 'binpick' has no attribute 'no_such_name'"
+
+
+def test_info_names_the_version_and_the_commit_of_this_checkout():
+    import json
+    import re
+    import shutil
+
+    import binpick
+    from binpick.info import provenance
+
+    result = _run_with_blocked(["mujoco", "torch"], "from binpick.cli import main; sys.exit(main(['info', '--json']))")
+    source = json.loads(result.stdout)["binpick"]
+    assert source["version"] == binpick.__version__ == provenance()["version"]
+    if shutil.which("git") is None:
+        pytest.skip("no git to compare with")
+    here = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, cwd=binpick.__path__[0])
+    if here.returncode != 0:
+        assert source["commit"] is None and source["dirty"] is None  # an installed package: no commit to name
+    else:
+        assert re.fullmatch(r"[0-9a-f]{40}", source["commit"]) and source["commit"] == here.stdout.strip()
+        assert isinstance(source["dirty"], bool)

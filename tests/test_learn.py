@@ -85,8 +85,6 @@ def _learn(out, learn_config, **kwargs):
     """``learn`` in the simulator (the cell source the CLI wires)."""
     from binpick.cli.learn import simulator_source
     from binpick.learn import loop
-    from binpick.learn.checkpoints import newest_checkpoint
-    from binpick.learn.config import LearnConfig
 
     return loop.learn(out, learn_config, simulator_source(learn_config), **kwargs)
 
@@ -196,8 +194,8 @@ def test_parallel_collectors_with_one_writer_and_training_beside_them(tmp_path):
 @pytest.mark.slow
 def test_collector_switches_to_a_checkpoint_once_it_is_complete(tmp_path):
     from binpick import config as config_io
-    from binpick.data.store import AttemptStore
     from binpick.cli.learn import simulator_source
+    from binpick.data.store import AttemptStore
     from binpick.learn.collector import Collector
     from binpick.learn.config import LearnConfig
     from binpick.learn.retrain import retrain
@@ -399,8 +397,6 @@ def test_the_store_remembers_its_configuration_when_config_json_is_gone(tmp_path
 
     from binpick.data.store import AttemptStore
     from binpick.errors import ConfigError
-    from binpick.learn import loop
-    from binpick.learn.checkpoints import newest_checkpoint
     from binpick.learn.config import LearnConfig
 
     learn_config = config.load(LearnConfig, _tiny_config(tmp_path, attempts=6))

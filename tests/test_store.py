@@ -181,9 +181,9 @@ def test_validate_names_damaged_rows(tmp_path, damage, words):
 
 
 def test_a_second_learn_on_the_same_run_is_refused_and_partial_checkpoints_are_swept(tmp_path):
+    from binpick.cli.learn import simulator_source
     from binpick.errors import UsageError
     from binpick.learn.config import LearnConfig
-    from binpick.cli.learn import simulator_source
     from binpick.learn.loop import learn
     from binpick.learn.run_lock import run_lock
 

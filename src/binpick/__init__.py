@@ -19,7 +19,7 @@ The layers, bottom up (each imports only those below it; ``tests/test_layers.py`
 
 from .lazy_exports import lazy_exports
 
-__version__ = "0.2.0"
+__version__ = "0.4.0.dev0"
 
 __getattr__, __dir__ = lazy_exports(
     __name__,

@@ -26,7 +26,7 @@ import cv2
 import numpy as np
 
 from .camera import Camera, Intrinsics, depth_to_metres
-from .camera_files import intrinsics_from_dict, read_json_object
+from .camera_files import read_json_object
 from .errors import ConfigError, FrameError, MissingFileError
 from .geometry import as_transform
 

@@ -8,13 +8,16 @@ from __future__ import annotations
 
 import ctypes
 import ctypes.util
+import functools
 import importlib.metadata
 import importlib.util
 import os
 import platform
+import subprocess
 import sys
+from pathlib import Path
 
-__all__ = ["collect_info", "package_versions"]
+__all__ = ["collect_info", "package_versions", "provenance"]
 
 _PACKAGES = ("binpick", "numpy", "numba", "opencv-python-headless", "mujoco", "torch", "safetensors", "onnxruntime")
 
@@ -33,6 +36,35 @@ def package_versions() -> dict[str, str | None]:
     ONNX Runtime build changes the outcome of individual grasps, and a row's rate by a few points.
     """
     return {name: _version(name) for name in _PACKAGES}
+
+
+@functools.lru_cache(maxsize=1)
+def provenance() -> dict:
+    """Which code made a result: ``{"version", "commit", "dirty"}``.
+
+    ``commit`` is the git commit of the source checkout this package runs from and ``dirty``
+    whether its tracked files differ from that commit; both None where the package is not run from
+    a checkout (an installed wheel) or git cannot tell.  Written into every results JSON, model card
+    and ``binpick info``.
+    """
+    from . import __version__
+
+    package = Path(__file__).resolve().parent
+    commit = _git(package, "rev-parse", "HEAD")
+    top = _git(package, "rev-parse", "--show-toplevel")
+    if commit is None or top is None or Path(top).resolve() / "src" / "binpick" != package:
+        return {"version": __version__, "commit": None, "dirty": None}
+    status = _git(package, "status", "--porcelain", "--untracked-files=no")
+    return {"version": __version__, "commit": commit, "dirty": None if status is None else bool(status)}
+
+
+def _git(folder: Path, *args: str) -> str | None:
+    """``git -C folder args`` stripped, or None where git is missing or fails."""
+    try:
+        done = subprocess.run(["git", "-C", str(folder), *args], capture_output=True, text=True, timeout=10)
+    except (OSError, subprocess.TimeoutExpired):
+        return None
+    return done.stdout.strip() if done.returncode == 0 else None
 
 
 def _importable(module: str) -> bool:
@@ -96,8 +128,10 @@ def _devices(probe_torch: bool) -> dict:
 
 
 def collect_info(probe_torch: bool = True) -> dict:
-    """A JSON-able report: ``python``, ``platform``, ``packages``, ``rendering``, ``devices``."""
+    """A JSON-able report: ``binpick`` (:func:`provenance`), ``python``, ``platform``, ``packages``,
+    ``rendering``, ``devices``."""
     return {
+        "binpick": provenance(),
         "python": sys.version.split()[0],
         "platform": platform.platform(),
         "packages": package_versions(),

@@ -30,7 +30,10 @@ def run_info(args: argparse.Namespace) -> int:
     from ..info import collect_info
 
     info = collect_info(probe_torch=not args.no_torch)
-    lines = [f"binpick {__version__} on Python {info['python']} ({info['platform']})", "packages:"]
+    source = info["binpick"]
+    commit = "no commit" if source["commit"] is None else f"commit {source['commit'][:12]}"
+    commit += " (dirty)" if source["dirty"] else ""
+    lines = [f"binpick {__version__} ({commit}) on Python {info['python']} ({info['platform']})", "packages:"]
     lines += [f"  {name:24s} {version or '-'}" for name, version in info["packages"].items()]
     rendering = info["rendering"]
     lines.append(

@@ -25,7 +25,7 @@ import numpy as np
 from .. import __version__
 from .. import config as config_io
 from ..errors import ConfigError, UsageError
-from ..info import package_versions
+from ..info import package_versions, provenance
 from .cells import held_out_cell
 from .scenarios import BENCHMARK_SEED_LIMIT, SCENARIOS, Scenario, ScenarioCells
 
@@ -179,6 +179,7 @@ def run_bench(config: BenchConfig, log=print, gripper=None, bin=None) -> dict:
             "held_out_cells": {name: config_io.to_dict(held_out_cell(name)) for name in scenario.cells},
             "model_card": config_io.to_dict(card) if card is not None and config.policy == "model" else None,
             "binpick": __version__,
+            "provenance": provenance(),
             "python": platform.python_version(),
             "packages": package_versions(),
         },

@@ -29,6 +29,7 @@ import numpy as np
 
 from .. import config as config_io
 from ..errors import ConfigError
+from ..info import provenance
 from .scenarios import DEVELOPMENT_SEEDS, SCENARIOS, ScenarioCells
 
 __all__ = ["CompareConfig", "run_compare", "planner_variant", "sign_test", "summarize", "MeanOfModels"]
@@ -222,5 +223,6 @@ def run_compare(config: CompareConfig, log=print) -> dict:
             "compare": config_io.to_dict(config),
             "sim": config_io.to_dict(cell.config),
             "planners": {label: config_io.to_dict(planner.config) for label, planner in variants},
+            "binpick": provenance(),
         },
     }

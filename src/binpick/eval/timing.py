@@ -81,12 +81,14 @@ def run_timing(
     repeats: int = 20, backend: str = "auto", model_folder: str | None = None, log=print, frames=tuple(FRAMES)
 ) -> dict:
     """Timing of every configuration on every frame, 6-DoF and planar; see the module docstring."""
+    from ..info import provenance
     from ..model.backend import RewardModel, load_model
     from ..pretrained import DEFAULT_MODEL, model_path
 
     gripper = Gripper()
     shipped = load_model(model_folder or model_path(DEFAULT_MODEL), backend)
     report = {"frames": {}, "repeats": repeats, "model": str(model_folder or DEFAULT_MODEL), "configurations": {}}
+    report["binpick"] = provenance()
     with tempfile.TemporaryDirectory() as scratch:
         whole = RewardModel(shipped.backend, shipped.card)  # without its split network
         models = {

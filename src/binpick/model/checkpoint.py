@@ -12,6 +12,7 @@ openings that the gripper's stroke allows (a gripper that opens none is refused)
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 from dataclasses import dataclass, field
@@ -81,8 +82,17 @@ def save_checkpoint(folder: str | os.PathLike, network, card: ModelCard) -> Path
     folder.mkdir(parents=True, exist_ok=True)
     state = {k: v.detach().cpu().contiguous() for k, v in network.state_dict().items()}
     save_file(state, str(folder / WEIGHTS_FILE), metadata={CARD_BINDING: card_binding(card)})
-    config_io.save(card, folder / CARD_FILE)
+    config_io.save(_with_provenance(card), folder / CARD_FILE)
     return folder
+
+
+def _with_provenance(card: ModelCard) -> ModelCard:
+    """``card`` with the code that wrote it (``provenance["binpick"]``: version, commit, dirty)."""
+    from ..info import provenance
+
+    if not isinstance(card.provenance, dict):
+        return card
+    return dataclasses.replace(card, provenance={**card.provenance, "binpick": provenance()})
 
 
 CARD_BINDING = "binpick_card"

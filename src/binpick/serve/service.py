@@ -22,9 +22,9 @@ import numpy as np
 
 from .. import __version__
 from .. import config as config_io
+from ..camera_files import intrinsics_from_dict
 from ..cell import GraspCommand, GraspOutcome
 from ..errors import BinpickError, ConfigError, FrameError
-from ..camera_files import intrinsics_from_dict
 from ..frame import RGBDFrame, assemble_frame, decode_color, decode_depth, pose_from_matrix
 from ..gripper import Gripper
 from ..gripper_presets import gripper_preset
@@ -111,10 +111,11 @@ class PlanningService:
 
     def info(self) -> dict:
         """Versions and the model card."""
-        from ..info import package_versions
+        from ..info import package_versions, provenance
 
         return {
             "binpick": __version__,
+            "provenance": provenance(),
             "model": str(self.config.model),
             "packages": package_versions(),
             "model_card": config_io.to_dict(self.model.card),
