@@ -18,7 +18,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 from matplotlib.patches import Rectangle  # noqa: E402
 
 from binpick.gripper import ANY_GRIPPER_WIDTHS, SectionModel  # noqa: E402
-from binpick.gripper_presets import GRIPPER_PRESETS  # noqa: E402
+from binpick.gripper.presets import GRIPPER_PRESETS  # noqa: E402
 
 
 def draw_section(axes, section: SectionModel, title: str) -> None:

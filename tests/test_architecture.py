@@ -13,10 +13,9 @@ from pathlib import Path
 SOURCE = Path(__file__).resolve().parents[1] / "src"
 
 CORE = {
-    "binpick", "binpick.camera", "binpick.camera_files", "binpick.cell", "binpick.config", "binpick.diagnose",
-    "binpick.draw", "binpick.errors", "binpick.frame", "binpick.geometry", "binpick.gripper",
-    "binpick.gripper_presets", "binpick.info", "binpick.lateral", "binpick.lazy_exports", "binpick.ortho",
-    "binpick.synthetic", "binpick.view3d", "binpick.window", "binpick.workspace", "binpick.workspace_fit",
+    "binpick", "binpick.camera", "binpick.cell", "binpick.config", "binpick.errors", "binpick.frame",
+    "binpick.geometry", "binpick.gripper", "binpick.info", "binpick.lateral", "binpick.lazy_exports",
+    "binpick.ortho", "binpick.synthetic", "binpick.view", "binpick.window", "binpick.workspace",
 }  # fmt: skip
 """The core (NumPy, numba, OpenCV): top-level modules and packages, each with its sub-modules."""
 

@@ -10,7 +10,7 @@ import pytest
 
 from binpick import config
 from binpick.camera import Camera, D435_640x480, Intrinsics, look_at
-from binpick.camera_files import CAMERA_FORMATS, read_camera_file
+from binpick.camera.files import CAMERA_FORMATS, read_camera_file
 from binpick.cli import main
 from binpick.errors import FrameError
 from binpick.synthetic import SyntheticScene

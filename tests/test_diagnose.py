@@ -4,10 +4,10 @@ import numpy as np
 import pytest
 
 from binpick.camera import Camera, D435_640x480, look_at
-from binpick.diagnose import view_hint
 from binpick.frame import RGBDFrame
 from binpick.geometry import make_transform
 from binpick.synthetic import SyntheticScene
+from binpick.workspace.diagnose import view_hint
 
 
 @pytest.fixture(scope="module")

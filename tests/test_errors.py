@@ -180,7 +180,7 @@ def test_a_full_disk_or_read_only_output_is_one_line_and_exit_2(number, frame, t
         raise OSError(number, os.strerror(number), str(path))
 
     monkeypatch.setattr(frames, "write_png", write_fails, raising=False)
-    import binpick.draw as draw
+    import binpick.view.draw as draw
 
     monkeypatch.setattr(draw, "write_png", write_fails)
     code, message = run(["ortho", *frame_args(frame), "--out", tmp_path / "out"], capsys)

@@ -8,7 +8,7 @@ from binpick.cell.ranges import CellRanges
 from binpick.cli.inputs import load_gripper
 from binpick.errors import ConfigError
 from binpick.gripper import ANY_GRIPPER_WIDTHS, Gripper
-from binpick.gripper_presets import GRIPPER_PRESETS, PRESET_SOURCES, gripper_preset, is_preset_name
+from binpick.gripper.presets import GRIPPER_PRESETS, PRESET_SOURCES, gripper_preset, is_preset_name
 from binpick.workspace import Bin
 
 

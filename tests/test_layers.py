@@ -15,7 +15,7 @@ CORE_MODULES = [
     "binpick.workspace",
     "binpick.ortho",
     "binpick.window",
-    "binpick.draw",
+    "binpick.view.draw",
     "binpick.synthetic",
     "binpick.config",
     "binpick.lateral",

@@ -1,5 +1,6 @@
 """The reward network, its losses, selection, checkpoints and backends (real code, toy sizes)."""
 
+import dataclasses
 import math
 
 import numpy as np
@@ -159,7 +160,10 @@ def test_safetensors_round_trip(tmp_path):
     save_checkpoint(tmp_path, network, card)
     assert not list(tmp_path.glob("*.pt")) and (tmp_path / "weights.safetensors").is_file()
     loaded, card2 = load_checkpoint(tmp_path)
-    assert card2 == card and card2.provenance == {"command": "test"}
+    from binpick.info import provenance
+
+    assert card2.provenance == {"command": "test", "binpick": provenance()}  # the code that wrote it, added
+    assert card2 == dataclasses.replace(card, provenance=card2.provenance)
     x = torch.rand(2, 4, 40, 40)
     torch.testing.assert_close(loaded(x), network(x))
 

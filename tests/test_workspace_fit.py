@@ -17,7 +17,7 @@ from binpick.cli import main
 from binpick.geometry import invert_transform, make_transform, rot_z
 from binpick.synthetic import SyntheticScene
 from binpick.workspace import Bin
-from binpick.workspace_fit import fit_workspace
+from binpick.workspace.fit import fit_workspace
 from cli_runs import setup_then_plan
 
 REALDATA = Path(__file__).resolve().parents[1] / ".." / "shared" / "realdata" / "arc"
@@ -181,7 +181,7 @@ def test_setup_then_plan_on_real_arc_frames(tmp_path, camera):
 
 
 def test_the_rim_is_the_walls_height_not_what_stands_beyond_one_side():
-    from binpick.workspace_fit import _HeightGrid, _rim_height
+    from binpick.workspace.fit import _HeightGrid, _rim_height
 
     heights = np.full((60, 80), 0.10)  # 5 mm cells: 10 cm walls round a 40 x 60 cell floor
     heights[10:50, 10:70] = 0.0

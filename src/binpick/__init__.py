@@ -1,20 +1,24 @@
 """binpick: learned 6-DoF bin picking with model-based adaptive primitives.
 
-The layers, bottom up (each imports only those below it; ``tests/test_layers.py`` checks it):
+The layers, bottom up; each imports only the layers below it (``tests/test_architecture.py`` reads
+every import in the source and checks it, circles and the size of files and functions too):
 
-- core, NumPy, numba and OpenCV only: :mod:`~binpick.geometry` (poses, frame conventions),
-  :mod:`~binpick.camera` (intrinsics, depth units), :mod:`~binpick.frame` (RGBD frames from files),
-  :mod:`~binpick.workspace` (the bin), :mod:`~binpick.ortho` (orthographic images),
-  :mod:`~binpick.window` (grasp windows, the rotated batch), :mod:`~binpick.gripper`,
-  :mod:`binpick.lateral` (the controller C_bc), :mod:`~binpick.cell` (the Cell protocol),
-  :mod:`~binpick.config` (configs as JSON), :mod:`~binpick.errors`, :mod:`~binpick.draw`,
-  :mod:`~binpick.synthetic` (exact synthetic bins);
-- :mod:`binpick.model` (the reward network: torch or ONNX Runtime, never mujoco) and
-  :mod:`binpick.sim` (the MuJoCo cell, never torch);
-- :mod:`~binpick.planner` (frame -> grasps), :mod:`binpick.data` (the attempt store),
-  :mod:`binpick.learn` (the self-supervised loop), :mod:`binpick.eval` (scenarios, bench,
-  compare, report, timing, demo);
-- :mod:`binpick.cli` (``binpick ...``).  Shipped weights are in ``binpick/pretrained/``.
+- **core** (NumPy, numba, OpenCV): :mod:`~binpick.geometry` (poses, frame conventions),
+  :mod:`binpick.camera` (pinhole model, depth units, intrinsics files), :mod:`~binpick.frame`
+  (RGBD frames from files), :mod:`binpick.workspace` (the bin, fitting it to a frame),
+  :mod:`binpick.ortho` (orthographic images), :mod:`~binpick.window` (grasp windows, the rotated
+  batch), :mod:`binpick.gripper` (the gripper and its presets), :mod:`binpick.lateral` (the
+  controller C_bc), :mod:`binpick.cell` (the Cell protocol, cell ranges, cell sources, a remote
+  cell), :mod:`binpick.view` (pictures), :mod:`~binpick.config` (configs as JSON),
+  :mod:`~binpick.errors`, :mod:`~binpick.info` (versions, provenance), :mod:`~binpick.synthetic`
+  (exact synthetic bins);
+- :mod:`binpick.pretrained` (shipped weights), then :mod:`binpick.model` (the reward network: torch
+  or ONNX Runtime, never mujoco) and :mod:`binpick.sim` (the MuJoCo cell, never torch);
+- :mod:`binpick.planner` (frame -> grasps, the retry policy), :mod:`binpick.data` (the attempt store);
+- :mod:`binpick.learn` (the self-supervised loop; never the simulator: it is handed a cell source);
+- :mod:`binpick.eval` (scenarios, bench, compare, report, timing, demo) and :mod:`binpick.serve`
+  (the planning service; never eval);
+- :mod:`binpick.cli` (``binpick ...``), which wires them together.
 """
 
 from .lazy_exports import lazy_exports

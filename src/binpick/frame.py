@@ -26,7 +26,7 @@ import cv2
 import numpy as np
 
 from .camera import Camera, Intrinsics, depth_to_metres
-from .camera_files import read_json_object
+from .camera.files import read_json_object
 from .errors import ConfigError, FrameError, MissingFileError
 from .geometry import as_transform
 
@@ -157,9 +157,9 @@ def decode_color(data: bytes, name: str = "colour") -> np.ndarray:
 
 
 def read_intrinsics(path: str | os.PathLike, image_shape: tuple[int, int] | None = None) -> Intrinsics:
-    """Intrinsics from a file of any format of :mod:`binpick.camera_files` (a 3 x 3 text matrix takes
+    """Intrinsics from a file of any format of :mod:`binpick.camera.files` (a 3 x 3 text matrix takes
     its size from ``image_shape`` = (H, W))."""
-    from .camera_files import read_camera_file
+    from .camera.files import read_camera_file
 
     return read_camera_file(path, image_shape).intrinsics
 
@@ -197,7 +197,7 @@ def load_frame(
     Without ``pose_path`` the world frame is the camera frame; without ``depth_unit`` the camera
     JSON's ``depth_unit`` is used (there is no default).  Errors name the offending file.
     """
-    from .camera_files import read_camera_file
+    from .camera.files import read_camera_file
 
     raw = read_depth(depth_path)
     camera_file = read_camera_file(intrinsics_path, raw.shape)

@@ -71,9 +71,9 @@ def register(subparsers) -> None:
 def run_ortho(args: argparse.Namespace) -> int:
     import numpy as np
 
-    from ..diagnose import view_hint
-    from ..draw import ortho_panel, write_png
     from ..ortho import OrthoSpec, render_depth
+    from ..view.draw import ortho_panel, write_png
+    from ..workspace.diagnose import view_hint
 
     frame, bin, camera_format = load_frame_and_bin(args)
     spec = OrthoSpec.for_bin(bin, args.pixels_per_metre, args.margin).reaching_up_to(frame.camera.T_world_cam)
@@ -123,8 +123,8 @@ def run_plan(args: argparse.Namespace) -> int:
 
 
 def _plan_here(args: argparse.Namespace) -> dict:
-    from ..draw import plan_picture, write_png
     from ..planner import Planner, PlannerConfig, plan_report
+    from ..view.draw import plan_picture, write_png
 
     frame, bin, camera_format = load_frame_and_bin(args)
     gripper = load_gripper(args.gripper)
@@ -144,13 +144,13 @@ def _plan_here(args: argparse.Namespace) -> dict:
     result = planner.plan(frame)
     payload = {**plan_report(result, planner, args.model), "camera_format": camera_format}
     if "no_candidate_over_the_bin" in result.rejections:
-        from ..diagnose import view_hint
+        from ..workspace.diagnose import view_hint
 
         payload["hint"] = view_hint(frame, bin)
     if args.draw:
         payload["drawing"] = str(write_png(args.draw, plan_picture(result)))
     if args.view:
-        from ..view3d import record_plan
+        from ..view.scene3d import record_plan
 
         saved = record_plan(result, frame, planner, None if args.view == "viewer" else args.view)
         payload["view"] = str(saved) if saved else "viewer"
@@ -171,7 +171,7 @@ def _plan_on_server(args: argparse.Namespace) -> dict:
     ):
         if given:
             raise UsageError(f"{flag} is chosen by the server (binpick serve); leave it out with --server")
-    from ..camera_files import read_camera_file
+    from ..camera.files import read_camera_file
     from ..frame import read_depth
 
     client = PlanClient(args.server, args.token)

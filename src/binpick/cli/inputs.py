@@ -38,7 +38,7 @@ def load_bin(path: str | None):
 def load_gripper(path_or_preset: str | None):
     """The gripper of a preset name (``franka-hand``...), of a JSON file, or the default one."""
     from ..gripper import Gripper
-    from ..gripper_presets import gripper_preset, is_preset_name
+    from ..gripper.presets import gripper_preset, is_preset_name
 
     if not path_or_preset:
         return Gripper()
@@ -49,7 +49,7 @@ def load_gripper(path_or_preset: str | None):
 
 def load_frame_and_bin(args: argparse.Namespace):
     """(the RGBD frame named by the frame options, the bin of ``--bin``, the format of the intrinsics file)."""
-    from ..camera_files import read_camera_file
+    from ..camera.files import read_camera_file
     from ..frame import load_frame
 
     frame = load_frame(args.depth, args.intrinsics, args.depth_unit, args.color, args.pose)

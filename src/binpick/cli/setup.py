@@ -28,11 +28,11 @@ def register(subparsers) -> None:
 def run(args: argparse.Namespace) -> int:
     import numpy as np
 
-    from ..camera_files import read_camera_file
-    from ..draw import ortho_panel, write_png
+    from ..camera.files import read_camera_file
     from ..frame import RGBDFrame, load_frame
     from ..ortho import OrthoSpec, render_depth
-    from ..workspace_fit import fit_workspace
+    from ..view.draw import ortho_panel, write_png
+    from ..workspace.fit import fit_workspace
 
     frame = load_frame(args.depth, args.intrinsics, args.depth_unit, args.color)
     camera_format = read_camera_file(args.intrinsics, frame.depth.shape).format

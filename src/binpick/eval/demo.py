@@ -20,9 +20,9 @@ import numpy as np
 
 from .. import config
 from ..camera import Camera, D435_640x480, look_at
-from ..draw import colorize, hstack_panels, ortho_panel, write_png
 from ..ortho import OrthoSpec, render_depth
 from ..synthetic import SyntheticScene
+from ..view.draw import colorize, hstack_panels, ortho_panel, write_png
 from ..window import PlanarGrid, crop_window, default_angles, rotate_stack
 from ..workspace import Bin
 
@@ -132,13 +132,13 @@ class SimDemoConfig:
 
 def run_sim_demo(out: Path, settings: SimDemoConfig = SimDemoConfig(), log=print) -> dict:
     """The shipped model picks ``target`` of ``objects`` in the simulator (see the module docstring)."""
-    from ..draw import plan_picture
     from ..gripper import Gripper
     from ..model.backend import load_model
     from ..planner import Planner, PlannerConfig, PlannerPolicy
     from ..pretrained import model_folder
     from ..sim.scene import SimConfig
     from ..sim.world import SimCell
+    from ..view.draw import plan_picture
     from .episode import run_episode
 
     out = Path(out)

@@ -19,10 +19,10 @@ import urllib.request
 from pathlib import Path
 
 from .. import config as config_io
-from ..camera_files import read_camera_file
+from ..camera.files import read_camera_file
 from ..errors import ServiceError
 from ..frame import DEPTH_FORMATS, read_depth, read_pose
-from ..gripper_presets import is_preset_name
+from ..gripper.presets import is_preset_name
 
 __all__ = ["PlanClient", "plan_request"]
 

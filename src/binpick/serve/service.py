@@ -22,12 +22,12 @@ import numpy as np
 
 from .. import __version__
 from .. import config as config_io
-from ..camera_files import intrinsics_from_dict
+from ..camera.files import intrinsics_from_dict
 from ..cell import GraspCommand, GraspOutcome
 from ..errors import BinpickError, ConfigError, FrameError
 from ..frame import RGBDFrame, assemble_frame, decode_color, decode_depth, pose_from_matrix
 from ..gripper import Gripper
-from ..gripper_presets import gripper_preset
+from ..gripper.presets import gripper_preset
 from ..planner import Planner, PlannerConfig, plan_report
 from ..pretrained import DEFAULT_MODEL
 from ..workspace import Bin

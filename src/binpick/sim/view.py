@@ -16,10 +16,10 @@ import numpy as np
 
 from .. import config as config_io
 from ..cell import GraspCommand
-from ..draw import colorize, ortho_panel, write_png
 from ..geometry import Pose
 from ..lateral import LateralController
 from ..ortho import OrthoSpec, render_depth
+from ..view.draw import colorize, ortho_panel, write_png
 from .scene import SimConfig
 from .world import SimCell
 

@@ -28,10 +28,10 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from .errors import FrameError
-from .frame import RGBDFrame
-from .geometry import invert_transform, make_transform
-from .workspace import Bin
+from ..errors import FrameError
+from ..frame import RGBDFrame
+from ..geometry import invert_transform, make_transform
+from .bin import Bin
 
 __all__ = ["WorkspaceFit", "fit_workspace", "fit_floor_plane"]
 

@@ -14,9 +14,9 @@ import math
 
 import numpy as np
 
-from .frame import RGBDFrame
-from .geometry import invert_transform, transform_points
-from .workspace import Bin
+from ..frame import RGBDFrame
+from ..geometry import invert_transform, transform_points
+from .bin import Bin
 
 __all__ = ["view_hint", "IN_BIN_FRACTION"]
 

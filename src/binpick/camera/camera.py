@@ -17,8 +17,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .errors import ConfigError, DepthUnitError, FrameError
-from .geometry import as_transform, invert_transform
+from ..errors import ConfigError, DepthUnitError, FrameError
+from ..geometry import as_transform, invert_transform
 
 __all__ = [
     "Intrinsics",

@@ -12,8 +12,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from .errors import UsageError
-from .ortho import OrthoImage
+from ..errors import UsageError
+from ..ortho import OrthoImage
 
 __all__ = ["colorize", "ortho_panel", "write_png", "hstack_panels", "reward_heatmap", "draw_grasps", "plan_picture"]
 

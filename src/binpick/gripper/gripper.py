@@ -24,7 +24,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, replace
 
-from .errors import ConfigError
+from ..errors import ConfigError
 
 __all__ = ["Gripper", "SectionModel", "SHORT_FINGER_LENGTH", "PAPER_WIDTHS", "ANY_GRIPPER_WIDTHS"]
 

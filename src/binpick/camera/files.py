@@ -26,8 +26,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ..errors import FrameError, MissingFileError
 from .camera import Intrinsics
-from .errors import FrameError, MissingFileError
 
 __all__ = ["CameraFile", "read_camera_file", "read_json_object", "intrinsics_from_dict", "CAMERA_FORMATS"]
 

@@ -15,8 +15,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .errors import ConfigError, FrameError
-from .geometry import as_transform, invert_transform, transform_points
+from ..errors import ConfigError, FrameError
+from ..geometry import as_transform, invert_transform, transform_points
 
 __all__ = ["Bin"]
 

@@ -8,7 +8,7 @@ presets take the extent at the widest opening, which keeps the collision model c
 
 from __future__ import annotations
 
-from .errors import ConfigError
+from ..errors import ConfigError
 from .gripper import Gripper
 
 __all__ = ["GRIPPER_PRESETS", "PRESET_SOURCES", "gripper_preset", "is_preset_name"]

@@ -17,10 +17,10 @@ from pathlib import Path
 
 import numpy as np
 
+from ..errors import UsageError
+from ..frame import RGBDFrame
+from ..geometry import quaternion_from_matrix, transform_points
 from .draw import colorize, reward_heatmap
-from .errors import UsageError
-from .frame import RGBDFrame
-from .geometry import quaternion_from_matrix, transform_points
 
 __all__ = ["record_plan"]
 
