@@ -1,8 +1,8 @@
 """Held-out cells: bins, cameras, grippers and noise that no training run draws, for the benchmark.
 
-A model trained over randomized cells (:mod:`binpick.sim.randomize`) is measured here on cells it
+A model trained over randomized cells (:mod:`binpick.cell.ranges`) is measured here on cells it
 never saw: each differs from the default cell in every part, uses a sensor that is not in
-:data:`binpick.sim.randomize.SENSORS`, and was fixed before any model was measured on it.  The
+:data:`binpick.cell.ranges.SENSORS`, and was fixed before any model was measured on it.  The
 grippers are shaped like common ones (lengths rounded; not datasheet-exact).
 
 =========  ================================================================================

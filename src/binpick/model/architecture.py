@@ -95,16 +95,14 @@ def _paper() -> tuple[LayerSpec, ...]:
 
 def _fast() -> tuple[LayerSpec, ...]:
     # Stride 2 from the first layer on: 4x fewer output cells; receptive field 32 (4 + 2 (4 + 4 + 4
-    # + 2)); a fifth of the paper's parameters.  Measured with ONNX Runtime on 2 cores, 12 rotations
-    # of 140 px: 58 ms (20 rotations: 97 ms; the paper net at 20 x 110 px: 1.0 s).
+    # + 2)); a fifth of the paper's parameters (its time against the paper's: docs/performance.md).
     return (LayerSpec(16, 4, 1, 2), LayerSpec(24, 5), LayerSpec(32, 3, 2), LayerSpec(48, 3, 2), LayerSpec(64, 3))
 
 
 def _slim() -> tuple[LayerSpec, ...]:
     # The fast network's kernels, dilations and stride (receptive field 32, stride 2) with fewer
-    # channels: 26k parameters.  Measured with ONNX Runtime on 2 cores, the candidate boxes of a
-    # 0.6 x 0.4 m bin with 30 objects: 30.5 ms against fast's 61.2 ms.  Trained by distillation
-    # (binpick.learn.distill) from a fast model.
+    # channels: 26k parameters (its time against fast's: docs/performance.md).  Trained by
+    # distillation (binpick.learn.distill) from a fast model.
     return (LayerSpec(12, 4, 1, 2), LayerSpec(16, 5), LayerSpec(24, 3, 2), LayerSpec(32, 3, 2), LayerSpec(32, 3))
 
 

@@ -41,18 +41,14 @@ __all__ = [
 ]
 
 SPARSE_HIDDEN_LAYERS = 2
-"""Hidden layers in the head of a newly exported split network (a split file says its own).  On
-the `fast` network and a 0.6 x 0.4 m bin with 30 objects (2 cores, two rounds): 1, 2 and 3 took
-43.5 / 43.0 / 43.3 and 48.3 / 36.0 / 36.6 ms of inference; 2 is never the slowest."""
+"""Hidden layers in the head of a newly exported split network (a split file says its own); chosen
+by timing 1, 2 and 3 (docs/performance.md, "Constants chosen by timing")."""
 
 
 SPLIT_BELOW = 0.4
 """The split network rates the boxes when fewer than this fraction of their cells are wanted, else
-the whole network does.  Its cost grows with the wanted cells, the whole network's does not: on the
-`fast` network (2 cores, one session) the split took 0.64 of the whole network's time for boxes
-with 14-19 % wanted (a 0.6 x 0.4 m bin, 30 objects) and 1.06 for 35-53 % (a 0.28 x 0.18 m bin, 20
-objects): a straight line through both crosses 1 at about 40 %.  With the boxes in parallel the
-small bin's split took 1.00 of the whole network's time."""
+the whole network does: the split's cost grows with the wanted cells, the whole network's does not
+(where the two cross: docs/performance.md, "Constants chosen by timing")."""
 
 
 @dataclass(frozen=True)

@@ -190,7 +190,7 @@ class OrthoImage:
 # outside the height range or the rectangle, and keep per cell the highest point (first one on a
 # tie) and its index.  A single fused loop avoids materialising the transformed cloud, and the
 # plane -> pixel scaling is folded into the rotation rows (``projection``: row 0 gives the column,
-# row 1 the row, row 2 the height), which is what keeps a 640x480 frame well under 2 ms.
+# row 1 the row, row 2 the height).
 
 
 def plane_pose_from_points(origin_world, normal_world, x_hint_world=(1.0, 0.0, 0.0)) -> np.ndarray:
