@@ -123,3 +123,15 @@ def test_held_out_cells_see_their_bin_and_use_sensors_training_never_draws():
         assert (cell.intrinsics.width, cell.intrinsics.height) not in trained
         assert cell != SimConfig() and cell.gripper.openable(ANY_GRIPPER_WIDTHS)
         assert _bin_in_view(cell)
+
+
+def test_the_held_out_scanned_set_loads_and_is_refused_for_training():
+    from binpick.errors import ConfigError
+    from binpick.sim.cell_source import SimCellSource
+    from binpick.sim.objects import object_set
+
+    ycb = object_set("ycb")
+    assert len(ycb.fixed) == 16 and {"YcbBanana", "YcbHammer", "YcbMediumClamp"} <= {o.name for o in ycb.fixed}
+    assert max(len(o.parts) for o in ycb.fixed) == 33  # the clamp's V-HACD parts, each kept
+    with pytest.raises(ConfigError, match="held out"):
+        SimCellSource(object_set="ycb")

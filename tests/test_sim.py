@@ -1,6 +1,7 @@
 """The MuJoCo world: scene contracts over object sets and finger variants, and grasp physics."""
 
 import math
+import warnings
 
 import numpy as np
 import pytest
@@ -209,11 +210,6 @@ def test_user_meshes_load_and_can_be_grasped(mesh_folder):
 
 def test_bad_meshes_are_refused_naming_the_file(tmp_path):
     trimesh = pytest.importorskip("trimesh")
-    open_box = trimesh.creation.box((0.04, 0.04, 0.04))
-    open_box.update_faces(np.arange(len(open_box.faces)) != 0)  # remove a face: not watertight
-    open_box.export(tmp_path / "holey.stl")
-    with pytest.raises(MeshError, match="holey.stl.*not watertight"):
-        load_mesh_object(tmp_path / "holey.stl")
     trimesh.creation.box((40.0, 30.0, 40.0)).export(tmp_path / "millimetres.stl")
     with pytest.raises(MeshError, match="millimetres.stl.*implausible"):
         load_mesh_object(tmp_path / "millimetres.stl")
@@ -222,6 +218,56 @@ def test_bad_meshes_are_refused_naming_the_file(tmp_path):
     (tmp_path / "junk.obj").write_text("this is not a mesh")
     with pytest.raises(MeshError, match="junk.obj"):
         load_mesh_object(tmp_path / "junk.obj")
+
+
+def _l_shape(trimesh):
+    """An L of two boxes (6 x 2 x 2 cm and 2 x 4 x 2 cm), not convex, as one mesh."""
+    long = trimesh.creation.box((0.06, 0.02, 0.02))
+    foot = trimesh.creation.box((0.02, 0.04, 0.02))
+    foot.apply_translation((0.02, 0.03, 0.0))
+    return long, foot
+
+
+def test_convex_decompositions_open_scans_and_urdf_folders_load(tmp_path):
+    trimesh = pytest.importorskip("trimesh")
+    long, foot = _l_shape(trimesh)
+    # A decomposition written as OBJ groups (as V-HACD and CoACD write them): each group one part.
+    scene = trimesh.Scene({"hull_0": long, "hull_1": foot})
+    (tmp_path / "parts.obj").write_text(trimesh.exchange.obj.export_obj(scene, include_normals=False))
+    parts = load_mesh_object(tmp_path / "parts.obj")
+    assert len(parts.parts) == 2
+    vertices = np.concatenate([np.asarray(p.vertices) for p in parts.parts])
+    np.testing.assert_allclose(np.ptp(vertices, axis=0), (0.06, 0.06, 0.02), atol=1e-6)
+    # An open box (a scan with a hole) is convex: its hull, silently.
+    open_box = trimesh.creation.box((0.04, 0.04, 0.04))
+    open_box.update_faces(np.arange(len(open_box.faces)) != 0)
+    open_box.export(tmp_path / "holey.stl")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert len(load_mesh_object(tmp_path / "holey.stl").parts) == 1
+    # An open ring (a tape roll scanned with a hole) is not: its hull, with a warning that says so.
+    ring = trimesh.creation.annulus(r_min=0.02, r_max=0.03, height=0.02)
+    ring.update_faces(np.arange(len(ring.faces)) >= 12)  # a hole of 12 faces
+    assert not ring.is_watertight and len(ring.split(only_watertight=False)) == 1
+    ring.export(tmp_path / "open_ring.stl")
+    with pytest.warns(UserWarning, match="open_ring.stl.*convex hull"):
+        assert len(load_mesh_object(tmp_path / "open_ring.stl").parts) == 1
+    # A public object set's layout: one folder per object with a URDF (scale, mass, friction).
+    folder = tmp_path / "set" / "lshape"
+    folder.mkdir(parents=True)
+    in_centimetres = trimesh.Scene({"a": long.copy().apply_scale(100), "b": foot.copy().apply_scale(100)})
+    (folder / "collision.obj").write_text(trimesh.exchange.obj.export_obj(in_centimetres))
+    (folder / "model.urdf").write_text(
+        '<robot name="l"><link name="base"><contact><lateral_friction value="0.6"/></contact>'
+        '<inertial><mass value="0.08"/></inertial><collision><geometry>'
+        '<mesh filename="collision.obj" scale="0.01 0.01 0.01"/></geometry></collision></link></robot>'
+    )
+    (loaded,) = object_set(tmp_path / "set").fixed
+    assert loaded.name == "lshape" and loaded.friction == 0.6 and len(loaded.parts) == 2
+    volume = 0.06 * 0.02 * 0.02 + 0.02 * 0.04 * 0.02
+    assert loaded.density == pytest.approx(0.08 / volume, rel=1e-3)
+    cell = SimCell(EXACT, ObjectSet("l", fixed=(loaded,)), count=1, seed=0)  # MuJoCo builds it
+    assert cell.remaining() == 1
 
 
 @pytest.mark.slow  # two full episodes

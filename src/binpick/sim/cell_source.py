@@ -15,7 +15,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..cell.ranges import CellRanges
+from ..errors import ConfigError
 from ..gripper import Gripper
+from .objects import HELD_OUT_SETS
 from .randomize import draw_cell
 from .scene import DepthNoise, SimConfig
 from .world import SimCell
@@ -37,6 +39,10 @@ class SimCellSource:
     """Draw a cell per episode from these; None: the home cell for every episode."""
     run_seed: int = 0
     """The learning run's seed (with the episode, it seeds each randomized cell's draw)."""
+
+    def __post_init__(self) -> None:
+        if self.object_set in HELD_OUT_SETS:
+            raise ConfigError(f"object set {self.object_set!r} is held out for evaluation; train on another")
 
     def __call__(self, episode: int, seed: int) -> SimCell:
         cell = self.__dict__.get("_cell")

@@ -11,7 +11,12 @@ Named sets
 ``flat``
     Flat plates only (train seeds): the paper's camera-orientation experiment.
 a folder
-    Every ``.obj`` / ``.stl`` file in it (see :func:`load_mesh_object`).
+    Every ``.obj`` / ``.stl`` file in it, and every sub-folder with a URDF (its collision meshes;
+    see :mod:`binpick.sim.meshes`).
+``ycb`` (held out: evaluation only)
+    16 scanned YCB objects as convex decompositions (``binpick/sim/assets/ycb``, SOURCE.md there
+    says where from and under which licences), 4-33 cm; never drawn in training
+    (:data:`HELD_OUT_SETS`).
 ``pybullet-train`` / ``pybullet-test``
     The 1,000 procedural meshes shipped in the ``pybullet`` wheel (``pybullet_data/random_urdfs``),
     split 900 / 100 by their number, when ``pybullet`` is installed (never required).
@@ -22,7 +27,6 @@ the gripper: its smallest horizontal extent is at most 6 cm.  All lengths in met
 
 from __future__ import annotations
 
-import json
 import math
 import os
 from dataclasses import dataclass, field
@@ -31,6 +35,8 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import ConfigError, MeshError, UsageError
+from .meshes import load_mesh_folder, load_mesh_object
+from .parts import ObjectSpec, Part
 
 __all__ = [
     "Part",
@@ -38,54 +44,19 @@ __all__ = [
     "ObjectSet",
     "object_set",
     "load_mesh_object",
+    "load_mesh_folder",
     "MeshError",
     "TRAIN_FAMILIES",
+    "HELD_OUT_SETS",
     "TEST_ONLY_FAMILIES",
 ]
 
+HELD_OUT_SETS = ("ycb",)
+"""Object sets kept out of training (a learning run refuses them): public sets made by others, to
+measure what a model does on objects from outside this project's generator."""
 TRAIN_FAMILIES = ("box", "cylinder", "sphere", "capsule", "ellipsoid", "l_piece", "t_piece", "flat")
 TEST_ONLY_FAMILIES = ("cross", "dumbbell", "wedge")
 _TEST_SEED_OFFSET = 1_000_000
-
-
-@dataclass(frozen=True)
-class Part:
-    """One convex piece of an object, in the object's body frame.
-
-    ``kind`` is a MuJoCo geom type (box, cylinder, sphere, capsule, ellipsoid) with MuJoCo's
-    ``size`` semantics (half sizes / radii / half lengths [m]), or ``mesh`` with ``vertices``
-    (N, 3) [m] of a convex hull.
-    """
-
-    kind: str
-    size: tuple[float, ...] = ()
-    pos: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    quat: tuple[float, float, float, float] = (1.0, 0.0, 0.0, 0.0)
-    vertices: tuple[tuple[float, float, float], ...] | None = None
-
-
-@dataclass(frozen=True)
-class ObjectSpec:
-    """A rigid object: convex parts, density [kg/m^3], sliding friction, colour."""
-
-    name: str
-    family: str
-    parts: tuple[Part, ...]
-    density: float = 500.0
-    friction: float = 0.9
-    rgba: tuple[float, float, float, float] = (0.8, 0.3, 0.2, 1.0)
-
-    @property
-    def radius(self) -> float:
-        """Radius [m] of a sphere about the body origin that contains every part (for spacing)."""
-        radius = 0.0
-        for part in self.parts:
-            if part.kind == "mesh":
-                extent = float(np.linalg.norm(np.asarray(part.vertices), axis=1).max())
-            else:
-                extent = float(np.linalg.norm(part.size)) if part.kind in ("box", "ellipsoid") else sum(part.size)
-            radius = max(radius, float(np.linalg.norm(part.pos)) + extent)
-        return radius
 
 
 def _quat_about(axis: str, angle: float) -> tuple[float, float, float, float]:
@@ -183,116 +154,15 @@ def object_set(name: str | os.PathLike) -> ObjectSet:
         return ObjectSet("flat", ("flat",), (0, _TEST_SEED_OFFSET))
     if name_str in ("pybullet-train", "pybullet-test"):
         return _pybullet_set(name_str)
+    if name_str == "ycb":
+        return ObjectSet("ycb", fixed=load_mesh_folder(Path(__file__).parent / "assets" / "ycb"))
     path = Path(name_str)
     if path.is_dir():
-        files = sorted(p for p in path.iterdir() if p.suffix.lower() in (".obj", ".stl"))
-        if not files:
-            raise MeshError(f"{path}: no .obj or .stl files in this folder")
-        return ObjectSet(f"meshes:{path}", fixed=tuple(load_mesh_object(f) for f in files))
+        return ObjectSet(f"meshes:{path}", fixed=load_mesh_folder(path))
     raise ConfigError(
-        f"unknown object set {name_str!r}: use train, test, flat, pybullet-train, pybullet-test or a folder of meshes"
+        f"unknown object set {name_str!r}: use train, test, flat, ycb, pybullet-train, pybullet-test "
+        "or a folder of meshes"
     )
-
-
-# ------------------------------------------------------------------------------- user meshes
-
-MESH_UNITS = {"m": 1.0, "cm": 0.01, "mm": 0.001}
-_PLAUSIBLE_EXTENT = (0.005, 0.3)  # [m] largest side of a graspable part
-
-
-def _load_properties(path: Path) -> dict:
-    """Per-object file ``NAME.json`` beside ``NAME.obj``: unit, mass or density, friction."""
-    sidecar = path.with_suffix(".json")
-    if not sidecar.exists():
-        return {}
-    try:
-        data = json.loads(sidecar.read_text())
-    except json.JSONDecodeError as error:
-        raise MeshError(f"{sidecar}: not valid JSON ({error})") from None
-    allowed = {"unit", "mass", "density", "friction"}
-    unknown = set(data) - allowed
-    if unknown:
-        raise MeshError(f"{sidecar}: unknown key(s) {sorted(unknown)}; allowed: {sorted(allowed)}")
-    return data
-
-
-def load_mesh_object(
-    path: str | os.PathLike, unit: str = "m", density: float = 500.0, friction: float = 0.9, max_parts: int = 16
-) -> ObjectSpec:
-    """A user mesh as an object of convex parts.
-
-    The mesh must be watertight.  Its unit is ``unit`` (``m``, ``cm`` or ``mm``) unless the
-    side-car file ``NAME.json`` says otherwise (``{"unit": "mm", "mass": 0.05, "friction": 0.8}``);
-    a mesh whose largest extent is outside 5 mm - 30 cm in that unit is refused as implausible.  It
-    is split into connected components; each component that is not close to convex is decomposed
-    with CoACD when the ``coacd`` package is installed, else replaced by its convex hull.  The
-    object's origin is its centre of volume.  Needs ``trimesh``.  Errors name the file.
-    """
-    path = Path(path)
-    try:
-        import trimesh
-    except ImportError:  # pragma: no cover - trimesh comes with the sim extra
-        raise MeshError("loading meshes needs the trimesh package (pip install 'binpick[sim]')") from None
-    properties = _load_properties(path)
-    unit = properties.get("unit", unit)
-    if unit not in MESH_UNITS:
-        raise MeshError(f"{path}: unknown unit {unit!r}; use one of {sorted(MESH_UNITS)}")
-    try:
-        mesh = trimesh.load(path, force="mesh", process=True)
-    except Exception as error:  # trimesh raises many kinds
-        raise MeshError(f"{path}: could not be read as a mesh ({type(error).__name__}: {error})") from None
-    if mesh.vertices.size == 0 or len(mesh.faces) == 0:
-        raise MeshError(f"{path}: the mesh is empty")
-    if not mesh.is_watertight:
-        raise MeshError(
-            f"{path}: the mesh is not watertight (it has holes or open edges); close it first, "
-            "for example with trimesh.repair.fill_holes or a mesh editor"
-        )
-    mesh.apply_scale(MESH_UNITS[unit])
-    extent = float(mesh.extents.max())
-    low, high = _PLAUSIBLE_EXTENT
-    if not low <= extent <= high:
-        raise MeshError(
-            f"{path}: largest extent {extent:.4g} m in unit {unit!r} is implausible for a graspable "
-            f"object ({low}-{high} m); is the unit right? (set it in {path.with_suffix('.json').name})"
-        )
-    mesh.apply_translation(-mesh.center_mass)
-    hulls = [h for component in mesh.split(only_watertight=False) for h in _convex_parts(component, path, max_parts)]
-    if not hulls:
-        raise MeshError(f"{path}: convex decomposition gave no parts")
-    parts = tuple(
-        Part("mesh", vertices=tuple(tuple(float(c) for c in v) for v in np.asarray(h))) for h in hulls[:max_parts]
-    )
-    mass = properties.get("mass")
-    if mass is not None:
-        density = float(mass) / max(mesh.volume, 1e-12)
-    return ObjectSpec(
-        path.stem,
-        "mesh",
-        parts,
-        float(properties.get("density", density)),
-        float(properties.get("friction", friction)),
-        (0.7, 0.7, 0.75, 1.0),
-    )
-
-
-def _convex_parts(component, path: Path, max_parts: int) -> list[np.ndarray]:
-    """Vertex arrays (K, 3) [m] of the convex parts of one connected component of a mesh: its hull
-    when it is nearly convex or CoACD is missing, else CoACD's decomposition."""
-    hull = component.convex_hull
-    if component.volume > 0 and hull.volume / component.volume < 1.15:
-        return [hull.vertices]
-    try:
-        import coacd
-    except ImportError:
-        return [hull.vertices]
-    try:
-        pieces = coacd.run_coacd(
-            coacd.Mesh(component.vertices, component.faces), threshold=0.05, max_convex_hull=max_parts
-        )
-    except Exception as error:
-        raise MeshError(f"{path}: convex decomposition failed ({type(error).__name__}: {error})") from None
-    return [np.asarray(vertices) for vertices, _ in pieces]
 
 
 def _pybullet_set(name: str) -> ObjectSet:
@@ -332,3 +202,4 @@ def _pybullet_object(meshes: list[Path]) -> ObjectSpec:
         for p in parts
     ]
     return ObjectSpec(meshes[0].parent.name, "pybullet", tuple(parts))
+
