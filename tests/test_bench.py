@@ -154,9 +154,9 @@ def test_table_one_gets_a_column_per_other_model_when_its_results_are_there(tmp_
         for scenario in ("5-of-20", "held-out-clutter"):
             (tmp_path / folder / f"{scenario}.model.json").write_text(json.dumps(result(scenario, rate, 40)))
     text = write_report(tmp_path, log=lambda *_: None).read_text()
-    header = "| ours (model) | attempts | episodes done | ours (any-cell model) | attempts | ours (learned lateral) |"
+    header = "| ours (model) | attempts | episodes done | double picks | ours (any-cell model) | attempts | ours (learned"
     assert header in text
     row = next(line for line in text.splitlines() if line.startswith("| 5-of-20 |"))
-    assert "| 50.0 ± 1.0 % | 40 | 1/1 | 75.0 ± 1.0 % | 40 | 25.0 ± 1.0 % | 40 |" in row
+    assert "| 50.0 ± 1.0 % | 40 | 1/1 | not counted | 75.0 ± 1.0 % | 40 | 25.0 ± 1.0 % | 40 |" in row
     assert "held-out-clutter protocol (learned lateral): grasp success 25.0 ± 1.0 %" in text
     assert "held-out-clutter protocol (any-cell model): grasp success 75.0 ± 1.0 %, declutter rate 90.0 %" in text

@@ -423,3 +423,40 @@ def test_wall_less_table_is_built_and_its_image_is_not_cut_off():
     # Outside the table's footprint the image shows what the camera sees (the plate's rim, the
     # ground), not unknown cells that would look like a cliff.
     assert np.isfinite(image.height[outside]).mean() > 0.9
+
+
+def _two_slabs(config):
+    """Two 1.5 cm thin slabs standing side by side, 1.6 cm apart along x: a 7 cm grasp closes on both."""
+    slab = ObjectSpec("slab", "box", (Part("box", (0.0075, 0.02, 0.02)),), density=300.0)
+    cell = SimCell(config, ObjectSet("slabs", fixed=(slab,)), count=2, seed=0)
+    cell.place_object(0, (-0.008, 0.0, FLOOR + 0.02), settle=False)
+    cell.place_object(1, (0.008, 0.0, FLOOR + 0.02))
+    return cell
+
+
+@pytest.mark.parametrize("counts_as", [False, True], ids=["failure", "success"])
+def test_a_grasp_that_carries_two_objects_is_a_double_pick(counts_as):
+    from dataclasses import replace
+
+    cell = _two_slabs(replace(EXACT, double_pick_success=counts_as))
+    outcome = cell.execute(grasp(0.0, 0.0, FLOOR + 0.012, a=0.0, width=0.07))  # jaws along x: across both
+    assert outcome.objects_lifted == 2 and outcome.double_pick and len(outcome.details["carried"]) == 2
+    assert outcome.reward == int(counts_as)  # a failure unless the cell is told to count it
+    assert cell.remaining() == 0  # both went to the filing bin
+    single = _two_slabs(EXACT)
+    one = single.execute(grasp(-0.008, 0.0, FLOOR + 0.012, a=math.pi / 2, width=0.055))  # along the slab
+    assert (one.reward, one.objects_lifted, one.double_pick, single.remaining()) == (1, 1, False, 1)
+
+
+def test_a_scene_drops_only_what_fits_its_bin():
+    from binpick.sim.world import fitting
+    from binpick.workspace import Bin
+
+    brick = ObjectSpec("brick", "box", (Part("box", (0.05, 0.04, 0.03)),))  # 10 x 8 x 6 cm: 0.48 l
+    rod = ObjectSpec("rod", "box", (Part("box", (0.2, 0.01, 0.01)),))  # 40 cm: longer than the floor's diagonal
+    bin = Bin((0.28, 0.18), 0.08)  # 4.03 l up to the wall top
+    np.testing.assert_allclose(brick.extents, (0.1, 0.08, 0.06))
+    assert len(fitting([brick] * 12, bin)) == 8 and fitting([rod, brick], bin) == [brick]
+    assert len(fitting([brick] * 12, Bin((0.28, 0.18), 0.0))) == 10  # a table: filled up to 10 cm
+    cell = SimCell(EXACT, ObjectSet("bricks", fixed=(brick,)), count=12, seed=0)
+    assert cell.state.not_dropped == 4 and cell.remaining() + cell.state.lost_dropping == 8

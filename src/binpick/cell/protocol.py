@@ -115,6 +115,8 @@ class GraspOutcome:
         the attempt does not count as a grasp result and the scene was reset.
     duration
         Wall time of the attempt [s].
+    objects_lifted
+        See the field.
     """
 
     reward: int
@@ -124,7 +126,15 @@ class GraspOutcome:
     stop_height: float = 0.0
     unstable: bool = False
     duration: float = 0.0
+    objects_lifted: int | None = None
+    """How many objects the gripper carried out of the pick bin (None: the cell cannot tell); more
+    than one is a double pick."""
     details: dict = field(default_factory=dict)
+
+    @property
+    def double_pick(self) -> bool:
+        """Whether the grasp carried more than one object out of the pick bin."""
+        return (self.objects_lifted or 0) > 1
 
 
 @runtime_checkable

@@ -126,8 +126,14 @@ def run_bench(args: argparse.Namespace) -> int:
                 f"{name} [{policy}]: grasp rate {100 * result['grasp_rate']:.1f} "
                 f"+- {100 * result['standard_error']:.1f} % "
                 f"({result['successes']}/{result['attempts']}, {result['episodes_run']} episodes, "
-                f"declutter {100 * result['declutter_rate']:.1f} %; {result['seconds']:.0f} s)"
+                f"declutter {100 * result['declutter_rate']:.1f} %, double picks {result['double_picks']}; "
+                f"{result['seconds']:.0f} s)"
             )
+            if result["not_dropped"] or result["lost_dropping"] or result["lost_picking"]:
+                log(
+                    f"  objects: {result['not_dropped']} did not fit the bin (not dropped), {result['lost_dropping']} "
+                    f"fell out while dropping, {result['lost_picking']} while picking"
+                )
             if args.out:
                 folder = Path(args.out)
                 folder.mkdir(parents=True, exist_ok=True)

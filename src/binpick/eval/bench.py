@@ -127,6 +127,20 @@ def _run_episodes(config: BenchConfig, scenario: Scenario, cells: ScenarioCells,
     return episodes, plan_ms
 
 
+def _object_counts(episodes: list[dict], attempts: int) -> dict:
+    """Where the scenario's objects went besides the grasps: lost while dropping or while picking,
+    not dropped (they did not fit the bin), carried two or more at once (double picks)."""
+    lost_dropping = sum(e["lost_dropping"] for e in episodes)
+    double_picks = sum(e["double_picks"] for e in episodes)
+    return {
+        "lost_dropping": lost_dropping,
+        "lost_picking": sum(e["lost"] for e in episodes) - lost_dropping,
+        "not_dropped": sum(e["not_dropped"] for e in episodes),
+        "double_picks": double_picks,
+        "double_pick_rate": double_picks / attempts if attempts else math.nan,
+    }
+
+
 def run_bench(config: BenchConfig, log=print, gripper=None, bin=None) -> dict:
     """Run a scenario (see the module docstring); returns the JSON-ready result.
 
@@ -167,6 +181,7 @@ def run_bench(config: BenchConfig, log=print, gripper=None, bin=None) -> dict:
         "episodes_run": len(episodes),
         "declutter_rate": successes / objects_total if objects_total else math.nan,
         "lost_objects": sum(e["lost"] for e in episodes),
+        **_object_counts(episodes, attempts),
         "plan_ms_median": float(np.median(plan_ms)) if plan_ms else math.nan,
         "seconds": time.perf_counter() - started,
         "paper": {"grasp_rate": scenario.paper_rate, "attempts": scenario.paper_attempts},

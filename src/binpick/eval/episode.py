@@ -43,6 +43,13 @@ class EpisodeResult:
     attempts: int = 0
     unstable: int = 0
     lost: int = 0
+    """Objects that fell out of the pick bin, while dropping and while picking."""
+    lost_dropping: int = 0
+    """Of ``lost``, those that fell out while the scene was dropped (before the first attempt)."""
+    not_dropped: int = 0
+    """Objects of the scenario that were not dropped: they did not fit the bin."""
+    double_picks: int = 0
+    """Attempts that carried more than one object out of the bin (a failure unless the cell says otherwise)."""
     stopped_because: str = ""
     rows: list = field(default_factory=list)
 
@@ -83,6 +90,7 @@ def _attempt_row(command: GraspCommand, outcome: GraspOutcome) -> dict:
         "object": outcome.object_id,
         "collisions": list(outcome.collisions),
         "unstable": outcome.unstable,
+        "objects_lifted": outcome.objects_lifted,
         "primitive": command.primitive,
         "duration_s": outcome.duration,
     }
@@ -119,6 +127,7 @@ def run_episode(
         else:
             result.attempts += 1
             result.successes += outcome.reward
+            result.double_picks += int(outcome.double_pick)
             failures_in_a_row = 0 if outcome.reward else failures_in_a_row + 1
         result.rows.append(_attempt_row(command, outcome))
         if on_attempt is not None:
@@ -126,4 +135,6 @@ def run_episode(
     result.stopped_because = reason
     state = getattr(cell, "state", None)
     result.lost = getattr(state, "lost", 0)
+    result.lost_dropping = getattr(state, "lost_dropping", 0)
+    result.not_dropped = getattr(state, "not_dropped", 0)
     return result

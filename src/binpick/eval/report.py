@@ -98,6 +98,15 @@ def _episodes_done(result: dict) -> str:
     return f"{done}/{len(episodes)}" + (f" ({', '.join(notes)})" if notes else "")
 
 
+def _double_picks(result: dict | None) -> str:
+    """The share of attempts that carried two or more objects ("not counted": measured before 0.4)."""
+    if result is None:
+        return "--"
+    if "double_picks" not in result:
+        return "not counted"
+    return f"{100 * result['double_pick_rate']:.1f} % ({result['double_picks']})"
+
+
 _OTHER_MODELS = {"anycell": ("bench-anycell", "any-cell model"), "lateral": ("bench-lateral", "learned lateral")}
 """Columns beside the default models': key -> (results folder, what the column shows)."""
 
@@ -108,10 +117,10 @@ def _table_one(results: dict) -> list[str]:
     others = [key for key in _OTHER_MODELS if any(policy == key for _, policy in results)]
     extra = "".join(f" ours ({_OTHER_MODELS[key][1]}) | attempts |" for key in others)
     lines = [
-        "| scenario | what | ours (model) | attempts | episodes done |"
+        "| scenario | what | ours (model) | attempts | episodes done | double picks |"
         + extra
         + " random | heuristic | paper (real robot) |",
-        "|---|---|---|---|---|" + "---|---|" * len(others) + "---|---|---|",
+        "|---|---|---|---|---|---|" + "---|---|" * len(others) + "---|---|---|",
     ]
     for name, scenario in SCENARIOS.items():
         model = results.get((name, "model"))
@@ -119,6 +128,7 @@ def _table_one(results: dict) -> list[str]:
         cells.append(_percent(model["grasp_rate"], model["standard_error"]) if model else "not run")
         cells.append(str(model["attempts"]) if model else "--")
         cells.append(_episodes_done(model) if model else "--")
+        cells.append(_double_picks(model))
         for key in others:
             other = results.get((name, key))
             cells.append(_percent(other["grasp_rate"], other["standard_error"]) if other else "--")

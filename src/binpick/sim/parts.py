@@ -37,6 +37,12 @@ class ObjectSpec:
     rgba: tuple[float, float, float, float] = (0.8, 0.3, 0.2, 1.0)
 
     @property
+    def extents(self) -> np.ndarray:
+        """(3,) float sides [m] of the axis-aligned box around every part, in the body frame."""
+        corners = np.concatenate([_part_corners(part) for part in self.parts])
+        return np.ptp(corners, axis=0)
+
+    @property
     def radius(self) -> float:
         """Radius [m] of a sphere about the body origin that contains every part (for spacing)."""
         radius = 0.0
@@ -47,3 +53,28 @@ class ObjectSpec:
                 extent = float(np.linalg.norm(part.size)) if part.kind in ("box", "ellipsoid") else sum(part.size)
             radius = max(radius, float(np.linalg.norm(part.pos)) + extent)
         return radius
+
+
+def _part_corners(part: Part) -> np.ndarray:
+    """(K, 3) points [m] whose box contains ``part`` in the body frame: a mesh's vertices, else the
+    8 corners of the primitive's own box, turned by its ``quat`` and moved to its ``pos``."""
+    if part.kind == "mesh":
+        return np.asarray(part.vertices, dtype=float)
+    size = part.size
+    if part.kind in ("box", "ellipsoid"):
+        half = size
+    elif part.kind == "sphere":
+        half = (size[0],) * 3
+    else:  # cylinder, capsule: radius, half length along z (a capsule's caps beyond it)
+        half = (size[0], size[0], size[1] + (size[0] if part.kind == "capsule" else 0.0))
+    corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]) * np.asarray(half)
+    w, x, y, z = part.quat
+    rotation = np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+    return corners @ rotation.T + np.asarray(part.pos)
+

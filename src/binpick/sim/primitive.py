@@ -115,12 +115,15 @@ class GraspPrimitive:
         started = time.perf_counter()
         approach = self._approach(command)
         problem = approach.problem
+        before = self._pick_bin_heights()
         between = self._close_and_lift(command, approach.stopped)
         problem = problem or self._unstable()
         width = self.opening()
         taken = self._lifted_object()
-        reward = int(problem is None and taken is not None and width > self.config.min_hold_width)
-        problem = self._release(taken if reward else None, problem)
+        held = problem is None and taken is not None and width > self.config.min_hold_width
+        carried = sorted({taken, *self._raised_since(before)}) if held else []
+        reward = int(held and (len(carried) == 1 or self.config.double_pick_success))
+        problem = self._release(carried, problem)
         outcome = GraspOutcome(
             reward=reward if problem is None else 0,
             final_width=width,
@@ -129,8 +132,10 @@ class GraspPrimitive:
             stop_height=approach.stop_height,
             unstable=problem is not None,
             duration=time.perf_counter() - started,
+            objects_lifted=len(carried),
             details={
                 "touched_before_lift": sorted(int(i) for i in between),
+                "carried": [self.state.objects[i].name for i in carried],
                 "problem": problem,
                 "orientation_error": approach.orientation_error,
                 "T_world_hand_at_contact": approach.hand_pose.tolist(),
@@ -195,12 +200,21 @@ class GraspPrimitive:
                 return i
         return None
 
-    def _release(self, taken: int | None, problem: str | None) -> str | None:
-        """The object taken (if any) goes to the filing bin, the hand home; the bin settles.  Returns
-        the physics problem of the attempt (``problem``, the one seen before, or one seen now), or None."""
-        if taken is not None:
-            self.state.in_pick_bin[taken] = False
-            self._to_filing_bin(taken)
+    def _pick_bin_heights(self) -> dict[int, float]:
+        """Object index -> height [m] (world z) of every object in the pick bin."""
+        return {i: float(self.object_position(i)[2]) for i, inside in enumerate(self.state.in_pick_bin) if inside}
+
+    def _raised_since(self, heights: dict[int, float]) -> list[int]:
+        """The objects of ``heights`` that are now more than half the lift height higher: carried."""
+        rise = 0.5 * self.config.lift_height
+        return [i for i, z in heights.items() if self.object_position(i)[2] - z > rise]
+
+    def _release(self, carried: list[int], problem: str | None) -> str | None:
+        """The objects carried go to the filing bin, the hand home; the bin settles.  Returns the
+        physics problem of the attempt (``problem``, the one seen before, or one seen now), or None."""
+        for index in carried:
+            self.state.in_pick_bin[index] = False
+            self._to_filing_bin(index)
         self._park_hand()
         self._settle(max_steps=int(0.6 / self.config.timestep), min_steps=5)
         problem = problem or self._unstable()

@@ -110,6 +110,10 @@ class SimConfig:
     """[s] the lifted object must stay held (it stands in for the move to the filing bin)."""
     min_hold_width: float = 0.002
     """Opening [m] above which the closed gripper counts as holding something."""
+    double_pick_success: bool = False
+    """Whether a grasp that carries more than one object out of the pick bin (a double pick) counts
+    as a success; by default it is a failure (reward 0), as a user who wants one object per pick
+    counts it.  Either way every object carried goes to the filing bin."""
     object_friction_scale: float = 1.0
     """Every object's sliding friction is multiplied by this."""
     object_density_scale: float = 1.0

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import math
 from dataclasses import dataclass
 
 import mujoco
@@ -36,12 +37,35 @@ from .objects import ObjectSet, ObjectSpec, object_set
 from .primitive import GraspPrimitive
 from .scene import OBJECT_PREFIX, SimConfig, build_mjcf
 
-__all__ = ["SimCell", "SceneState", "Snapshot"]
+__all__ = ["SimCell", "SceneState", "Snapshot", "fitting"]
 
 _SETTLE_SPEED = 0.02  # [m/s] objects slower than this (and ...
 _SETTLE_SPIN = 2.0  # [rad/s] ... turning slower than this) count as at rest
 _MAX_PENETRATION = 0.02  # [m]
 _CELL_RADIUS = 1.0  # [m] objects farther from the pick bin than this have left the cell
+
+
+TABLE_LAYER = 0.1
+"""[m] The height a table (a bin without walls) is filled up to, for :func:`fitting`."""
+
+
+def fitting(specs: list[ObjectSpec], bin) -> list[ObjectSpec]:
+    """The objects of ``specs`` that are dropped into ``bin``, in their order: each must fit the
+    inner floor lying flat (its middle side within the floor's shorter side, its longest within the
+    floor's diagonal), and together their boxes
+    (:attr:`ObjectSpec.extents`) hold at most the bin's volume up to the wall top (a table's up
+    to :data:`TABLE_LAYER`); the rest are not dropped (``SceneState.not_dropped`` says how many)."""
+    floor = sorted(bin.inner_size)
+    capacity = float(np.prod(bin.inner_size)) * (bin.wall_height if bin.wall_height > 0 else TABLE_LAYER)
+    kept, volume = [], 0.0
+    for spec in specs:
+        extents = np.sort(spec.extents)
+        flat = extents[1] <= floor[0] and extents[2] <= math.hypot(*floor)
+        if not flat or volume + float(np.prod(extents)) > capacity:
+            continue
+        kept.append(spec)
+        volume += float(np.prod(extents))
+    return kept
 
 
 @dataclass
@@ -52,8 +76,12 @@ class SceneState:
     objects: list[ObjectSpec]
     in_pick_bin: list[bool]
     lost: int = 0
-    """Objects that fell out of the pick bin (counted, not hidden)."""
+    """Objects that fell out of the pick bin (counted, not hidden), while dropping and since."""
     settle_steps: int = 0
+    lost_dropping: int = 0
+    """Of ``lost``, those that fell out while the scene was dropped and settled."""
+    not_dropped: int = 0
+    """Objects asked for but not dropped: they would not fit the bin (:func:`fitting`)."""
 
 
 @dataclass(frozen=True)
@@ -111,7 +139,8 @@ class SimCell(GraspPrimitive):
         self._next_seed = seed + 1
         count = self.count if count is None else count
         rng = np.random.default_rng([seed, 17])
-        specs = self._scaled(self.object_set.sample(rng, count) if count else [])
+        drawn = self._scaled(self.object_set.sample(rng, count) if count else [])
+        specs = fitting(drawn, self.bin)
         poses = self._drop_poses(specs, rng)
         if self.camera is not None:
             self.camera.close()
@@ -121,10 +150,11 @@ class SimCell(GraspPrimitive):
         self._park_hand()
         mujoco.mj_forward(self.model, self.data)
         self.camera = SimCamera(self.model, self.config)
-        self.state = SceneState(seed, specs, [True] * len(specs))
+        self.state = SceneState(seed, specs, [True] * len(specs), not_dropped=len(drawn) - len(specs))
         self._noise_rng = np.random.default_rng([seed, 23])
         self.state.settle_steps = self._settle(max_steps=int(3.0 / self.config.timestep))
         self._remove_escaped()
+        self.state.lost_dropping = self.state.lost
         self._observations = 0
         return self.remaining()
 
