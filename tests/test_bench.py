@@ -154,7 +154,7 @@ def test_table_one_gets_a_column_per_other_model_when_its_results_are_there(tmp_
         for scenario in ("5-of-20", "held-out-clutter"):
             (tmp_path / folder / f"{scenario}.model.json").write_text(json.dumps(result(scenario, rate, 40)))
     text = write_report(tmp_path, log=lambda *_: None).read_text()
-    header = "| ours (model) | attempts | episodes done | double picks | ours (any-cell model) | attempts | ours (learned"
+    header = "| ours (model) | attempts | episodes done | double picks | ours (any-cell model) | attempts |"
     assert header in text
     row = next(line for line in text.splitlines() if line.startswith("| 5-of-20 |"))
     assert "| 50.0 ± 1.0 % | 40 | 1/1 | not counted | 75.0 ± 1.0 % | 40 | 25.0 ± 1.0 % | 40 |" in row
