@@ -88,6 +88,13 @@ class CellRanges:
     grip_force: Span = (20.0, 45.0)
     object_friction_scale: Span = (0.6, 1.3)
     object_density_scale: Span = (0.5, 2.0)
+    finger_speed: Span = (0.1, 0.1)
+    """Free closing speed of each finger [m/s].  The three ranges below default to a single value
+    (the home cell's): not randomized, as in the cells every shipped model was trained in."""
+    contact_force_stop: Span = (4.0, 4.0)
+    """Contact force [N] that stops the approach."""
+    object_size_scale: Span = (1.0, 1.0)
+    """Every object's size is scaled by this (a set of 6 cm objects reaches 12 cm at 2)."""
     home_fraction: float = 0.2
     """Share of episodes in the default cell, unchanged."""
 

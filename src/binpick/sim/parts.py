@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -35,6 +35,22 @@ class ObjectSpec:
     density: float = 500.0
     friction: float = 0.9
     rgba: tuple[float, float, float, float] = (0.8, 0.3, 0.2, 1.0)
+
+    def resized(self, scale: float) -> "ObjectSpec":
+        """The same object ``scale`` times as large (density and friction kept)."""
+        if scale == 1.0:
+            return self
+        parts = tuple(
+            Part(
+                p.kind,
+                tuple(scale * v for v in p.size),
+                tuple(scale * v for v in p.pos),
+                p.quat,
+                None if p.vertices is None else tuple(tuple(scale * c for c in v) for v in p.vertices),
+            )
+            for p in self.parts
+        )
+        return replace(self, parts=parts)
 
     @property
     def extents(self) -> np.ndarray:

@@ -54,7 +54,13 @@ def draw_cell(ranges: CellRanges, rng: np.random.Generator, home: SimConfig | No
         object_friction_scale=float(u(*ranges.object_friction_scale)),
         object_density_scale=float(u(*ranges.object_density_scale)),
     )
-    return _seeing_the_bin(config, farthest=ranges.camera_distance_limit)
+    config = _seeing_the_bin(config, farthest=ranges.camera_distance_limit)
+    return replace(  # drawn last, so that the draws above are those of the ranges without them
+        config,
+        finger_speed=float(u(*ranges.finger_speed)),
+        contact_force_stop=float(u(*ranges.contact_force_stop)),
+        object_size_scale=float(u(*ranges.object_size_scale)),
+    )
 
 
 def _gripper(ranges: CellRanges, rng: np.random.Generator) -> Gripper:

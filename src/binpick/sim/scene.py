@@ -117,6 +117,8 @@ class SimConfig:
     object_friction_scale: float = 1.0
     """Every object's sliding friction is multiplied by this."""
     object_density_scale: float = 1.0
+    object_size_scale: float = 1.0
+    """Every object's size is multiplied by this (its parts, their positions and mesh vertices)."""
     """Every object's density (so its mass) is multiplied by this."""
 
     def __post_init__(self) -> None:

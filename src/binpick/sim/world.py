@@ -159,11 +159,15 @@ class SimCell(GraspPrimitive):
         return self.remaining()
 
     def _scaled(self, specs: list[ObjectSpec]) -> list[ObjectSpec]:
-        """The objects with the cell's friction and density scales applied (a randomized cell)."""
+        """The objects with the cell's friction, density and size scales applied (a randomized cell)."""
         friction, density = self.config.object_friction_scale, self.config.object_density_scale
-        if friction == 1.0 and density == 1.0:
+        size = self.config.object_size_scale
+        if friction == 1.0 and density == 1.0 and size == 1.0:
             return specs
-        return [dataclasses.replace(s, friction=s.friction * friction, density=s.density * density) for s in specs]
+        return [
+            dataclasses.replace(s, friction=s.friction * friction, density=s.density * density).resized(size)
+            for s in specs
+        ]
 
     def snapshot(self) -> Snapshot:
         """The scene as it is now, for :meth:`restore`: to try several grasps on one and the same
