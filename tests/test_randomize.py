@@ -135,3 +135,17 @@ def test_the_held_out_scanned_set_loads_and_is_refused_for_training():
     assert max(len(o.parts) for o in ycb.fixed) == 33  # the clamp's V-HACD parts, each kept
     with pytest.raises(ConfigError, match="held out"):
         SimCellSource(object_set="ycb")
+
+
+def test_object_sets_joined_by_plus_draw_from_each_and_a_held_out_member_is_refused():
+    from binpick.errors import ConfigError
+    from binpick.sim.cell_source import SimCellSource
+    from binpick.sim.objects import object_set
+
+    joined = object_set("train+flat")
+    drawn = joined.sample(np.random.default_rng(0), 200)
+    families = {o.family for o in drawn}
+    assert "flat" in families and len(families - {"flat"}) >= 5
+    assert 0.3 < sum(o.family == "flat" for o in drawn) / 200 < 0.7  # half from each (flat is also a train family)
+    with pytest.raises(ConfigError, match="held out"):
+        SimCellSource(object_set="train+ycb")

@@ -41,7 +41,7 @@ class SimCellSource:
     """The learning run's seed (with the episode, it seeds each randomized cell's draw)."""
 
     def __post_init__(self) -> None:
-        if self.object_set in HELD_OUT_SETS:
+        if set(self.object_set.split("+")) & set(HELD_OUT_SETS):
             raise ConfigError(f"object set {self.object_set!r} is held out for evaluation; train on another")
 
     def __call__(self, episode: int, seed: int) -> SimCell:

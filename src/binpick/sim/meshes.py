@@ -30,7 +30,7 @@ import numpy as np
 from ..errors import MeshError
 from .parts import ObjectSpec, Part
 
-__all__ = ["load_mesh_object", "load_mesh_folder", "load_urdf_object", "MESH_UNITS"]
+__all__ = ["load_mesh_object", "load_mesh_folder", "load_urdf_object", "convex_hulls", "MESH_UNITS"]
 
 MESH_UNITS = {"m": 1.0, "cm": 0.01, "mm": 0.001}
 _PLAUSIBLE_EXTENT = (0.005, 0.5)  # [m] largest side of a graspable object (a hammer is 0.33 m)
@@ -72,7 +72,7 @@ def _pieces(path: Path, scale: np.ndarray) -> list:
     except Exception as error:  # trimesh raises many kinds
         raise MeshError(f"{path}: could not be read as a mesh ({type(error).__name__}: {error})") from None
     meshes = list(loaded.geometry.values()) if isinstance(loaded, trimesh.Scene) else [loaded]
-    meshes = [m for m in meshes if isinstance(m, trimesh.Trimesh) and len(m.faces)]
+    meshes = [m for m in meshes if isinstance(m, trimesh.Trimesh) and len(m.faces) and np.isfinite(m.vertices).all()]
     if not meshes:
         raise MeshError(f"{path}: the mesh is empty")
     for mesh in meshes:
@@ -110,8 +110,10 @@ def _is_convex(piece) -> bool:
 def _convex_parts(piece, path: Path, max_parts: int) -> list[np.ndarray]:
     """Vertex arrays (K, 3) [m] of the convex parts of one piece (see the module docstring)."""
     hull = piece.convex_hull
-    if _is_convex(piece) or (piece.is_watertight and piece.volume > 0 and hull.volume / piece.volume < 1.15):
-        return [hull.vertices]
+    if piece.is_watertight and piece.volume > 0 and hull.volume / piece.volume < 1.15:
+        return [hull.vertices]  # closed and close to convex
+    if not piece.is_watertight and _is_convex(piece):
+        return [hull.vertices]  # a convex part whose surface is not closed (seams of a decomposition)
     if not piece.is_watertight:
         warnings.warn(
             f"{path}: an open, non-convex piece (a scan with holes?) is approximated by its convex hull", stacklevel=2
@@ -174,10 +176,15 @@ def load_mesh_object(
     return _object_from_pieces(path.stem, [(path, np.full(3, MESH_UNITS[unit]))], properties, max_parts)
 
 
+def convex_hulls(path: Path, scale=(1.0, 1.0, 1.0), max_parts: int = 16) -> list[np.ndarray]:
+    """Vertex arrays (K, 3) of the convex parts of the mesh file ``path``, scaled by ``scale`` (3,)
+    (see the module docstring for how its pieces become parts)."""
+    return [hull for piece in _pieces(path, np.asarray(scale, float)) for hull in _convex_parts(piece, path, max_parts)]
+
+
 def _object_from_pieces(name: str, files: list, properties: dict, max_parts: int) -> ObjectSpec:
     """The object made of the meshes ``files`` ((path, scale (3,)) pairs)."""
-    pieces = [(path, piece) for path, scale in files for piece in _pieces(path, scale)]
-    hulls = [hull for path, piece in pieces for hull in _convex_parts(piece, path, max_parts)]
+    hulls = [hull for path, scale in files for hull in convex_hulls(path, scale, max_parts)]
     if not hulls:
         raise MeshError(f"{files[0][0]}: no piece of the mesh has a volume")
     return _object_from_hulls(name, _kept(hulls, files[0][0], _MAX_PARTS), files[0][0], properties)

@@ -17,6 +17,8 @@ a folder
     16 scanned YCB objects as convex decompositions (``binpick/sim/assets/ycb``, SOURCE.md there
     says where from and under which licences), 4-33 cm; never drawn in training
     (:data:`HELD_OUT_SETS`).
+several joined by ``+`` (``train+pybullet-train``)
+    Each object is drawn from one of them, chosen uniformly.
 ``pybullet-train`` / ``pybullet-test``
     The 1,000 procedural meshes shipped in the ``pybullet`` wheel (``pybullet_data/random_urdfs``),
     split 900 / 100 by their number, when ``pybullet`` is installed (never required).
@@ -27,15 +29,17 @@ the gripper: its smallest horizontal extent is at most 6 cm.  All lengths in met
 
 from __future__ import annotations
 
+import functools
 import math
 import os
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import ConfigError, MeshError, UsageError
-from .meshes import load_mesh_folder, load_mesh_object
+from .meshes import convex_hulls, load_mesh_folder, load_mesh_object
 from .parts import ObjectSpec, Part
 
 __all__ = [
@@ -133,9 +137,14 @@ class ObjectSet:
     seed_range: tuple[int, int] = (0, _TEST_SEED_OFFSET)
     fixed: tuple[ObjectSpec, ...] = field(default=(), compare=False)
     """Explicit objects (user meshes, or a test's own): drawn from instead of the families."""
+    members: tuple["ObjectSet", ...] = field(default=(), compare=False)
+    """Sets drawn from instead, each object from one of them chosen uniformly (``train+ycb``)."""
 
     def sample(self, rng: np.random.Generator, count: int) -> list[ObjectSpec]:
-        """``count`` objects: random families and instance seeds, or draws from ``fixed``."""
+        """``count`` objects: random families and instance seeds, or draws from ``fixed`` or ``members``."""
+        if self.members:
+            chosen = rng.integers(0, len(self.members), count)
+            return [self.members[int(i)].sample(rng, 1)[0] for i in chosen]
         if self.fixed:
             return [self.fixed[int(i)] for i in rng.integers(0, len(self.fixed), count)]
         families = rng.choice(len(self.families), count)
@@ -144,8 +153,17 @@ class ObjectSet:
 
 
 def object_set(name: str | os.PathLike) -> ObjectSet:
-    """Resolve a set name (``train``, ``test``, ``flat``, ``pybullet-*``) or a mesh folder."""
-    name_str = str(name)
+    """Resolve a set name (``train``, ``test``, ``flat``, ``ycb``, ``pybullet-*``), a mesh folder,
+    or several joined by ``+`` (each object drawn from one of them).  Sets are loaded once per
+    process (a randomized cell per episode asks again every episode)."""
+    return _object_set(str(name))
+
+
+@functools.lru_cache(maxsize=32)
+def _object_set(name_str: str) -> ObjectSet:
+    if "+" in name_str and not Path(name_str).exists():
+        names = name_str.split("+")
+        return ObjectSet(name_str, members=tuple(object_set(n) for n in names))
     if name_str == "train":
         return ObjectSet("train", TRAIN_FAMILIES, (0, _TEST_SEED_OFFSET))
     if name_str == "test":
@@ -173,33 +191,26 @@ def _pybullet_set(name: str) -> ObjectSet:
     folder = Path(pybullet_data.getDataPath()) / "random_urdfs"
     numbered = sorted((int(p.name), p) for p in folder.iterdir() if p.name.isdigit())
     chosen = [p for n, p in numbered if (n < 900) == (name == "pybullet-train")]
-    objects = []
+    objects, broken = [], []
     for directory in chosen:
         meshes = sorted(directory.glob("*.obj"))
-        if meshes:
+        try:
             objects.append(_pybullet_object(meshes))
+        except MeshError:  # the wheel ships a few meshes without a volume (NaN vertices)
+            broken.append(directory.name)
+    if broken:
+        message = f"object set {name!r}: {len(broken)} of its meshes cannot be loaded, left out: {broken}"
+        warnings.warn(message, stacklevel=3)
     return ObjectSet(name, fixed=tuple(objects))
 
 
 def _pybullet_object(meshes: list[Path]) -> ObjectSpec:
-    """The random_urdfs come already split into convex parts; they are modelled in centimetres."""
-    import trimesh
-
-    parts = []
-    for mesh_path in meshes:
-        if "_coll" not in mesh_path.stem and len(meshes) > 1:
-            continue
-        mesh = trimesh.load(mesh_path, force="mesh")
-        for component in mesh.split(only_watertight=False):
-            parts.append(
-                Part("mesh", vertices=tuple(tuple(float(c) for c in v) for v in component.convex_hull.vertices))
-            )
-    vertices = np.concatenate([np.asarray(p.vertices) for p in parts])
-    scale = 0.06 / max(float(np.ptp(vertices, axis=0).max()), 1e-9)  # fit the gripper: 6 cm largest side
+    """The random_urdfs come already split into convex parts (their ``_coll`` meshes where there are
+    several files); they are scaled to fit the gripper: 6 cm largest side."""
+    chosen = [m for m in meshes if "_coll" in m.stem or len(meshes) == 1] or meshes
+    hulls = [hull for mesh_path in chosen for hull in convex_hulls(mesh_path)]
+    vertices = np.concatenate(hulls)
+    scale = 0.06 / max(float(np.ptp(vertices, axis=0).max()), 1e-9)
     centre = vertices.mean(axis=0)
-    parts = [
-        Part("mesh", vertices=tuple(tuple(float(c) for c in (np.asarray(v) - centre) * scale) for v in p.vertices))
-        for p in parts
-    ]
-    return ObjectSpec(meshes[0].parent.name, "pybullet", tuple(parts))
-
+    parts = tuple(Part("mesh", vertices=tuple(tuple(float(c) for c in (v - centre) * scale) for v in h)) for h in hulls)
+    return ObjectSpec(meshes[0].parent.name, "pybullet", parts)
