@@ -538,3 +538,70 @@ def test_lateral_variants_move_the_desired_angles_and_collisions_still_clip_them
     for variant in LEARNED_VARIANTS:
         result = short.adapt(wall, x0, y0, 0.0, 1, variant=variant)
         assert result.b_interval[0] <= result.b <= result.b_interval[1], variant.name
+
+
+def _walled_scene(rng):
+    """A 0.30 x 0.22 m bin with 6-12 cm walls painted as rim and twelve boxes up to 7 cm high."""
+    from binpick.ortho import OrthoImage, OrthoSpec
+
+    bin = Bin((0.30, 0.22), float(rng.uniform(0.06, 0.12)))
+    spec = OrthoSpec.for_bin(bin, 320.0, 0.03)
+    x, y = spec.pixel_to_plane(*np.indices(spec.shape))
+    height = np.zeros(spec.shape, np.float32)
+    for _ in range(12):
+        cx, cy, hx, hy = rng.uniform(-0.15, 0.15), rng.uniform(-0.11, 0.11), *rng.uniform(0.01, 0.03, 2)
+        box = (np.abs(x - cx) < hx) & (np.abs(y - cy) < hy)
+        height[box] = np.maximum(height[box], rng.uniform(0.02, 0.07))
+    height[~spec.bin_interior(bin)] = bin.wall_height
+    return bin, OrthoImage(height, spec)
+
+
+def test_with_the_wall_check_no_accepted_grasp_puts_the_gripper_into_a_wall():
+    from binpick.lateral.walls import gripper_box_points, lowest_tcp_over_walls
+
+    rng = np.random.default_rng(1)
+    into_the_wall = {False: 0, True: 0}
+    for _ in range(25):
+        bin, image = _walled_scene(rng)
+        long_palm = Gripper(finger_length=rng.uniform(0.04, 0.08), palm_half_length=rng.uniform(0.06, 0.10))
+        for _ in range(30):  # a third of the grasps 3-7 cm from the x walls, where a long palm reaches over
+            x = [rng.uniform(-0.14, 0.14), 0.15 - rng.uniform(0.03, 0.07), rng.uniform(0.03, 0.07) - 0.15][
+                rng.integers(3)
+            ]
+            y, a, primitive = rng.uniform(-0.1, 0.1), rng.uniform(-math.pi / 2, math.pi / 2), int(rng.integers(4))
+            points = gripper_box_points(long_palm, long_palm.width(primitive))
+            for check in (False, True):
+                result = LateralController(long_palm, LateralConfig(wall_check=check)).adapt(
+                    image, x, y, a, primitive, bin=bin
+                )
+                lowest = lowest_tcp_over_walls(points, bin, image.spec.T_world_plane, x, y, a, result.b, result.c, 0.0)
+                into_the_wall[check] += result.accepted and lowest > result.z + 1e-6
+    assert into_the_wall[False] > 0  # the image-based intervals alone let some through (issue 32)
+    assert into_the_wall[True] == 0
+
+
+def test_the_wall_check_raises_the_tcp_over_a_wall_or_rejects_the_grasp():
+    from binpick.lateral.config import Rejection
+    from binpick.lateral.walls import clear_of_walls, gripper_box_points, lowest_tcp_over_walls
+    from binpick.ortho import OrthoSpec
+
+    bin = Bin((0.28, 0.18), 0.08)
+    spec = OrthoSpec.for_bin(bin)
+    short = Gripper().with_short_fingers()  # 4 cm fingers, a 12 cm palm
+    points = gripper_box_points(short, 0.055)
+    x = 0.14 - 0.045  # the palm reaches 1.5 cm over the +x wall with the jaws along x; the fingers do not
+    config = LateralConfig(wall_check=True)
+    assert lowest_tcp_over_walls(points, bin, spec.T_world_plane, x, 0.0, 0.0, 0.0, 0.0, 0.003) == pytest.approx(
+        0.08 + 0.003 - short.finger_length
+    )
+    assert lowest_tcp_over_walls(points, bin, spec.T_world_plane, 0.0, 0.0, 0.0, 0.0, 0.0, 0.003) == -math.inf
+    assert clear_of_walls(points, bin, spec.T_world_plane, (x, 0.0, 0.0, 0.0, 0.0), 0.01, 0.07, config) == (
+        pytest.approx(0.043),
+        None,
+    )  # raised: 2.7 cm below a 7 cm surface is deep enough
+    assert clear_of_walls(points, bin, spec.T_world_plane, (x, 0.0, 0.0, 0.0, 0.0), 0.01, 0.05, config)[1] is (
+        Rejection.WALL_COLLISION
+    )  # raised to 0.7 cm below a 5 cm surface: not
+    upright = lowest_tcp_over_walls(points, bin, spec.T_world_plane, x, 0.0, 0.0, 0.0, 0.0, 0.003)
+    tilts = [lowest_tcp_over_walls(points, bin, spec.T_world_plane, x, 0.0, 0.0, 0.0, c, 0.003) for c in (-0.3, 0.3)]
+    assert max(tilts) > upright + 0.01  # leaning the palm's far end down by 0.3 rad lowers it 1-2 cm over the wall

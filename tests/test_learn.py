@@ -601,3 +601,38 @@ def test_a_distilled_student_rates_closer_to_its_teacher_than_before_training(tm
     torch.manual_seed(2)
     untrained = GraspNetwork(card.network).eval()
     assert _mse(teacher, student.eval(), crops) < 0.5 * _mse(teacher, untrained, crops)
+
+
+def test_a_prior_term_keeps_the_rewards_the_data_says_nothing_about_near_the_prior():
+    pytest.importorskip("torch")
+    import copy
+
+    import torch
+
+    from binpick.learn.train import TrainConfig, train_network
+    from binpick.learn.windows import WindowSet
+    from binpick.model.network import GraspNetwork, LayerSpec, architecture
+
+    tiny = architecture(
+        "fast", layers=(LayerSpec(4, 4, 1, 2), LayerSpec(4, 5), LayerSpec(4, 3, 2), LayerSpec(4, 3, 2), LayerSpec(4, 3))
+    )
+    rng = np.random.default_rng(0)
+    count = 100
+    inputs = rng.random((count, 4, 32, 32)).astype(np.float32)
+    # Every attempt executed primitive 0 and failed: the data says nothing about primitives 1-3.
+    windows = WindowSet(
+        inputs, np.zeros(count, np.int64), np.zeros(count, np.float32), np.zeros((count, 2), np.float32),
+        np.zeros(count, np.float32), np.array([f"s{i % 20}" for i in range(count)]),
+    )  # fmt: skip
+    torch.manual_seed(0)
+    prior = GraspNetwork(tiny).eval()
+    probe = torch.from_numpy(rng.random((64, 4, 32, 32)).astype(np.float32))
+    with torch.no_grad():
+        before = torch.sigmoid(prior(probe)[:, 1:4]).numpy()
+    drift = {}
+    for weight in (0.0, 2.0):
+        config = TrainConfig(learning_rate=1e-2, steps=60, batch_size=32, prior_weight=weight)
+        trained, _ = train_network(windows, tiny, config, copy.deepcopy(prior), prior=prior)
+        with torch.no_grad():
+            drift[weight] = float(np.abs(torch.sigmoid(trained(probe)[:, 1:4]).numpy() - before).mean())
+    assert drift[2.0] < 0.5 * drift[0.0]  # without the term the unrelated channels drift with the shared layers

@@ -42,6 +42,7 @@ class Rejection(str, enum.Enum):
     OUTSIDE_BIN = "outside_bin"
     OUT_OF_REACH = "out_of_reach"
     TOO_SHALLOW = "too_shallow"
+    WALL_COLLISION = "wall_collision"
 
 
 @dataclass(frozen=True)
@@ -103,6 +104,12 @@ class LateralConfig:
     c_gain: float = 1.0
     """The desired c is ``c_gain`` * gamma before it is clipped into its collision-free interval
     (1: the paper; 0: c only where collisions require it)."""
+    wall_check: bool = False
+    """Test the palm and fingers against the bin's walls from the bin's geometry, with the TCP at
+    its commanded height (:mod:`binpick.lateral.walls`): the TCP is raised until they clear the
+    wall top by ``collision_margin``, or the grasp is rejected as ``wall_collision`` when that
+    leaves less than ``min_grasp_depth``.  Off: only the image-based collision intervals, tested
+    where the approach is predicted to stop."""
     fingertip_floor_check: bool = False
     """Keep every corner of the tilted fingertips ``floor_clearance`` above the floor and inside the
     bin (the tilt reduced, else the TCP raised); False: only the TCP is kept above the floor, and a

@@ -26,7 +26,9 @@ from ..ortho import OrthoImage, fill_small_holes
 from ..window import crop_window
 from ..workspace import Bin
 from .config import Adaptation, ControllerMode, LateralConfig, LateralVariant, Rejection
+from .fingertips import fingertip_corners, fingertips_clear
 from .kernels import WindowStatistics, median_slopes, rectangle_corners, section_limits, window_statistics
+from .walls import clear_of_walls, gripper_box_points
 
 __all__ = ["LateralController"]
 
@@ -67,6 +69,8 @@ class LateralController:
 
     gripper: Gripper = field(default_factory=Gripper)
     config: LateralConfig = field(default_factory=LateralConfig)
+    _points: dict = field(default_factory=dict, init=False, repr=False, compare=False)
+    """Opening [m] -> the points filling the gripper (:func:`~binpick.lateral.walls.gripper_box_points`)."""
 
     def _sizes(self, pixels_per_metre: float) -> dict:
         """Window sizes [px] (odd, so that the grasp point is a pixel centre) at a resolution."""
@@ -122,21 +126,17 @@ class LateralController:
         # Step 5: the approach stops just above the highest known cell under the pads; collisions tested from there.
         stop_height = max(z, stats.pad_top + cfg.floor_clearance)
         if check_depth and cfg.min_grasp_depth > 0 and self._too_shallow(image.spec, stats, z, x, y, a, width, bin):
-            return Adaptation.rejected(
-                Rejection.TOO_SHALLOW,
-                stats.known_fraction,
-                z=z,
-                surface_height=stats.surface,
-                stop_height=stop_height,
-                collision_free=False,
-            )
+            shallow = {"z": z, "surface_height": stats.surface, "stop_height": stop_height, "collision_free": False}
+            return Adaptation.rejected(Rejection.TOO_SHALLOW, stats.known_fraction, **shallow)
         desired = self._desired_angles(window, stats, width, image.spec.pixels_per_metre)
         wanted_b, wanted_c = (variant or _MODEL_BASED).desired(cfg.b_gain * desired.beta, cfg.c_gain * desired.gamma)
         intervals = self._intervals(image, x, y, a, primitive, stop_height, mode, wanted_b, wanted_c, sizes)
         b, c, rejection, collision_free = self._decide(mode, wanted_b, wanted_c, intervals)
-        if rejection is None and (b or c) and cfg.fingertip_floor_check:
+        if rejection is None:
             surface = stats.surface if check_depth else None
-            b, c, z, rejection = self._fingertips_clear(image.spec, x, y, a, width, bin, b, c, z, intervals, surface)
+            b, c, z, rejection = self._clear_of_floor_and_walls(
+                image.spec, (x, y, a, width), bin, (b, c, z), intervals, surface
+            )
             stop_height = max(stop_height, z)
         rejection = rejection or self._placement_rejection(image.spec, x, y, a, width, bin, z)
         return Adaptation(
@@ -148,6 +148,26 @@ class LateralController:
             rejection=rejection,
             collision_free=collision_free,
         )
+
+    def _clear_of_floor_and_walls(self, spec, planar: tuple, bin: Bin | None, pose: tuple, intervals, surface):
+        """(b, c, z, rejection or None) after the checks that need the angles: the tilted fingertips
+        above the floor (``fingertip_floor_check``), the gripper above the walls (``wall_check``);
+        ``planar`` (x, y, a, width), ``pose`` (b, c, z) as planned, ``surface`` [m] or None."""
+        (x, y, a, width), (b, c, z), cfg = planar, pose, self.config
+        rejection = None
+        if (b or c) and cfg.fingertip_floor_check:
+            tilt = (b, c, z, intervals.b, intervals.c)
+            b, c, z, rejection = fingertips_clear(self.gripper, cfg, spec, planar, bin, tilt, surface)
+        if rejection is None and cfg.wall_check and bin is not None:
+            points = self._box_points(width)
+            z, rejection = clear_of_walls(points, bin, spec.T_world_plane, (x, y, a, b, c), z, surface, cfg)
+        return b, c, z, rejection
+
+    def _box_points(self, width: float) -> np.ndarray:
+        """(N, 3) points filling the gripper at opening ``width`` (cached per opening)."""
+        if width not in self._points:
+            self._points[width] = gripper_box_points(self.gripper, width)
+        return self._points[width]
 
     def _placement_rejection(self, spec, x: float, y: float, a: float, width: float, bin: Bin | None, z: float):
         """``out_of_reach`` for a TCP above ``max_tcp_height``, ``outside_bin`` for a fingertip outside
@@ -375,60 +395,8 @@ class LateralController:
         return alpha_minus - math.pi / 2, math.pi / 2 - alpha_plus  # c leans towards +x
 
     def fingertip_corners(self, x: float, y: float, a: float, b: float, c: float, width: float):
-        """The eight corners of the two fingertips (z = 0 in the grasp frame) of the grasp (x, y, a,
-        b, c) [m, rad] at opening ``width`` [m]: plane coordinates xs, ys (8,) [m] and their heights
-        dz (8,) [m] relative to the TCP (the orientation Rz(a) Rx(b) Ry(c) of ``binpick.geometry``)."""
-        g = self.gripper
-        inner, outer, half = 0.5 * width, 0.5 * width + g.finger_thickness, 0.5 * g.finger_width
-        px = np.array([inner, outer, -inner, -outer] * 2)
-        py = np.repeat([half, -half], 4)
-        dx = px * math.cos(c)
-        dy = py * math.cos(b) + px * math.sin(c) * math.sin(b)
-        dz = py * math.sin(b) - px * math.sin(c) * math.cos(b)
-        ca, sa = math.cos(a), math.sin(a)
-        return x + ca * dx - sa * dy, y + sa * dx + ca * dy, dz
-
-    def _lowest_tcp(self, x, y, a, b, c, width, bin: Bin | None) -> float:
-        """The lowest TCP height [m] at which every fingertip corner of the tilted grasp stays
-        ``floor_clearance`` above the floor under it."""
-        xs, ys, dz = self.fingertip_corners(x, y, a, b, c, width)
-        floor = bin.floor_height(xs, ys) if bin is not None else np.zeros_like(xs)
-        return float(np.max(floor + self.config.floor_clearance - dz))
-
-    def _fingertips_clear(self, spec, x, y, a, width, bin, b, c, z, intervals: _Intervals, surface=None):
-        """(b, c, z, rejection or None) such that no tilted fingertip corner ends below the floor.
-
-        A tilt lowers one fingertip's corners below the TCP (by up to the pad's reach times sin c):
-        near the floor the approach would stop on it before the other finger is deep enough.  The
-        tilt is reduced first (both angles scaled by the largest factor that clears the floor and
-        stays in the collision-free intervals); where the intervals need the tilt, the TCP is raised
-        instead, and with the grasp point's ``surface`` height given [m] that is ``too_shallow`` when
-        it leaves less depth than the depth check asks.  A fingertip outside the bin is ``outside_bin``.
-        """
-        planned, cfg = z, self.config
-        if self._lowest_tcp(x, y, a, b, c, width, bin) > z + 1e-9:
-            low, high = 0.0, 1.0
-            for _ in range(12):  # bisection on the scale: the corners' drop grows with the tilt
-                middle = 0.5 * (low + high)
-                low, high = (
-                    (middle, high)
-                    if self._lowest_tcp(x, y, a, middle * b, middle * c, width, bin) <= z
-                    else (low, middle)
-                )
-            b_less, c_less = low * b, low * c
-            section = math.atan(math.tan(c_less) / math.cos(b_less))
-            if intervals.b[0] <= b_less <= intervals.b[1] and intervals.c[0] <= section <= intervals.c[1]:
-                b, c = b_less, c_less
-            else:
-                z = self._lowest_tcp(x, y, a, b, c, width, bin)
-        if surface is not None and cfg.min_grasp_depth > 0 and z > planned:
-            if surface - z < min(cfg.min_grasp_depth, 0.5 * (surface - planned)):
-                return b, c, z, Rejection.TOO_SHALLOW  # the jaws would close over the object's top
-        if bin is not None:
-            xs, ys, _ = self.fingertip_corners(x, y, a, b, c, width)
-            if not bool(bin.contains_in_plane(spec.T_world_plane, xs, ys).all()):
-                return b, c, z, Rejection.OUTSIDE_BIN
-        return b, c, z, None
+        """See :func:`binpick.lateral.fingertips.fingertip_corners` (this controller's gripper)."""
+        return fingertip_corners(self.gripper, x, y, a, b, c, width)
 
     def fingers_inside_bin(self, spec, bin: Bin, x, y, a, width: float) -> np.ndarray:
         """Whether both fingertips of grasps (x, y, a) [m, m, rad] in ``spec``'s plane frame, at

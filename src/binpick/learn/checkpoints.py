@@ -16,13 +16,24 @@ from .. import config as config_io
 from ..model.checkpoint import ModelCard
 from .config import LearnConfig, card_widths
 
-__all__ = ["newest_checkpoint", "initial_card", "model_based_card", "ConstantModel"]
+__all__ = ["newest_checkpoint", "start_checkpoint", "initial_card", "model_based_card", "ConstantModel"]
 
 
 def newest_checkpoint(run: Path) -> Path | None:
     """The complete checkpoint folder of ``run`` trained on the most attempts (None before the first)."""
     candidates = sorted(p for p in (Path(run) / "checkpoints").glob("[0-9]" * 6) if (p / "model.json").is_file())
     return candidates[-1] if candidates else None
+
+
+def start_checkpoint(run: Path) -> Path | None:
+    """The checkpoint a ``start_from`` run began with (its card says ``started_from``), or None."""
+    from ..model.checkpoint import read_card
+
+    for folder in sorted(p for p in (Path(run) / "checkpoints").glob("[0-9]" * 6) if (p / "model.json").is_file()):
+        provenance = read_card(folder).provenance
+        if isinstance(provenance, dict) and "started_from" in provenance and "train" not in provenance:
+            return folder
+    return None
 
 
 def initial_card(config: LearnConfig, out: Path) -> ModelCard:

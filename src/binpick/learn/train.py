@@ -34,6 +34,12 @@ class TrainConfig:
     augmentation: Augmentation = field(default_factory=Augmentation)
     height_scale: float = 0.2
     seed: int = 0
+    prior_weight: float = 0.0
+    """Weight of a term that keeps the network's rewards close to a prior network's (learning
+    without forgetting): the binary cross-entropy between the two networks' rewards on every
+    training batch, over every reward channel, not only the executed one.  It keeps what the prior
+    knew where the new attempts say nothing (a run started from a model, adapting to a new cell).
+    0: none; needs the ``prior`` of :func:`train_network`."""
 
 
 def ranking_auc(scores: np.ndarray, labels: np.ndarray) -> float:
@@ -75,14 +81,41 @@ def validation_bce(network: GraspNetwork, windows: WindowSet) -> float:
     return float(F.binary_cross_entropy_with_logits(logits, torch.from_numpy(windows.reward)))
 
 
+def _batch_loss(network, network_config, config: TrainConfig, train_set, index, weights, rng, prior):
+    """The loss of one augmented batch ``index`` of ``train_set`` (and the prior's term, if any)."""
+    x = torch.from_numpy(augment(train_set.inputs[index], rng, config.augmentation, config.height_scale))
+    lateral = torch.from_numpy(train_set.lateral[index]) if network_config.aux_lateral else None
+    width = torch.from_numpy(train_set.width[index]) if network_config.aux_width else None
+    outputs = network(x)
+    primitives = network_config.primitives
+    loss, _ = grasp_loss(
+        outputs,
+        torch.from_numpy(train_set.primitive[index]),
+        torch.from_numpy(train_set.reward[index]),
+        primitives,
+        weights,
+        lateral,
+        width,
+        config.aux_weight,
+    )
+    if prior is not None:
+        with torch.no_grad():
+            remembered = torch.sigmoid(prior(x)[:, :primitives])
+        loss = loss + config.prior_weight * F.binary_cross_entropy_with_logits(outputs[:, :primitives], remembered)
+    return loss
+
+
 def train_network(
     windows: WindowSet,
     network_config: NetworkConfig,
     config: TrainConfig,
     network: GraspNetwork | None = None,
     log=None,
+    prior: GraspNetwork | None = None,
 ) -> tuple[GraspNetwork, dict]:
-    """Train (or continue training) psi on ``windows``; returns the network and a report."""
+    """Train (or continue training) psi on ``windows``; returns the network and a report.
+
+    ``prior``: the network whose rewards ``config.prior_weight`` keeps this one close to (frozen)."""
     torch.manual_seed(config.seed)
     rng = np.random.default_rng(config.seed)
     network = network or GraspNetwork(network_config)
@@ -97,21 +130,10 @@ def train_network(
     network.train()
     losses = []
     batch = min(config.batch_size, len(train_set))
+    prior = prior.eval() if prior is not None and config.prior_weight > 0 else None
     for _ in range(config.steps):
         index = rng.choice(len(train_set), batch, replace=len(train_set) < batch)
-        x = torch.from_numpy(augment(train_set.inputs[index], rng, config.augmentation, config.height_scale))
-        lateral = torch.from_numpy(train_set.lateral[index]) if network_config.aux_lateral else None
-        width = torch.from_numpy(train_set.width[index]) if network_config.aux_width else None
-        loss, _ = grasp_loss(
-            network(x),
-            torch.from_numpy(train_set.primitive[index]),
-            torch.from_numpy(train_set.reward[index]),
-            primitives,
-            weights,
-            lateral,
-            width,
-            config.aux_weight,
-        )
+        loss = _batch_loss(network, network_config, config, train_set, index, weights, rng, prior)
         optimiser.zero_grad()
         loss.backward()
         optimiser.step()
