@@ -460,3 +460,40 @@ def test_a_scene_drops_only_what_fits_its_bin():
     assert len(fitting([brick] * 12, Bin((0.28, 0.18), 0.0))) == 10  # a table: filled up to 10 cm
     cell = SimCell(EXACT, ObjectSet("bricks", fixed=(brick,)), count=12, seed=0)
     assert cell.state.not_dropped == 4 and cell.remaining() + cell.state.lost_dropping == 8
+
+
+def test_an_episode_whose_physics_stays_unstable_ends_instead_of_rebuilding_forever():
+    from binpick.cell import GraspOutcome
+    from binpick.eval.episode import UNSTABLE_IN_A_ROW, run_episode
+
+    class Unstable:
+        """A cell whose every attempt goes unstable (as interlocked scanned objects did)."""
+
+        executed = 0
+
+        def reset(self, seed=None, count=None):
+            return count
+
+        def observe(self):
+            return None
+
+        def execute(self, command):
+            self.executed += 1
+            return GraspOutcome(reward=0, final_width=0.0, unstable=True)
+
+    cell = Unstable()
+    result = run_episode(cell, lambda frame, history: grasp(0.0, 0.0, 0.01), 5, 20, 0)
+    assert result.stopped_because.startswith("physics unstable") and cell.executed == UNSTABLE_IN_A_ROW
+    assert result.attempts == 0 and result.unstable == UNSTABLE_IN_A_ROW
+
+
+def test_objects_that_settle_into_each_other_are_taken_out_and_counted():
+    cell = SimCell(EXACT, one_box(), count=2, seed=0)
+    cell.place_object(0, (0.0, 0.0, FLOOR + 0.02), settle=False)
+    cell.place_object(1, (0.0, 0.0, FLOOR + 0.02), settle=False)  # the same place: 4 cm deep in each other
+    import mujoco
+
+    mujoco.mj_forward(cell.model, cell.data)
+    assert cell._deepest_object_pair() == (0, 1)
+    cell._part_interlocked()
+    assert cell.state.not_dropped == 1 and cell.remaining() == 1 and cell._unstable() is None

@@ -27,6 +27,11 @@ from ..planner.policy import Policy
 __all__ = ["EpisodeResult", "run_episode", "default_attempt_cap"]
 
 
+UNSTABLE_IN_A_ROW = 5
+"""An episode whose physics went unstable this many attempts in a row ends: unstable attempts count
+no attempt, so a scene that is rebuilt unstable every time would otherwise never end."""
+
+
 def default_attempt_cap(n: int) -> int:
     """The documented cap on attempts for an episode that should remove n objects."""
     return max(2 * n, n + 10)
@@ -113,8 +118,11 @@ def run_episode(
     present = reset_cell(cell, seed, m)
     result = EpisodeResult(seed, n, m if present is None else present)
     history: list = []
-    failures_in_a_row = 0
+    failures_in_a_row = unstable_in_a_row = 0
     while (reason := _stop_reason(result, cell, cap, failures_in_a_row, max_consecutive_failures)) is None:
+        if unstable_in_a_row >= UNSTABLE_IN_A_ROW:
+            reason = f"physics unstable {unstable_in_a_row} times in a row"
+            break
         frame = cell.observe()
         command = policy(frame, history)
         if command is None:
@@ -122,6 +130,7 @@ def run_episode(
             break
         outcome = cell.execute(command)
         history.append((command, outcome))
+        unstable_in_a_row = unstable_in_a_row + 1 if outcome.unstable else 0
         if outcome.unstable:
             result.unstable += 1
         else:

@@ -153,10 +153,36 @@ class SimCell(GraspPrimitive):
         self.state = SceneState(seed, specs, [True] * len(specs), not_dropped=len(drawn) - len(specs))
         self._noise_rng = np.random.default_rng([seed, 23])
         self.state.settle_steps = self._settle(max_steps=int(3.0 / self.config.timestep))
+        self._part_interlocked()
         self._remove_escaped()
         self.state.lost_dropping = self.state.lost
         self._observations = 0
         return self.remaining()
+
+    def _part_interlocked(self, tries: int = 3) -> None:
+        """Objects that settled into each other deeper than the physics can resolve (thin convex
+        parts of scanned objects can interlock) are taken out again, the later one of the deepest
+        pair each time, and counted as not dropped; the bin settles again."""
+        for _ in range(tries):
+            pair = self._deepest_object_pair()
+            if pair is None:
+                return
+            later = max(pair)
+            self.state.in_pick_bin[later] = False
+            self.state.not_dropped += 1
+            self._to_filing_bin(later)
+            self._settle(max_steps=int(1.0 / self.config.timestep))
+
+    def _deepest_object_pair(self) -> tuple[int, int] | None:
+        """The indices of the two objects whose contact is deeper than ``_MAX_PENETRATION``, deepest first."""
+        contacts = [k for k in range(self.data.ncon) if self.data.contact.dist[k] < -_MAX_PENETRATION]
+        body = {b: i for i, b in enumerate(self._object_bodies)}
+        for k in sorted(contacts, key=lambda k: self.data.contact.dist[k]):
+            geoms = self.data.contact[k].geom1, self.data.contact[k].geom2
+            objects = [body.get(int(self.model.geom_bodyid[g])) for g in geoms]
+            if None not in objects:
+                return objects[0], objects[1]
+        return None
 
     def _scaled(self, specs: list[ObjectSpec]) -> list[ObjectSpec]:
         """The objects with the cell's friction, density and size scales applied (a randomized cell)."""
