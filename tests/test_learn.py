@@ -636,3 +636,6 @@ def test_a_prior_term_keeps_the_rewards_the_data_says_nothing_about_near_the_pri
         with torch.no_grad():
             drift[weight] = float(np.abs(torch.sigmoid(trained(probe)[:, 1:4]).numpy() - before).mean())
     assert drift[2.0] < 0.5 * drift[0.0]  # without the term the unrelated channels drift with the shared layers
+    few = TrainConfig(steps=600, batch_size=32, max_epochs=2)
+    _, report = train_network(windows, tiny, few, copy.deepcopy(prior))
+    assert report["steps"] == int(2 * report["train_windows"] / 32) < 600  # two passes over the windows, not 600 steps

@@ -28,6 +28,10 @@ class TrainConfig:
     batch_size: int = 64
     steps: int = 300
     """Optimiser steps per (re)training."""
+    max_epochs: float | None = None
+    """At most this many passes over the training windows (fewer ``steps`` while there are few
+    windows: a run that starts from a model otherwise fits its first few hundred attempts by heart
+    and forgets what the model knew).  None: always ``steps``."""
     validation: float = 0.2
     """Share of scenes held out."""
     aux_weight: float = 0.5
@@ -131,7 +135,10 @@ def train_network(
     losses = []
     batch = min(config.batch_size, len(train_set))
     prior = prior.eval() if prior is not None and config.prior_weight > 0 else None
-    for _ in range(config.steps):
+    steps = config.steps
+    if config.max_epochs is not None:
+        steps = max(1, min(steps, int(config.max_epochs * len(train_set) / batch)))
+    for _ in range(steps):
         index = rng.choice(len(train_set), batch, replace=len(train_set) < batch)
         loss = _batch_loss(network, network_config, config, train_set, index, weights, rng, prior)
         optimiser.zero_grad()
@@ -145,12 +152,12 @@ def train_network(
         "validation_bce": validation_bce(network, validation_set),
         "validation_auc": ranking_auc(executed_rewards(network, validation_set), validation_set.reward),
         "seconds": time.perf_counter() - started,
-        "steps": config.steps,
+        "steps": steps,
     }
     network.eval()
     if log:
         log(
-            f"trained {config.steps} steps on {report['train_windows']} windows in {report['seconds']:.1f} s: "
+            f"trained {steps} steps on {report['train_windows']} windows in {report['seconds']:.1f} s: "
             f"validation BCE {report['validation_bce']:.4f}, AUC {report['validation_auc']:.3f} "
             f"({report['validation_windows']} windows)"
         )
