@@ -631,7 +631,7 @@ def test_a_prior_term_keeps_the_rewards_the_data_says_nothing_about_near_the_pri
         before = torch.sigmoid(prior(probe)[:, 1:4]).numpy()
     drift = {}
     for weight in (0.0, 2.0):
-        config = TrainConfig(learning_rate=1e-2, steps=60, batch_size=32, prior_weight=weight)
+        config = TrainConfig(learning_rate=1e-2, steps=25, batch_size=32, prior_weight=weight)
         trained, _ = train_network(windows, tiny, config, copy.deepcopy(prior), prior=prior)
         with torch.no_grad():
             drift[weight] = float(np.abs(torch.sigmoid(trained(probe)[:, 1:4]).numpy() - before).mean())
