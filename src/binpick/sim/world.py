@@ -45,6 +45,30 @@ _MAX_PENETRATION = 0.02  # [m]
 _CELL_RADIUS = 1.0  # [m] objects farther from the pick bin than this have left the cell
 
 
+LONG_OBJECT = 0.5
+"""An object longer than this share of the bin's shorter inner side is dropped lying flat (its
+thinnest side vertical, a random yaw): dropped on end, it topples over the wall."""
+
+
+def _lying_flat(spec: ObjectSpec, quaternion: np.ndarray, bin) -> np.ndarray:
+    """(4,) w, x, y, z: ``spec`` turned so that its thinnest box side is vertical and, where it is
+    longer than the bin's shorter inner side, its longest side along the bin's longer one; else
+    about the vertical by the yaw that ``quaternion`` (a random draw) has about its own z."""
+    order = np.argsort(spec.extents)  # thinnest, middle, longest body axis
+    to_world = np.zeros((3, 3))
+    to_world[:, order[2]] = (1.0, 0.0, 0.0)  # longest along world x, middle along y, thinnest up
+    to_world[:, order[1]] = (0.0, 1.0, 0.0)
+    to_world[:, order[0]] = (0.0, 0.0, 1.0)
+    if np.linalg.det(to_world) < 0:  # a reflection: turn the middle axis round
+        to_world[:, order[1]] *= -1.0
+    yaw = 2.0 * math.atan2(quaternion[3], quaternion[0])
+    if spec.extents.max() > min(bin.inner_size):
+        long_side = bin.T_world_bin[:3, 0] if bin.inner_size[0] >= bin.inner_size[1] else bin.T_world_bin[:3, 1]
+        yaw = math.atan2(long_side[1], long_side[0]) + (math.pi if quaternion[1] < 0 else 0.0)
+    turn = np.array([[math.cos(yaw), -math.sin(yaw), 0.0], [math.sin(yaw), math.cos(yaw), 0.0], [0.0, 0.0, 1.0]])
+    return quaternion_from_matrix(turn @ to_world)
+
+
 TABLE_LAYER = 0.1
 """[m] The height a table (a bin without walls) is filled up to, for :func:`fitting`."""
 
@@ -246,7 +270,10 @@ class SimCell(GraspPrimitive):
                 position[2] = centre[2] + height + radius
             placed.append((position - centre, radius))
             quaternion = rng.normal(size=4)
-            poses.append((position, quaternion / np.linalg.norm(quaternion)))
+            quaternion /= np.linalg.norm(quaternion)
+            if float(spec.extents.max()) > LONG_OBJECT * min(self.bin.inner_size):
+                quaternion = _lying_flat(spec, quaternion, self.bin)
+            poses.append((position, quaternion))
         return poses
 
     def _index_model(self) -> None:
