@@ -45,7 +45,8 @@ def provenance() -> dict:
     ``commit`` is the git commit of the source checkout this package runs from and ``dirty``
     whether its tracked files differ from that commit; both None where the package is not run from
     a checkout (an installed wheel) or git cannot tell.  Written into every results JSON, model card
-    and ``binpick info``.
+    and ``binpick info``.  Asked once per process (cached): commands that write results ask when
+    they start, so a commit made while they run is not taken for the code they run.
     """
     from . import __version__
 

@@ -54,6 +54,10 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     return parser
 
 
+_WRITES_RESULTS = ("bench", "compare", "timing", "learn", "train", "distill", "export")
+"""Commands whose results record the commit they ran (:func:`binpick.info.provenance`)."""
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     parser = build_parser(argv[0] if argv else None)
@@ -61,6 +65,10 @@ def main(argv: list[str] | None = None) -> int:
     if not getattr(args, "handler", None):
         parser.print_help()
         return 0
+    if args.command in _WRITES_RESULTS:
+        from ..info import provenance
+
+        provenance()  # the code as it is now, before a long run (cached: results name this commit)
     try:
         return args.handler(args)
     except KeyboardInterrupt:
