@@ -497,3 +497,9 @@ def test_objects_that_settle_into_each_other_are_taken_out_and_counted():
     assert cell._deepest_object_pair() == (0, 1)
     cell._part_interlocked()
     assert cell.state.not_dropped == 1 and cell.remaining() == 1 and cell._unstable() is None
+
+
+def test_an_object_longer_than_the_bin_is_wide_is_dropped_lying_flat_along_the_bin():
+    rod = ObjectSpec("rod", "box", (Part("box", (0.12, 0.01, 0.005)),))  # 24 cm: longer than the 18 cm side
+    cell = SimCell(EXACT, ObjectSet("rod", fixed=(rod,)), count=1, seed=0)
+    assert cell.remaining() == 1 and cell.object_position(0)[2] - FLOOR < 0.008  # on the floor, not on the walls

@@ -45,15 +45,16 @@ _MAX_PENETRATION = 0.02  # [m]
 _CELL_RADIUS = 1.0  # [m] objects farther from the pick bin than this have left the cell
 
 
-LONG_OBJECT = 0.5
-"""An object longer than this share of the bin's shorter inner side is dropped lying flat (its
-thinnest side vertical, a random yaw): dropped on end, it topples over the wall."""
+LONG_OBJECT = 1.0
+"""An object longer than this share of the bin's shorter inner side is dropped lying flat, its
+thinnest side vertical and its longest along the bin's longer side: dropped on end or across, it
+bridged the walls or toppled over them.  (Every procedural object is shorter than every bin the
+benchmark and the training draw: their scenes are as before.)"""
 
 
 def _lying_flat(spec: ObjectSpec, quaternion: np.ndarray, bin) -> np.ndarray:
-    """(4,) w, x, y, z: ``spec`` turned so that its thinnest box side is vertical and, where it is
-    longer than the bin's shorter inner side, its longest side along the bin's longer one; else
-    about the vertical by the yaw that ``quaternion`` (a random draw) has about its own z."""
+    """(4,) w, x, y, z: ``spec`` turned so that its thinnest box side is vertical and its longest
+    along the bin's longer side, one way or the other as the random ``quaternion``'s sign says."""
     order = np.argsort(spec.extents)  # thinnest, middle, longest body axis
     to_world = np.zeros((3, 3))
     to_world[:, order[2]] = (1.0, 0.0, 0.0)  # longest along world x, middle along y, thinnest up
@@ -61,10 +62,8 @@ def _lying_flat(spec: ObjectSpec, quaternion: np.ndarray, bin) -> np.ndarray:
     to_world[:, order[0]] = (0.0, 0.0, 1.0)
     if np.linalg.det(to_world) < 0:  # a reflection: turn the middle axis round
         to_world[:, order[1]] *= -1.0
-    yaw = 2.0 * math.atan2(quaternion[3], quaternion[0])
-    if spec.extents.max() > min(bin.inner_size):
-        long_side = bin.T_world_bin[:3, 0] if bin.inner_size[0] >= bin.inner_size[1] else bin.T_world_bin[:3, 1]
-        yaw = math.atan2(long_side[1], long_side[0]) + (math.pi if quaternion[1] < 0 else 0.0)
+    long_side = bin.T_world_bin[:3, 0] if bin.inner_size[0] >= bin.inner_size[1] else bin.T_world_bin[:3, 1]
+    yaw = math.atan2(long_side[1], long_side[0]) + (math.pi if quaternion[1] < 0 else 0.0)
     turn = np.array([[math.cos(yaw), -math.sin(yaw), 0.0], [math.sin(yaw), math.cos(yaw), 0.0], [0.0, 0.0, 1.0]])
     return quaternion_from_matrix(turn @ to_world)
 
