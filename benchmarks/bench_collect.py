@@ -20,7 +20,9 @@ import time
 from dataclasses import replace
 from pathlib import Path
 
-from binpick.learn.loop import LearnConfig, learn
+from binpick.cli.learn import simulator_source
+from binpick.learn.config import LearnConfig
+from binpick.learn.loop import learn
 from binpick.learn.schedule import Schedule
 
 CONFIGURATIONS = (("processes", 1, None), ("processes", 2, None), ("ray", 1, "local"), ("ray", 2, "local"))
@@ -40,7 +42,7 @@ def _rate(attempts: int, workers: int, ray: str | None) -> float:
             stamps[int(found.group(1))] = time.perf_counter()
 
     with tempfile.TemporaryDirectory() as folder:
-        learn(Path(folder) / "run", settings, log=log, progress_every=25)
+        learn(Path(folder) / "run", settings, simulator_source(settings), log=log, progress_every=25)
     if ray is not None:
         import ray as ray_module
 

@@ -3,7 +3,7 @@
 Run:  python experiments/collector_policies.py runs/lateral-home-v1 [--from 8001] [--json out.json]
 
 A run with ``model_based_share`` draws each episode's policy (model-based or learned) at random
-(:meth:`binpick.learn.loop.LearnConfig.lateral_policy_for`), so the success rates of the two
+(:meth:`binpick.learn.config.LearnConfig.lateral_policy_for`), so the success rates of the two
 policies over the same stretch of attempts are a randomized comparison, though under the run's exploration
 (Boltzmann or epsilon-greedy) and with the model changing as it goes: it describes the run, it is
 no substitute for a paired comparison on development scenes.  The rates per executed variant are
@@ -19,7 +19,7 @@ from pathlib import Path
 
 from binpick import config as config_io
 from binpick.data.store import AttemptStore
-from binpick.learn.loop import LearnConfig
+from binpick.learn.config import LearnConfig
 
 
 def tally(run: Path, first: int) -> dict:

@@ -1,7 +1,7 @@
 """Whether a cell lies inside what a model was trained for: warnings, not refusals.
 
 A model trained over randomized cells records their ranges in its card
-(``provenance["cells"]``, the fields of :class:`binpick.sim.randomize.CellRanges`).  The planner
+(``provenance["cells"]``, the fields of :class:`binpick.cell.ranges.CellRanges`).  The planner
 compares the gripper, the bin and the camera it plans with against them and says which lie outside
 (by more than ``tolerance`` of the range's width), so that a user knows when the grasps are an
 extrapolation.  Cards without ranges (models trained in one cell) are not checked.

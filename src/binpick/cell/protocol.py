@@ -20,7 +20,7 @@ A real cell implements:
 It may also offer ``remaining()``: how many objects are still in the pick bin (the simulator
 knows; a real cell may count with a scale or not at all).  Episodes then end when it reaches 0.
 
-To learn on it (``binpick learn --cell module:function``, or ``learn(..., make_cell=...)``), a cell
+To learn on it (``binpick learn --cell module:function``, or a cell source, :mod:`binpick.cell.source`), a cell
 also offers ``gripper`` (:class:`~binpick.gripper.Gripper`) and ``bin``
 (:class:`~binpick.workspace.Bin` with ``T_world_bin``) as attributes: what the planner plans with.
 What the loop relies on:
