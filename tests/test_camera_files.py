@@ -37,17 +37,33 @@ def write_camera(folder, kind: str, camera: Intrinsics = CAMERA):
             f"  data: {np.ravel(K).tolist()}\ndistortion_model: plumb_bob\n"
             "distortion_coefficients:\n  rows: 1\n  cols: 5\n  data: [0, 0, 0, 0, 0]\n"
         )
+    elif kind == "autolab CameraIntrinsics JSON":  # the attributes autolab_core's CameraIntrinsics.save writes
+        path = folder / "phoxi.intr"
+        fields = {"fx": camera.fx, "fy": camera.fy, "cx": camera.cx, "cy": camera.cy, "skew": 0.0}
+        sizes = {"height": camera.height, "width": camera.width}
+        path.write_text(
+            json.dumps({"_frame": "phoxi", **{f"_{k}": v for k, v in {**fields, **sizes}.items()}, "_K": 0})
+        )
+    elif kind == "MATLAB meta.mat":  # YCB-Video / GraspNet style: the matrix and counts per metre
+        from scipy.io import savemat
+
+        path = folder / "meta.mat"
+        savemat(path, {"intrinsic_matrix": np.array(K), "factor_depth": np.array([[1000.0]]), "cls_indexes": [1, 2]})
     else:
         path = folder / "K.txt"
         path.write_text("\n".join(" ".join(str(v) for v in row) for row in K))
     return path
 
 
+UNIT_NAMED = {"binpick JSON": "mm", "MATLAB meta.mat": 0.001}
+"""The formats that name the depth unit, and the unit :func:`write_camera` writes."""
+
+
 @pytest.mark.parametrize("kind", CAMERA_FORMATS)
 def test_every_format_gives_the_same_camera_and_says_which_it_was(kind, tmp_path):
     read = read_camera_file(write_camera(tmp_path, kind), image_shape=(480, 640))
     assert read.intrinsics == CAMERA and read.format == kind
-    assert read.depth_unit == ("mm" if kind == "binpick JSON" else None)
+    assert read.depth_unit == UNIT_NAMED.get(kind)
 
 
 def test_a_ros2_camera_info_message_is_read_too(tmp_path):
@@ -65,6 +81,9 @@ def test_a_ros2_camera_info_message_is_read_too(tmp_path):
         ("bad.yaml", "k: [1, 0, 0, 0, 1, 0, 0, 0, 1]\n", "image size"),
         ("bad.yaml", "[unclosed", "YAML"),
         ("bad.json", '{"width": 640, "height": 480, "intrinsic_matrix": "x"}', "9 numbers"),
+        ("bad.intr", '{"_fx": 500, "_fy": 500, "_cx": 320, "_cy": 240, "_width": 640}', "_height"),
+        ("bad.intr", '{"_fx": 5, "_fy": 5, "_cx": 3, "_cy": 2, "_width": 6, "_height": 4, "_skew": 1}', "skew"),
+        ("bad.mat", "not a MAT file", "MATLAB"),
     ],
 )
 def test_broken_camera_files_are_one_line_frame_errors(tmp_path, name, text, words):
@@ -89,7 +108,7 @@ def frame(tmp_path_factory):
 @pytest.mark.parametrize("kind", CAMERA_FORMATS)
 def test_plan_reads_each_format_and_reports_it(kind, frame, tmp_path):
     camera = write_camera(tmp_path, kind, D435_640x480)  # the camera the frame was rendered with
-    unit = [] if kind == "binpick JSON" else ["--depth-unit", "mm"]  # our JSON names its unit
+    unit = [] if kind in UNIT_NAMED else ["--depth-unit", "mm"]
     out = io.StringIO()
     with contextlib.redirect_stdout(out):
         code = main(
@@ -123,7 +142,15 @@ def test_without_any_depth_unit_plan_says_where_to_give_one(frame, tmp_path, cap
 @pytest.mark.parametrize("kind", CAMERA_FORMATS)
 def test_setup_then_plan_with_each_format(kind, frame, tmp_path):
     camera = write_camera(tmp_path, kind, D435_640x480)
-    unit = [] if kind == "binpick JSON" else ["--depth-unit", "mm"]
+    unit = [] if kind in UNIT_NAMED else ["--depth-unit", "mm"]
     options = ["--depth", frame / "depth.png", "--intrinsics", camera, *unit]
     _, payload = setup_then_plan(options, tmp_path / "cell", "--model", "heuristic")
     assert payload["camera_format"] == kind and payload["grasps"]
+
+
+def test_a_mat_file_without_the_matrix_names_what_it_holds(tmp_path):
+    from scipy.io import savemat
+
+    savemat(tmp_path / "meta.mat", {"poses": np.eye(4)})
+    with pytest.raises(FrameError, match=r"no 'intrinsic_matrix'.*poses"):
+        read_camera_file(tmp_path / "meta.mat", (480, 640))

@@ -7,7 +7,7 @@ import pytest
 from binpick import config
 from binpick.camera import D435_640x480, DepthUnitError, Intrinsics
 from binpick.config import ConfigError
-from binpick.frame import load_frame, read_intrinsics, read_pose
+from binpick.frame import FrameWarning, load_frame, read_intrinsics, read_pose
 from binpick.geometry import Pose
 from binpick.workspace import Bin
 
@@ -47,6 +47,24 @@ def test_frames_load_from_every_supported_format(files, depth, unit, intrinsics)
 def test_jpeg_colour_loads(files):
     frame = load_frame(files / "depth.png", files / "intrinsics.json", "mm", files / "color.jpg")
     assert frame.color.shape == (480, 640, 3) and frame.color[..., 0].mean() > 240
+
+
+def test_a_one_channel_depth_array_is_depth(files):
+    np.save(files / "depth_hw1.npy", np.load(files / "depth.npy")[..., None])  # (H, W, 1)
+    frame = load_frame(files / "depth_hw1.npy", files / "intrinsics.json", "m")
+    assert frame.depth.shape == (480, 640) and frame.warnings == ()
+
+
+def test_colour_of_another_resolution_is_resized_and_said_so(files):
+    big = cv2.resize(cv2.imread(str(files / "color.png")), (1280, 960), interpolation=cv2.INTER_NEAREST)
+    cv2.imwrite(str(files / "color_big.png"), big)
+    with pytest.warns(FrameWarning, match="1280x960"):
+        frame = load_frame(files / "depth.png", files / "intrinsics.json", "mm", files / "color_big.png")
+    assert frame.color.shape == (480, 640, 3) and tuple(frame.color[5, 5]) == (255, 0, 0)
+    assert len(frame.warnings) == 1 and "resized" in frame.warnings[0]
+    cv2.imwrite(str(files / "color_wide.png"), big[:600])  # another aspect ratio: not the same view
+    with pytest.raises(ValueError, match="1280 columns|expected 480 rows"):
+        load_frame(files / "depth.png", files / "intrinsics.json", "mm", files / "color_wide.png")
 
 
 def test_wrong_unit_error_names_the_file(files):

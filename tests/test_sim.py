@@ -449,7 +449,7 @@ def test_a_grasp_that_carries_two_objects_is_a_double_pick(counts_as):
 
 
 def test_a_scene_drops_only_what_fits_its_bin():
-    from binpick.sim.world import fitting
+    from binpick.sim.dropping import fitting
     from binpick.workspace import Bin
 
     brick = ObjectSpec("brick", "box", (Part("box", (0.05, 0.04, 0.03)),))  # 10 x 8 x 6 cm: 0.48 l

@@ -5,7 +5,7 @@ every import in the source and checks it, circles and the size of files and func
 
 - **core** (NumPy, numba, OpenCV): :mod:`~binpick.geometry` (poses, frame conventions),
   :mod:`binpick.camera` (pinhole model, depth units, intrinsics files), :mod:`~binpick.frame`
-  (RGBD frames from files), :mod:`binpick.workspace` (the bin, fitting it to a frame),
+  (RGBD frames from files), :mod:`~binpick.bags` (frames from ROS bags and MCAP), :mod:`binpick.workspace` (the bin, fitting it to a frame),
   :mod:`binpick.ortho` (orthographic images), :mod:`~binpick.window` (grasp windows, the rotated
   batch), :mod:`binpick.gripper` (the gripper and its presets), :mod:`binpick.lateral` (the
   controller C_bc), :mod:`binpick.cell` (the Cell protocol, cell ranges, cell sources, a remote

@@ -3,10 +3,12 @@
 Supported files
 ---------------
 depth
-    16-bit PNG (``.png``), ``.npy``, or ``.npz`` (array ``depth``, or the only array).  The unit
-    is always given by the caller (see :func:`binpick.camera.depth_scale`).
+    16-bit PNG (``.png``), ``.npy``, or ``.npz`` (array ``depth``, or the only array), (H, W) or
+    (H, W, 1).  The unit is always given by the caller (see :func:`binpick.camera.depth_scale`).
 colour
-    PNG or JPEG, 8-bit RGB (read with OpenCV and converted from BGR), registered to the depth.
+    PNG or JPEG, 8-bit RGB (read with OpenCV and converted from BGR), registered to the depth; one
+    of another resolution with the same aspect ratio is resized to the depth's (a
+    :class:`FrameWarning` says so).
 intrinsics
     JSON ``{"width": 640, "height": 480, "fx": .., "fy": .., "cx": .., "cy": ..}`` or
     ``{"width": .., "height": .., "K": [[fx,0,cx],[0,fy,cy],[0,0,1]]}``; or a text file holding a
@@ -19,6 +21,7 @@ from __future__ import annotations
 
 import io
 import os
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -42,7 +45,13 @@ __all__ = [
     "decode_color",
     "pose_from_matrix",
     "DEPTH_FORMATS",
+    "FrameWarning",
 ]
+
+
+class FrameWarning(UserWarning):
+    """Something of a frame that was mended to be usable (a colour image resized, ...): planned with,
+    but the user should know (the plan JSON's ``warnings`` lists it)."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -57,11 +66,15 @@ class RGBDFrame:
         The calibrated camera (intrinsics of size W x H and ``T_world_cam``).
     color
         (H, W, 3) uint8 RGB registered to ``depth``, or None.
+    warnings
+        What was mended when the frame was read (a colour image resized, ...), one phrase each;
+        the planner passes them on in its result's ``warnings``.
     """
 
     depth: np.ndarray
     camera: Camera
     color: np.ndarray | None = None
+    warnings: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         if self.depth.ndim != 2 or self.depth.dtype != np.float32:
@@ -121,6 +134,8 @@ def decode_depth(data: bytes, suffix: str, name: str = "depth") -> np.ndarray:
             raise FrameError(f"{name}: 8-bit image; depth needs 16-bit PNG (or .npy/.npz float metres)")
     else:
         raise FrameError(f"{name}: unsupported depth file type {suffix!r} (use .png, .npy or .npz)")
+    if depth.ndim == 3 and depth.shape[2] == 1:  # (H, W, 1), as some tools save a one-channel image
+        depth = depth[..., 0]
     if depth.ndim != 2:
         raise FrameError(f"{name}: depth must be 2-D, got shape {depth.shape}")
     return depth
@@ -231,6 +246,28 @@ def assemble_frame(
         raise type(error)(f"{depth_name}: {error}") from None
     camera = Camera(intrinsics, np.eye(4) if T_world_cam is None else T_world_cam)
     camera.check_image(depth, f"depth {depth_name}")
+    mended = []
     if color is not None:
+        color = _color_at_depth_size(color, depth.shape, color_name, mended)
         camera.check_image(color, f"colour {color_name}")
-    return RGBDFrame(depth, camera, color)
+    for message in mended:
+        warnings.warn(message, FrameWarning, stacklevel=2)
+    return RGBDFrame(depth, camera, color, tuple(mended))
+
+
+def _color_at_depth_size(color: np.ndarray, shape: tuple[int, int], name: str, mended: list[str]) -> np.ndarray:
+    """``color`` (h, w, 3) uint8 resized to the depth's ``shape`` (H, W) when only its resolution
+    differs (same aspect ratio within 1 %, e.g. a 1280 x 960 colour stream beside 640 x 480 depth;
+    a phrase saying so is appended to ``mended``); unchanged otherwise (the caller's size check
+    then names the mismatch)."""
+    if color.ndim != 3 or color.shape[:2] == tuple(shape):
+        return color
+    rows, cols = color.shape[:2]
+    if abs(rows * shape[1] - cols * shape[0]) > 0.01 * rows * shape[1]:
+        return color
+    mended.append(
+        f"colour {name} is {cols}x{rows}, the depth {shape[1]}x{shape[0]}: resized to the depth's "
+        "(assumed registered to it, as aligned RGBD streams are)"
+    )
+    shrinking = rows > shape[0]
+    return cv2.resize(color, (shape[1], shape[0]), interpolation=cv2.INTER_AREA if shrinking else cv2.INTER_LINEAR)

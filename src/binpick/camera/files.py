@@ -10,6 +10,13 @@ Open3D PinholeCameraIntrinsic JSON     ``.json`` with width, height and ``intrin
 ROS CameraInfo YAML                    ``.yaml``/``.yml``: ``camera_calibration_parsers`` files
                                        (image_width, image_height, camera_matrix.data) or a
                                        CameraInfo message (width, height, k or K)
+autolab CameraIntrinsics JSON          ``.intr`` (or ``.json`` with ``_fx``): ``_fx``, ``_fy``,
+                                       ``_cx``, ``_cy``, ``_width``, ``_height`` (Berkeley
+                                       autolab_core, as the Dex-Net and GQ-CNN datasets ship it)
+MATLAB meta.mat                        ``.mat`` with ``intrinsic_matrix`` (3 x 3) and optionally
+                                       ``factor_depth`` (counts per metre, the depth unit; YCB-Video
+                                       and GraspNet-1Billion style); needs SciPy; the size comes
+                                       from the image
 3x3 text matrix                        anything else: nine numbers; the size comes from the image
 =====================================  ==========================================================
 
@@ -31,7 +38,14 @@ from .camera import Intrinsics
 
 __all__ = ["CameraFile", "read_camera_file", "read_json_object", "intrinsics_from_dict", "CAMERA_FORMATS"]
 
-CAMERA_FORMATS = ("binpick JSON", "Open3D PinholeCameraIntrinsic JSON", "ROS CameraInfo YAML", "3x3 text matrix")
+CAMERA_FORMATS = (
+    "binpick JSON",
+    "Open3D PinholeCameraIntrinsic JSON",
+    "ROS CameraInfo YAML",
+    "3x3 text matrix",
+    "autolab CameraIntrinsics JSON",
+    "MATLAB meta.mat",
+)
 
 
 def intrinsics_from_dict(data: dict, name: str = "intrinsics") -> Intrinsics:
@@ -69,12 +83,15 @@ def read_camera_file(path: str | os.PathLike, image_shape: tuple[int, int] | Non
     if not path.is_file():
         raise MissingFileError(f"{path}: no such intrinsics file (check the path)")
     suffix = path.suffix.lower()
-    if suffix == ".json":
+    if suffix in (".json", ".intr"):
         return _from_json(read_json_object(path), str(path))
     if suffix in (".yaml", ".yml"):
         return _from_ros_yaml(path)
     if image_shape is None:
-        raise FrameError(f"{path}: a 3x3 text matrix has no image size; pass the image shape")
+        what = "a MATLAB .mat" if suffix == ".mat" else "a 3x3 text matrix"
+        raise FrameError(f"{path}: {what} has no image size; pass the image shape")
+    if suffix == ".mat":
+        return _from_matlab(path, image_shape)
     return CameraFile(Intrinsics.from_matrix(_text_matrix(path), image_shape[1], image_shape[0]), CAMERA_FORMATS[3])
 
 
@@ -90,10 +107,43 @@ def read_json_object(path: Path) -> dict:
 
 
 def _from_json(data: dict, name: str) -> CameraFile:
+    if "_fx" in data:  # autolab_core: the attributes of its CameraIntrinsics, underscores and all
+        return CameraFile(_from_autolab(data, name), CAMERA_FORMATS[4])
     if "intrinsic_matrix" in data:  # Open3D: column-major [fx, 0, 0, 0, fy, 0, cx, cy, 1]
         matrix = _matrix(data["intrinsic_matrix"], name, "intrinsic_matrix").reshape(3, 3).T
         return CameraFile(_sized(matrix, data, "width", "height", name), CAMERA_FORMATS[1])
     return CameraFile(intrinsics_from_dict(data, name), CAMERA_FORMATS[0], data.get("depth_unit"))
+
+
+def _from_autolab(data: dict, name: str) -> Intrinsics:
+    try:
+        values = {key: data["_" + key] for key in ("width", "height", "fx", "fy", "cx", "cy")}
+    except KeyError as error:
+        raise FrameError(
+            f"{name}: missing key {error}; autolab .intr files have _fx, _fy, _cx, _cy, _width, _height"
+        ) from None
+    if data.get("_skew") not in (None, 0, 0.0):
+        raise FrameError(f"{name}: _skew is {data['_skew']}; only cameras without skew are supported")
+    return intrinsics_from_dict(values, name)
+
+
+def _from_matlab(path: Path, image_shape: tuple[int, int]) -> CameraFile:
+    try:
+        from scipy.io import loadmat
+        from scipy.io.matlab import MatReadError
+    except ImportError:
+        raise FrameError(f"{path}: reading MATLAB .mat files needs SciPy (pip install scipy)") from None
+    try:
+        data = loadmat(str(path))
+    except (MatReadError, ValueError, TypeError, OSError, NotImplementedError) as error:  # v7.3 (HDF5) too
+        raise FrameError(f"{path}: not a readable MATLAB .mat file ({error})") from None
+    if "intrinsic_matrix" not in data:
+        names = sorted(key for key in data if not key.startswith("__"))
+        raise FrameError(f"{path}: no 'intrinsic_matrix' in the .mat file (it holds {names})")
+    matrix = _matrix(data["intrinsic_matrix"], str(path), "intrinsic_matrix").reshape(3, 3)
+    factor = data.get("factor_depth")
+    unit = None if factor is None else 1.0 / float(np.asarray(factor, dtype=float).ravel()[0])
+    return CameraFile(Intrinsics.from_matrix(matrix, image_shape[1], image_shape[0]), CAMERA_FORMATS[5], unit)
 
 
 def _from_ros_yaml(path: Path) -> CameraFile:

@@ -162,6 +162,8 @@ def _plan_on_server(args: argparse.Namespace) -> dict:
     from ..errors import UsageError
     from ..serve.client import PlanClient
 
+    if args.bag:
+        raise UsageError("--bag is read here, not by the server: give --depth and --intrinsics with --server")
     for flag, given in (
         ("--draw", args.draw),
         ("--view", args.view),

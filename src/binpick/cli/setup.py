@@ -7,6 +7,7 @@ import json
 from pathlib import Path
 
 from .. import config
+from .inputs import add_frame_arguments, load_frame_of
 from .output import emit
 
 __all__ = ["register"]
@@ -14,10 +15,7 @@ __all__ = ["register"]
 
 def register(subparsers) -> None:
     setup = subparsers.add_parser("setup", help="fit the floor and the bin in one frame: write pose.json and bin.json")
-    setup.add_argument("--depth", required=True, help="depth image (.png uint16, .npy, .npz) of the cell")
-    setup.add_argument("--depth-unit", help="unit of the depth values (default: the camera JSON's depth_unit)")
-    setup.add_argument("--intrinsics", required=True, help="camera intrinsics (any format binpick plan reads)")
-    setup.add_argument("--color", help="colour image registered to the depth (for the picture)")
+    add_frame_arguments(setup, placed=False)
     setup.add_argument(
         "--out", default="binpick-cell", help="folder for pose.json, bin.json, setup.png (default binpick-cell)"
     )
@@ -28,14 +26,12 @@ def register(subparsers) -> None:
 def run(args: argparse.Namespace) -> int:
     import numpy as np
 
-    from ..camera.files import read_camera_file
-    from ..frame import RGBDFrame, load_frame
+    from ..frame import RGBDFrame
     from ..ortho import OrthoSpec, render_depth
     from ..view.draw import ortho_panel, write_png
     from ..workspace.fit import fit_workspace
 
-    frame = load_frame(args.depth, args.intrinsics, args.depth_unit, args.color)
-    camera_format = read_camera_file(args.intrinsics, frame.depth.shape).format
+    frame, camera_format = load_frame_of(args)
     fit = fit_workspace(frame)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)

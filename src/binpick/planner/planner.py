@@ -235,7 +235,9 @@ class Planner:
             "overall": 1e3 * (adapted - started),
         }
         outside = self.outside_training + camera_outside_training(self._ranges, frame.camera.T_world_cam, self.bin)
-        return PlanResult(grasps, dict(rejections), timing, image, rewards, self.grid, allowed, outside)
+        return PlanResult(
+            grasps, dict(rejections), timing, image, rewards, self.grid, allowed, [*frame.warnings, *outside]
+        )
 
     def _network_input(self, frame: RGBDFrame):
         """(orthographic image, its heights above the floor (H, W) [m], the network's input

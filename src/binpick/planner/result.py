@@ -77,8 +77,9 @@ class PlanResult:
     allowed: np.ndarray
     """(N, H', W') bool: output cells whose grasp centre lies over the bin floor."""
     warnings: list[str] = dataclasses.field(default_factory=list)
-    """What of the gripper, bin and camera lies outside the model's training ranges (its card's
-    ``provenance["cells"]``, :mod:`binpick.cell.coverage`); empty when inside or when the card has none."""
+    """What was mended in the frame (:attr:`binpick.frame.RGBDFrame.warnings`), then what of the
+    gripper, bin and camera lies outside the model's training ranges (its card's
+    ``provenance["cells"]``, :mod:`binpick.cell.coverage`); empty when nothing was."""
 
     def to_dict(self) -> dict:
         return {

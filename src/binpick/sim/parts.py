@@ -93,4 +93,3 @@ def _part_corners(part: Part) -> np.ndarray:
         ]
     )
     return corners @ rotation.T + np.asarray(part.pos)
-
