@@ -4,14 +4,14 @@ The layers, bottom up; each imports only the layers below it (``tests/test_archi
 every import in the source and checks it, circles and the size of files and functions too):
 
 - **core** (NumPy, numba, OpenCV): :mod:`~binpick.geometry` (poses, frame conventions),
-  :mod:`binpick.camera` (pinhole model, depth units, intrinsics files), :mod:`~binpick.frame`
-  (RGBD frames from files), :mod:`~binpick.bags` (frames from ROS bags and MCAP), :mod:`binpick.workspace` (the bin, fitting it to a frame),
-  :mod:`binpick.ortho` (orthographic images), :mod:`~binpick.window` (grasp windows, the rotated
-  batch), :mod:`binpick.gripper` (the gripper and its presets), :mod:`binpick.lateral` (the
-  controller C_bc), :mod:`binpick.cell` (the Cell protocol, cell ranges, cell sources, a remote
-  cell), :mod:`binpick.view` (pictures), :mod:`~binpick.config` (configs as JSON),
-  :mod:`~binpick.errors`, :mod:`~binpick.info` (versions, provenance), :mod:`~binpick.synthetic`
-  (exact synthetic bins);
+  :mod:`binpick.camera` (pinhole model, depth units, intrinsics files), :mod:`~binpick.frame` (RGBD
+  frames from files), :mod:`~binpick.bags` (frames from ROS bags and MCAP files),
+  :mod:`binpick.workspace` (the bin, fitting it to a frame), :mod:`binpick.ortho` (orthographic
+  images), :mod:`~binpick.window` (grasp windows, the rotated batch), :mod:`binpick.gripper` (the
+  gripper and its presets), :mod:`binpick.lateral` (the controller C_bc), :mod:`binpick.cell` (the
+  Cell protocol, cell ranges, cell sources, a remote cell), :mod:`binpick.view` (pictures),
+  :mod:`~binpick.config` (configs as JSON), :mod:`~binpick.errors`, :mod:`~binpick.info` (versions,
+  provenance), :mod:`~binpick.synthetic` (exact synthetic bins);
 - :mod:`binpick.pretrained` (shipped weights), then :mod:`binpick.model` (the reward network: torch
   or ONNX Runtime, never mujoco) and :mod:`binpick.sim` (the MuJoCo cell, never torch);
 - :mod:`binpick.planner` (frame -> grasps, the retry policy), :mod:`binpick.data` (the attempt store);

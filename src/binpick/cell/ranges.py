@@ -19,7 +19,7 @@ from dataclasses import dataclass
 from ..camera import Intrinsics
 from ..errors import ConfigError
 
-__all__ = ["CellRanges", "SENSORS", "sensor_intrinsics", "centred_intrinsics", "Span"]
+__all__ = ["CellRanges", "SENSORS", "sensor_intrinsics", "centred_intrinsics", "Span", "one_cell_ranges"]
 
 SENSORS = {
     # name: (width, height, horizontal field of view [deg]) of the depth stream (public data sheets,
@@ -105,3 +105,34 @@ class CellRanges:
         unknown = [s for s in self.sensors if s not in SENSORS]
         if unknown or not self.sensors:
             raise ConfigError(f"sensors must be some of {', '.join(SENSORS)}; got {list(self.sensors)}")
+
+
+def one_cell_ranges(
+    gripper,
+    bin,
+    camera_distance: float | None = None,
+    camera_tilt: float | None = None,
+    pixel_size: float | None = None,
+) -> dict:
+    """The ranges of a model trained in one cell, for its card's ``provenance["cells"]``: each
+    quantity's one value as a (value, value) span, and ``"one_cell": True``.
+
+    ``gripper`` (:class:`~binpick.gripper.Gripper`) and ``bin`` (:class:`~binpick.workspace.Bin`)
+    as trained with; the camera's distance to the bin's floor centre [m], its tilt against the
+    floor's normal [rad] and its pixel size on the floor [m] where known (None: not recorded, so
+    not checked).  The coverage check gives a one-value span a slack of its tolerance times the
+    value (:func:`binpick.cell.coverage.outside_training`)."""
+    fields = ("finger_length", "finger_width", "finger_thickness", "max_stroke", "palm_half_depth", "palm_height")
+    ranges: dict = {"one_cell": True, **{name: _one(getattr(gripper, name)) for name in fields}}
+    ranges["palm_overhang"] = _one(gripper.palm_half_length - 0.5 * gripper.max_stroke - gripper.finger_thickness)
+    ranges["bin_side"] = [float(min(bin.inner_size)), float(max(bin.inner_size))]
+    ranges["table_fraction"] = 0.0 if bin.wall_height > 0 else 1.0
+    ranges["wall_height"], ranges["wall_thickness"] = _one(bin.wall_height), _one(bin.wall_thickness)
+    for name, value in (("camera_distance", camera_distance), ("camera_tilt", camera_tilt), ("pixel_size", pixel_size)):
+        if value is not None:
+            ranges[name] = _one(value)
+    return ranges
+
+
+def _one(value: float) -> list[float]:
+    return [float(value), float(value)]

@@ -13,8 +13,10 @@ from pathlib import Path
 import numpy as np
 
 from .. import config as config_io
+from ..cell.ranges import one_cell_ranges
 from ..model.checkpoint import ModelCard
-from .config import LearnConfig, card_widths
+from ..workspace import Bin
+from .config import LearnConfig, card_widths, home_gripper
 
 __all__ = ["newest_checkpoint", "start_checkpoint", "initial_card", "model_based_card", "ConstantModel"]
 
@@ -56,9 +58,20 @@ def model_based_card(config: LearnConfig, out: Path) -> ModelCard:
             "command": f"binpick learn --out {out}",
             "object_set": config.object_set,
             "controller": config_io.to_dict(config.lateral),
-            **({"cells": config_io.to_dict(config.cells)} if config.cells is not None else {}),
+            **_cells(config),
         },
     )
+
+
+def _cells(config: LearnConfig) -> dict:
+    """The card's ``cells``: the randomized ranges, or for the simulator's home cell that one cell
+    (gripper and bin; its camera is the simulator's and not known here, so it is not recorded); a
+    user's cell (``config.cell``) records nothing."""
+    if config.cells is not None:
+        return {"cells": config_io.to_dict(config.cells)}
+    if config.cell is None:
+        return {"cells": one_cell_ranges(home_gripper(config), Bin())}
+    return {}
 
 
 class ConstantModel:

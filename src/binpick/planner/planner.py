@@ -43,7 +43,7 @@ from dataclasses import replace
 import cv2
 import numpy as np
 
-from ..cell.coverage import camera_outside_training, outside_training
+from ..cell.coverage import NO_RANGES, camera_outside_training, coverage_checks, outside_training
 from ..errors import ConfigError, FrameError
 from ..frame import RGBDFrame
 from ..geometry import invert_transform
@@ -234,10 +234,18 @@ class Planner:
             "adaption": 1e3 * (adapted - inferred - refining),
             "overall": 1e3 * (adapted - started),
         }
-        outside = self.outside_training + camera_outside_training(self._ranges, frame.camera.T_world_cam, self.bin)
-        return PlanResult(
-            grasps, dict(rejections), timing, image, rewards, self.grid, allowed, [*frame.warnings, *outside]
-        )
+        result = PlanResult(grasps, dict(rejections), timing, image, rewards, self.grid, allowed)
+        return self._with_coverage(result, frame)
+
+    def _with_coverage(self, result: PlanResult, frame: RGBDFrame) -> PlanResult:
+        """``result`` with the frame's warnings, what lies outside the model's training and which
+        of those checks ran (:mod:`binpick.cell.coverage`)."""
+        camera = frame.camera
+        outside = camera_outside_training(self._ranges, camera.T_world_cam, self.bin, focal_length=camera.intrinsics.fx)
+        checked = coverage_checks(self._ranges)
+        result.warnings = [*frame.warnings, *self.outside_training, *outside, *([] if checked else [NO_RANGES])]
+        result.coverage_checked = checked
+        return result
 
     def _network_input(self, frame: RGBDFrame):
         """(orthographic image, its heights above the floor (H, W) [m], the network's input

@@ -79,7 +79,10 @@ class PlanResult:
     warnings: list[str] = dataclasses.field(default_factory=list)
     """What was mended in the frame (:attr:`binpick.frame.RGBDFrame.warnings`), then what of the
     gripper, bin and camera lies outside the model's training ranges (its card's
-    ``provenance["cells"]``, :mod:`binpick.cell.coverage`); empty when nothing was."""
+    ``provenance["cells"]``, :mod:`binpick.cell.coverage`), or that the card has no ranges."""
+    coverage_checked: list[str] = dataclasses.field(default_factory=list)
+    """What was checked against the model's training ranges (``gripper``, ``palm overhang``, ``bin``,
+    ``camera distance``, ``camera tilt``, ``pixel size``); empty when the card has no ranges."""
 
     def to_dict(self) -> dict:
         return {
@@ -87,6 +90,7 @@ class PlanResult:
             "rejections": self.rejections,
             "timing_ms": self.timing_ms,
             "warnings": self.warnings,
+            "coverage_checked": self.coverage_checked,
         }
 
 

@@ -57,7 +57,12 @@ class PlanResponse(BaseModel):
     rejections: dict[str, int]
     timing_ms: dict[str, float]
     warnings: list[str] = Field(
-        default_factory=list, description="what of the gripper, bin and camera lies outside the model's training"
+        default_factory=list,
+        description="what was mended in the frame, and what of the gripper, bin and camera lies outside the "
+        "model's training (or that its card records no training ranges)",
+    )
+    coverage_checked: list[str] = Field(
+        default_factory=list, description="what was checked against the model's training ranges (empty: nothing)"
     )
     model: str
     mode: str
