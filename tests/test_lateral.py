@@ -605,3 +605,47 @@ def test_the_wall_check_raises_the_tcp_over_a_wall_or_rejects_the_grasp():
     upright = lowest_tcp_over_walls(points, bin, spec.T_world_plane, x, 0.0, 0.0, 0.0, 0.0, 0.003)
     tilts = [lowest_tcp_over_walls(points, bin, spec.T_world_plane, x, 0.0, 0.0, 0.0, c, 0.003) for c in (-0.3, 0.3)]
     assert max(tilts) > upright + 0.01  # leaning the palm's far end down by 0.3 rad lowers it 1-2 cm over the wall
+
+
+# ---------------------------------------------------------------- what the jaws hold
+
+
+HELD_CHECKED = replace(DEPTH_CHECKED, min_held_height=0.003)
+
+
+def _noise(seed: int, amplitude: float = 0.005) -> np.ndarray:
+    """A bare floor (or a wall taken for one) measured with up to ``amplitude`` [m] of depth noise."""
+    return np.random.default_rng(seed).uniform(0.0, amplitude, X.shape)
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_pads_over_depth_noise_hold_nothing(seed):
+    for primitive in range(4):
+        held = LateralController(GRIPPER, HELD_CHECKED).adapt(image(_noise(seed)), 0.0, 0.0, 0.3, primitive)
+        assert held.rejection is Rejection.NOTHING_HELD
+    # Without the check the same grasp comes back as a normal grasp at the floor (the check fails today).
+    unchecked = LateralController(GRIPPER, DEPTH_CHECKED).adapt(image(_noise(seed)), 0.0, 0.0, 0.3, 1)
+    assert unchecked.rejection is None and unchecked.z < 0.01
+
+
+@pytest.mark.parametrize("box_height", [0.01, 0.02, 0.05])
+def test_an_object_between_the_jaws_is_held_over_the_same_noise(box_height):
+    height = _noise(7)
+    height[(np.abs(X) <= 0.012) & (np.abs(Y) <= 0.03)] = box_height
+    result = LateralController(GRIPPER, HELD_CHECKED).adapt(image(height), 0.0, 0.0, 0.0, 2)
+    assert result.rejection is None
+
+
+def test_a_tilted_floor_is_not_ground_to_hold():
+    # The floor rises 0.3 rad across the image (a tilted camera's bin): under the higher pad it stands
+    # 8 mm above the centre, yet the 1 cm box on it is held.
+    tilted = Bin((0.4, 0.4), 0.0, floor_plane=(0.0, math.tan(0.3), 0.0))
+    height = tilted.floor_height(X, Y) + _noise(3, 0.002)
+    box = (np.abs(X) <= 0.012) & (np.abs(Y) <= 0.03)
+    height[box] = tilted.floor_height(X[box], Y[box]) + 0.012
+    result = LateralController(GRIPPER, HELD_CHECKED).adapt(image(height), 0.0, 0.0, 0.0, 2, bin=tilted)
+    assert result.rejection is None
+    bare = LateralController(GRIPPER, HELD_CHECKED).adapt(
+        image(tilted.floor_height(X, Y) + _noise(3)), 0.0, 0.0, 0.0, 2, bin=tilted
+    )
+    assert bare.rejection is Rejection.NOTHING_HELD

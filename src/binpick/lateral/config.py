@@ -43,6 +43,7 @@ class Rejection(str, enum.Enum):
     OUT_OF_REACH = "out_of_reach"
     TOO_SHALLOW = "too_shallow"
     WALL_COLLISION = "wall_collision"
+    NOTHING_HELD = "nothing_held"
 
 
 @dataclass(frozen=True)
@@ -78,6 +79,11 @@ class LateralConfig:
     the floor limits it); 0 turns the check off.  Such jaws close over the object's top.  Not in
     the paper (how the 10 mm were chosen: docs/experiments.md); cards of models trained before it
     existed do not record it and plan with it."""
+    min_held_height: float = 0.0
+    """Reject a grasp as ``nothing_held`` when what stands between the jaws (the median height of
+    the centre disc) rises less than this [m] above the ground the pads land on (the highest cell
+    under the pads, or the floor where that is lower): pads that would hold a few millimetres of
+    depth noise on a bare floor or wall.  0 turns the check off."""
     max_tcp_height: float = 0.30
     """Highest TCP height above the image plane that the robot reaches [m]."""
     collision_margin: float = 0.003
@@ -133,9 +139,11 @@ class LateralConfig:
             raise ConfigError("slope_statistic must be 'mean' or 'median'")
         if min(self.b_gain, self.c_gain) < 0:
             raise ConfigError("b_gain and c_gain must not be negative")
-        if min(self.certainty, self.grasp_depth, self.floor_clearance, self.collision_margin, self.min_grasp_depth) < 0:
+        lengths = (self.grasp_depth, self.floor_clearance, self.collision_margin, self.min_grasp_depth)
+        if min(self.certainty, self.min_held_height, *lengths) < 0:
             raise ConfigError(
-                "certainty, grasp_depth, floor_clearance, collision_margin and min_grasp_depth must not be negative"
+                "certainty, grasp_depth, floor_clearance, collision_margin, min_grasp_depth and min_held_height "
+                "must not be negative"
             )
 
 

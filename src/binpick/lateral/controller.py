@@ -128,6 +128,12 @@ class LateralController:
         if check_depth and cfg.min_grasp_depth > 0 and self._too_shallow(image.spec, stats, z, x, y, a, width, bin):
             shallow = {"z": z, "surface_height": stats.surface, "stop_height": stop_height, "collision_free": False}
             return Adaptation.rejected(Rejection.TOO_SHALLOW, stats.known_fraction, **shallow)
+        if (
+            check_depth
+            and cfg.min_held_height > 0
+            and self._held_height(image.spec, stats, floor, x, y, a, width, bin) < cfg.min_held_height
+        ):
+            return Adaptation.rejected(Rejection.NOTHING_HELD, stats.known_fraction, surface_height=stats.surface)
         desired = self._desired_angles(window, stats, width, image.spec.pixels_per_metre)
         wanted_b, wanted_c = (variant or _MODEL_BASED).desired(cfg.b_gain * desired.beta, cfg.c_gain * desired.gamma)
         intervals = self._intervals(image, x, y, a, primitive, stop_height, mode, wanted_b, wanted_c, sizes)
@@ -226,6 +232,21 @@ class LateralController:
             pad_floor = float(np.max(bin.floor_height(*corners)))
             raised = landing > pad_floor + cfg.floor_clearance + _FLOOR_TOLERANCE
         return raised and stats.surface - landing < min(cfg.min_grasp_depth, 0.5 * (stats.surface - z))
+
+    def _held_height(
+        self, spec, stats: WindowStatistics, floor: float, x: float, y: float, a: float, width: float, bin: Bin | None
+    ) -> float:
+        """[m] How far the centre disc's median height rises above the ground the pads land on: the
+        highest cell under the pads measured from the floor there, added to the floor at the centre
+        (``floor`` [m]; a tilted floor rises under one pad without being ground to hold)."""
+        pad_floor = floor
+        if bin is not None and (bin.floor_plane[1] or bin.floor_plane[2]):
+            corners = rectangle_corners(x, y, a, 0.5 * width + self.gripper.finger_thickness, self.gripper.finger_width)
+            pad_floor = float(np.max(bin.floor_height(*corners)))
+        near_wall = bin is not None and self._pad_near_wall(spec, x, y, a, width, bin)
+        pad_top = stats.pad_top_below_rim if near_wall else stats.pad_top  # rim paint is not ground
+        above_floor = pad_top - pad_floor if math.isfinite(pad_top) else 0.0
+        return stats.surface - (floor + max(0.0, above_floor))
 
     def _pad_near_wall(self, spec, x: float, y: float, a: float, width: float, bin: Bin) -> bool:
         """Whether a finger pad of the grasp (x, y, a) [m, m, rad] in ``spec``'s plane comes within
