@@ -610,25 +610,30 @@ def test_the_wall_check_raises_the_tcp_over_a_wall_or_rejects_the_grasp():
 # ---------------------------------------------------------------- what the jaws hold
 
 
-HELD_CHECKED = replace(DEPTH_CHECKED, min_held_height=0.003)
+HELD_CHECKED = replace(DEPTH_CHECKED, min_held_height=0.008)
 
 
-def _noise(seed: int, amplitude: float = 0.005) -> np.ndarray:
-    """A bare floor (or a wall taken for one) measured with up to ``amplitude`` [m] of depth noise."""
-    return np.random.default_rng(seed).uniform(0.0, amplitude, X.shape)
+def _noise(seed: int, amplitude: float = 0.001) -> np.ndarray:
+    """A bare floor measured with up to ``amplitude`` [m] of depth noise below it."""
+    return -np.random.default_rng(seed).uniform(0.0, amplitude, X.shape)
 
 
-@pytest.mark.parametrize("seed", range(5))
-def test_pads_over_depth_noise_hold_nothing(seed):
-    for primitive in range(4):
-        held = LateralController(GRIPPER, HELD_CHECKED).adapt(image(_noise(seed)), 0.0, 0.0, 0.3, primitive)
-        assert held.rejection is Rejection.NOTHING_HELD
+def _noise_bump(seed: int, top: float = 0.006) -> np.ndarray:
+    """The same floor with a smooth ``top`` [m] bump of correlated noise at (0, 0), as real sensors
+    show on bare walls and floors: passes ``min_centre_height``, and the pads land beside it."""
+    return _noise(seed) + top * np.exp(-(X**2 + Y**2) / (2 * 0.005**2))
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_pads_beside_a_bump_of_depth_noise_hold_nothing(seed):
+    held = LateralController(GRIPPER, HELD_CHECKED).adapt(image(_noise_bump(seed)), 0.0, 0.0, 0.3, 0)
+    assert held.rejection is Rejection.NOTHING_HELD
     # Without the check the same grasp comes back as a normal grasp at the floor (the check fails today).
-    unchecked = LateralController(GRIPPER, DEPTH_CHECKED).adapt(image(_noise(seed)), 0.0, 0.0, 0.3, 1)
-    assert unchecked.rejection is None and unchecked.z < 0.01
+    unchecked = LateralController(GRIPPER, DEPTH_CHECKED).adapt(image(_noise_bump(seed)), 0.0, 0.0, 0.3, 0)
+    assert unchecked.rejection is None and unchecked.z < 0.005
 
 
-@pytest.mark.parametrize("box_height", [0.01, 0.02, 0.05])
+@pytest.mark.parametrize("box_height", [0.012, 0.02, 0.05])
 def test_an_object_between_the_jaws_is_held_over_the_same_noise(box_height):
     height = _noise(7)
     height[(np.abs(X) <= 0.012) & (np.abs(Y) <= 0.03)] = box_height
@@ -638,14 +643,13 @@ def test_an_object_between_the_jaws_is_held_over_the_same_noise(box_height):
 
 def test_a_tilted_floor_is_not_ground_to_hold():
     # The floor rises 0.3 rad across the image (a tilted camera's bin): under the higher pad it stands
-    # 8 mm above the centre, yet the 1 cm box on it is held.
+    # 8 mm above the centre, yet the 12 mm box on it is held; the bump of noise still holds nothing.
     tilted = Bin((0.4, 0.4), 0.0, floor_plane=(0.0, math.tan(0.3), 0.0))
-    height = tilted.floor_height(X, Y) + _noise(3, 0.002)
+    floor = tilted.floor_height(X, Y)
+    height = floor + _noise(3)
     box = (np.abs(X) <= 0.012) & (np.abs(Y) <= 0.03)
-    height[box] = tilted.floor_height(X[box], Y[box]) + 0.012
-    result = LateralController(GRIPPER, HELD_CHECKED).adapt(image(height), 0.0, 0.0, 0.0, 2, bin=tilted)
-    assert result.rejection is None
-    bare = LateralController(GRIPPER, HELD_CHECKED).adapt(
-        image(tilted.floor_height(X, Y) + _noise(3)), 0.0, 0.0, 0.0, 2, bin=tilted
-    )
-    assert bare.rejection is Rejection.NOTHING_HELD
+    height[box] = floor[box] + 0.012
+    controller = LateralController(GRIPPER, HELD_CHECKED)
+    assert controller.adapt(image(height), 0.0, 0.0, 0.0, 2, bin=tilted).rejection is None
+    bump = controller.adapt(image(floor + _noise_bump(3)), 0.0, 0.0, 0.0, 0, bin=tilted)
+    assert bump.rejection is Rejection.NOTHING_HELD

@@ -228,9 +228,7 @@ class LateralController:
         raised = landing > z
         if raised and bin is not None and (bin.floor_plane[1] or bin.floor_plane[2]):
             # A floor tilted against the image plane rises under one pad: landing on it is not raised.
-            corners = rectangle_corners(x, y, a, 0.5 * width + self.gripper.finger_thickness, self.gripper.finger_width)
-            pad_floor = float(np.max(bin.floor_height(*corners)))
-            raised = landing > pad_floor + cfg.floor_clearance + _FLOOR_TOLERANCE
+            raised = landing > self._pad_floor(x, y, a, width, bin) + cfg.floor_clearance + _FLOOR_TOLERANCE
         return raised and stats.surface - landing < min(cfg.min_grasp_depth, 0.5 * (stats.surface - z))
 
     def _held_height(
@@ -239,14 +237,17 @@ class LateralController:
         """[m] How far the centre disc's median height rises above the ground the pads land on: the
         highest cell under the pads measured from the floor there, added to the floor at the centre
         (``floor`` [m]; a tilted floor rises under one pad without being ground to hold)."""
-        pad_floor = floor
-        if bin is not None and (bin.floor_plane[1] or bin.floor_plane[2]):
-            corners = rectangle_corners(x, y, a, 0.5 * width + self.gripper.finger_thickness, self.gripper.finger_width)
-            pad_floor = float(np.max(bin.floor_height(*corners)))
+        tilted = bin is not None and (bin.floor_plane[1] or bin.floor_plane[2])
+        pad_floor = self._pad_floor(x, y, a, width, bin) if tilted else floor
         near_wall = bin is not None and self._pad_near_wall(spec, x, y, a, width, bin)
         pad_top = stats.pad_top_below_rim if near_wall else stats.pad_top  # rim paint is not ground
         above_floor = pad_top - pad_floor if math.isfinite(pad_top) else 0.0
         return stats.surface - (floor + max(0.0, above_floor))
+
+    def _pad_floor(self, x: float, y: float, a: float, width: float, bin: Bin) -> float:
+        """[m] The highest point of ``bin``'s floor under the finger pads of the grasp (x, y, a)."""
+        corners = rectangle_corners(x, y, a, 0.5 * width + self.gripper.finger_thickness, self.gripper.finger_width)
+        return float(np.max(bin.floor_height(*corners)))
 
     def _pad_near_wall(self, spec, x: float, y: float, a: float, width: float, bin: Bin) -> bool:
         """Whether a finger pad of the grasp (x, y, a) [m, m, rad] in ``spec``'s plane comes within
