@@ -18,9 +18,10 @@ def run_json(argv: list) -> dict:
     return json.loads(out.getvalue())
 
 
-def setup_then_plan(frame_options: list, folder: Path, *plan_options) -> tuple[Bin, dict]:
-    """``binpick setup`` into ``folder``, then ``binpick plan`` with the files it wrote: (the fitted bin, the plan)."""
-    run_json(["setup", *frame_options, "--out", folder])
+def setup_then_plan(frame_options: list, folder: Path, *plan_options, setup_options=()) -> tuple[Bin, dict]:
+    """``binpick setup`` (with ``setup_options``) into ``folder``, then ``binpick plan`` with the files
+    it wrote: (the fitted bin, the plan)."""
+    run_json(["setup", *frame_options, *setup_options, "--out", folder])
     plan = run_json(
         ["plan", *frame_options, "--pose", folder / "pose.json", "--bin", folder / "bin.json", *plan_options]
     )

@@ -31,9 +31,9 @@ def test_the_datasheet_strokes_and_the_openings_each_gripper_plans_with():
 def test_real_fingers_thicker_than_the_randomized_training_are_warned_about():
     ranges = config.to_dict(CellRanges())
     assert outside_training(ranges, gripper_preset("default"), Bin()) == []
-    assert [w.split()[1] for w in outside_training(ranges, gripper_preset("franka-hand"), Bin())] == [
-        "finger_thickness"
-    ]
+    # The Franka Hand's fingers are thicker and its palm (20 cm) reaches 4 cm past the open fingers.
+    warned = outside_training(ranges, gripper_preset("franka-hand"), Bin())
+    assert [w.split()[1] for w in warned] == ["finger_thickness", "palm"] and "palm overhang 0.04" in warned[1]
     warned = " ".join(outside_training(ranges, gripper_preset("robotiq-2f-140"), Bin()))
     assert "max_stroke" in warned and "finger_thickness" in warned
 

@@ -16,10 +16,10 @@ SPEC = OrthoSpec((0.5, 0.5), P, (-0.05, 0.5))  # 160 x 160 cells; (0, 0) is a ce
 ROWS, COLS = SPEC.shape
 X, Y = SPEC.pixel_to_plane(*np.meshgrid(np.arange(ROWS), np.arange(COLS), indexing="ij"))
 CELL = 1.0 / P
-CFG = LateralConfig(min_grasp_depth=0.0)
+CFG = LateralConfig(min_grasp_depth=0.0, min_held_height=0.0)
 """Most tests pin angles on planes and random surfaces, where the fingers land on the surface itself
-(``too_shallow``, which returns before the angles are computed); the depth check has its own tests,
-with :data:`DEPTH_CHECKED`."""
+(``too_shallow``) and hold no object (``nothing_held``), both of which return before the angles are
+computed; the depth checks have their own tests, with :data:`DEPTH_CHECKED`."""
 DEPTH_CHECKED = LateralConfig()
 GRIPPER = Gripper()
 SHORT = GRIPPER.with_short_fingers()
@@ -147,7 +147,7 @@ def test_tilted_plane_angles_are_applied_when_collision_free():
     assert math.isclose(result.c, theta, abs_tol=1e-5)
 
 
-MEDIAN = LateralConfig(min_grasp_depth=0.0, slope_statistic="median")
+MEDIAN = replace(CFG, slope_statistic="median")
 
 
 @pytest.mark.parametrize("theta", [-0.3, 0.2])
@@ -177,7 +177,7 @@ def test_median_slopes_ignore_a_neighbours_step_that_tilts_the_mean():
 def test_zero_gains_tilt_only_as_far_as_collisions_require():
     theta = 0.2  # a tilted plane: b and c would follow it ...
     plane = image(0.1 - math.tan(theta) * X + math.tan(theta) * Y)
-    upright = LateralController(GRIPPER, LateralConfig(min_grasp_depth=0.0, b_gain=0.0, c_gain=0.0))
+    upright = LateralController(GRIPPER, replace(CFG, b_gain=0.0, c_gain=0.0))
     result = upright.adapt(plane, 0.0, 0.0, 0.0, 1)
     assert math.isclose(result.beta, theta, abs_tol=1e-4) and result.accepted
     # ... but with zero gains they are the collision-free values closest to upright: the fingers
@@ -187,7 +187,7 @@ def test_zero_gains_tilt_only_as_far_as_collisions_require():
     walled = upright.adapt(
         image(_wall(at_cell_centre(0.0) + 6.5 * CELL)), at_cell_centre(0.0), at_cell_centre(0.0), 0.0, 1
     )
-    short = LateralController(SHORT, LateralConfig(min_grasp_depth=0.0, b_gain=0.0, c_gain=0.0))
+    short = LateralController(SHORT, replace(CFG, b_gain=0.0, c_gain=0.0))
     beside_wall = short.adapt(
         image(_wall(at_cell_centre(0.0) + 6.5 * CELL)), at_cell_centre(0.0), at_cell_centre(0.0), 0.0, 1
     )
@@ -269,20 +269,27 @@ def test_finger_landing_well_below_the_grasp_point_is_accepted():
     assert result.surface_height - result.stop_height > DEPTH_CHECKED.min_grasp_depth
 
 
+PLATES = replace(DEPTH_CHECKED, min_held_height=0.0)
+"""The depth check alone, for 5 mm plates (thinner than the held check's 8 mm)."""
+
+
 def test_flat_object_kept_shallow_by_the_floor_is_not_rejected_as_too_shallow():
     # A 5 mm plate: the floor keeps the TCP at the clearance, 2 mm below the plate's top; a 0.5 mm
     # bump under a pad raises the stop by 0.5 mm, which leaves more than half the depth the floor allows.
     height = np.zeros_like(X)
     height[(np.abs(X) <= 0.015) & (np.abs(Y) <= 0.03)] = 0.005
-    assert LateralController(GRIPPER, DEPTH_CHECKED).adapt(image(height), 0.0, 0.0, 0.0, 2).accepted
+    assert LateralController(GRIPPER, PLATES).adapt(image(height), 0.0, 0.0, 0.0, 2).accepted
+    # By default a plate thinner than min_held_height is as much as real depth noise: not grasped.
+    held = LateralController(GRIPPER, DEPTH_CHECKED).adapt(image(height), 0.0, 0.0, 0.0, 2)
+    assert held.rejection is Rejection.NOTHING_HELD
     height[(X >= 0.029) & (X <= 0.06) & (np.abs(Y) <= 0.03)] = 0.0005
-    result = LateralController(GRIPPER, DEPTH_CHECKED).adapt(image(height), 0.0, 0.0, 0.0, 2)
+    result = LateralController(GRIPPER, PLATES).adapt(image(height), 0.0, 0.0, 0.0, 2)
     assert result.stop_height > result.z
     assert result.accepted
     # A 3 mm bump leaves no depth at all: rejected.
     height[(X >= 0.029) & (X <= 0.06) & (np.abs(Y) <= 0.03)] = 0.003
     assert (
-        LateralController(GRIPPER, DEPTH_CHECKED).adapt(image(height), 0.0, 0.0, 0.0, 2).rejection
+        LateralController(GRIPPER, PLATES).adapt(image(height), 0.0, 0.0, 0.0, 2).rejection
         is Rejection.TOO_SHALLOW
     )
 
@@ -296,9 +303,9 @@ def test_flat_object_on_a_floor_tilted_against_the_image_plane_is_kept_above_the
     plate = (np.abs(X) <= 0.015) & (np.abs(Y) <= 0.03)
     height[plate] += 0.005
     tilted = Bin(wall_height=0.0, wall_thickness=0.0, floor_plane=(0.03, 0.5, 0.0))
-    controller = LateralController(GRIPPER, DEPTH_CHECKED)
+    controller = LateralController(GRIPPER, PLATES)
     result = controller.adapt(image(height), 0.0, 0.0, math.pi / 2, 2, bin=tilted)
-    assert result.z == pytest.approx(0.03 + DEPTH_CHECKED.floor_clearance)
+    assert result.z == pytest.approx(0.03 + PLATES.floor_clearance)
     assert result.rejection is not Rejection.TOO_SHALLOW
     # Without the floor plane the TCP would go 2.5 cm below the floor and the fingers stop on it.
     flat = controller.adapt(image(height), 0.0, 0.0, math.pi / 2, 2, bin=Bin(wall_height=0.0, wall_thickness=0.0))
@@ -378,7 +385,7 @@ def test_slot_too_narrow_for_any_tilt_is_rejected_with_a_reason():
     assert result.rejection is Rejection.NO_COLLISION_FREE_B
     planar = LateralController(SHORT, CFG).adapt(image(height), x0, y0, 0.0, 1, mode="planar")
     assert planar.accepted and not planar.collision_free and planar.b == 0 and planar.c == 0
-    strict = LateralController(SHORT, LateralConfig(reject_planar_collisions=True)).adapt(
+    strict = LateralController(SHORT, replace(CFG, reject_planar_collisions=True)).adapt(
         image(height), x0, y0, 0.0, 1, mode=ControllerMode.PLANAR
     )
     assert strict.rejection is Rejection.NO_COLLISION_FREE_B
@@ -449,7 +456,7 @@ def test_grasp_near_the_bin_edge_is_rejected_as_outside_bin():
 
 
 def test_angles_are_clipped_to_the_maximum_lateral_angle():
-    result = LateralController(GRIPPER, LateralConfig(max_lateral_angle=0.1, min_grasp_depth=0.0)).adapt(
+    result = LateralController(GRIPPER, replace(CFG, max_lateral_angle=0.1)).adapt(
         image(0.1 - math.tan(0.3) * X), 0.0, 0.0, 0.0, 1
     )
     assert math.isclose(result.gamma, 0.3, abs_tol=1e-5)
@@ -610,7 +617,8 @@ def test_the_wall_check_raises_the_tcp_over_a_wall_or_rejects_the_grasp():
 # ---------------------------------------------------------------- what the jaws hold
 
 
-HELD_CHECKED = replace(DEPTH_CHECKED, min_held_height=0.008)
+HELD_CHECKED = DEPTH_CHECKED  # the default: 8 mm
+HELD_UNCHECKED = replace(DEPTH_CHECKED, min_held_height=0.0)
 
 
 def _noise(seed: int, amplitude: float = 0.001) -> np.ndarray:
@@ -629,7 +637,7 @@ def test_pads_beside_a_bump_of_depth_noise_hold_nothing(seed):
     held = LateralController(GRIPPER, HELD_CHECKED).adapt(image(_noise_bump(seed)), 0.0, 0.0, 0.3, 0)
     assert held.rejection is Rejection.NOTHING_HELD
     # Without the check the same grasp comes back as a normal grasp at the floor (the check fails today).
-    unchecked = LateralController(GRIPPER, DEPTH_CHECKED).adapt(image(_noise_bump(seed)), 0.0, 0.0, 0.3, 0)
+    unchecked = LateralController(GRIPPER, HELD_UNCHECKED).adapt(image(_noise_bump(seed)), 0.0, 0.0, 0.3, 0)
     assert unchecked.rejection is None and unchecked.z < 0.005
 
 

@@ -16,7 +16,7 @@ P = 320.0  # px/m
 SPEC = OrthoSpec((0.5, 0.5), P, (-0.05, 0.5))  # 160 x 160 cells; (0, 0) is a cell corner
 ROWS, COLS = SPEC.shape
 X, Y = SPEC.pixel_to_plane(*np.meshgrid(np.arange(ROWS), np.arange(COLS), indexing="ij"))
-CFG = LateralConfig(min_grasp_depth=0.0)  # planes and bumps: the fingers land on the surface itself
+CFG = LateralConfig(min_grasp_depth=0.0, min_held_height=0.0)  # planes and bumps: nothing between the jaws
 CONTROLLER = LateralController(Gripper(), CFG)
 PROPERTY = settings(max_examples=30, deadline=None, derandomize=True)
 """Derandomized: the same examples on every run, so a failure is reproducible from the log."""

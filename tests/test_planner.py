@@ -114,12 +114,14 @@ def test_a_box_too_wide_for_the_jaws_gives_no_grasp_unless_fallbacks_are_asked_f
     assert result.rejections["too_shallow"] >= len(result.grasps)
     assert [g.rank for g in result.grasps] == list(range(len(result.grasps)))
     assert json.loads(json.dumps(result.to_dict()))["grasps"][0]["relaxed"] == "too_shallow"
-    # With the check off the same frame gives grasps that passed every check.
-    planner = Planner(model, GRIPPER, scene.bin)
-    off = Planner(
-        model, GRIPPER, scene.bin, PlannerConfig(lateral=replace(planner.config.lateral, min_grasp_depth=0.0))
-    )
+    # With the depth check off the jaws close over the slab's top: they hold nothing (the held check).
+    lateral = Planner(model, GRIPPER, scene.bin).config.lateral
+    off = Planner(model, GRIPPER, scene.bin, PlannerConfig(lateral=replace(lateral, min_grasp_depth=0.0)))
     result = off.plan(frame_of(scene))
+    assert result.grasps == [] and result.rejections["nothing_held"] > 0 and "too_shallow" not in result.rejections
+    # With both off the same frame gives grasps that passed every check.
+    both = replace(lateral, min_grasp_depth=0.0, min_held_height=0.0)
+    result = Planner(model, GRIPPER, scene.bin, PlannerConfig(lateral=both)).plan(frame_of(scene))
     assert result.grasps and all(g.relaxed is None for g in result.grasps) and "too_shallow" not in result.rejections
 
 
@@ -170,9 +172,11 @@ def test_depth_noise_on_an_empty_bin_gives_no_grasp_but_a_small_object_does():
 
     speck = raised_by(slice(236, 237), slice(316, 317))  # one pixel: one orthographic cell raised
     assert planner.plan(speck).rejections == {"bin_looks_empty": 1}
-    patch = raised_by(slice(226, 254), slice(306, 334))  # 28 x 28 pixels: about 2 cm
+    patch = raised_by(slice(226, 254), slice(306, 334), dz=0.012)  # 28 x 28 pixels: about 2 cm
     grasps = planner.plan(patch).grasps
     assert grasps and abs(grasps[0].pose_world.x) < 0.014 and abs(grasps[0].pose_world.y) < 0.014  # on the patch
+    thin = planner.plan(raised_by(slice(226, 254), slice(306, 334)))  # 6 mm: as high as real depth noise
+    assert thin.grasps == [] and thin.rejections.get("nothing_held")
 
 
 def test_planner_runs_a_tiny_network_and_refuses_a_mismatched_one(cluttered):

@@ -149,7 +149,7 @@ def test_setup_writes_what_plan_reads(tmp_path):
 @pytest.mark.realdata
 @pytest.mark.skipif(not REALDATA.is_dir(), reason="../shared/realdata is not here")
 @pytest.mark.parametrize("camera", [0, 1])
-def test_setup_then_plan_on_real_arc_frames(tmp_path, camera):
+def test_setup_then_plan_on_real_arc_frames(tmp_path, camera, capsys):
     files = {
         key: str(REALDATA / f"parallel-jaw-grasping_{name}")
         for key, name in (
@@ -168,9 +168,14 @@ def test_setup_then_plan_on_real_arc_frames(tmp_path, camera):
         "--color",
         files["color"],
     ]
-    bin, plan = setup_then_plan(frame_options, tmp_path / "cell")
-    assert 0.40 < bin.inner_size[0] < 0.62 and 0.30 < bin.inner_size[1] < 0.45
+    # The near wall leaves the view: the size is a guess, and setup says so instead of writing it.
+    code = main(["setup", *map(str, frame_options), "--out", str(tmp_path / "guess")])
+    assert code == 2 and "--inner-size" in capsys.readouterr().err
+    assert not (tmp_path / "guess" / "bin.json").exists() and (tmp_path / "guess" / "setup.json").exists()
     by_hand = json.loads((Path(__file__).parent / "data" / f"arc_camera{camera}_bin.json").read_text())
+    known = ",".join(str(side) for side in by_hand["inner_size"])  # the tote's size, as a user knows it
+    bin, plan = setup_then_plan(frame_options, tmp_path / "cell", setup_options=["--inner-size", known])
+    assert bin.inner_size == tuple(by_hand["inner_size"])
     assert abs(bin.wall_height - by_hand["wall_height"]) < 0.02  # the rim, not what stands beyond the tote
     assert len(plan["grasps"]) == 5
     best = np.array(plan["grasps"][0]["T_world_grasp"])

@@ -19,6 +19,7 @@ __all__ = [
     "ConfigError",
     "FrameError",
     "DepthUnitError",
+    "SetupRefused",
     "ModelError",
     "CheckpointMismatch",
     "StoreError",
@@ -49,6 +50,10 @@ class FrameError(BinpickError, ValueError):
 
 class DepthUnitError(FrameError):
     """A depth unit that is neither a known name nor a positive number of metres per count."""
+
+
+class SetupRefused(FrameError):
+    """A fitted bin too doubtful to write (``binpick setup``): the figure that failed and the option to pass."""
 
 
 class ModelError(BinpickError, ValueError):

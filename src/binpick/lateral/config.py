@@ -79,11 +79,12 @@ class LateralConfig:
     the floor limits it); 0 turns the check off.  Such jaws close over the object's top.  Not in
     the paper (how the 10 mm were chosen: docs/experiments.md); cards of models trained before it
     existed do not record it and plan with it."""
-    min_held_height: float = 0.0
+    min_held_height: float = 0.008
     """Reject a grasp as ``nothing_held`` when what stands between the jaws (the median height of
     the centre disc) rises less than this [m] above the ground the pads land on (the highest cell
     under the pads, or the floor where that is lower): pads that would hold a few millimetres of
-    depth noise on a bare floor or wall.  0 turns the check off."""
+    depth noise on a bare floor or wall (real sensors' noise rises 5-8 mm in patches; how the 8 mm
+    were chosen: docs/experiments.md).  0 turns the check off."""
     max_tcp_height: float = 0.30
     """Highest TCP height above the image plane that the robot reaches [m]."""
     collision_margin: float = 0.003

@@ -125,15 +125,10 @@ class LateralController:
         z = max(stats.surface - cfg.grasp_depth, floor + cfg.floor_clearance)
         # Step 5: the approach stops just above the highest known cell under the pads; collisions tested from there.
         stop_height = max(z, stats.pad_top + cfg.floor_clearance)
-        if check_depth and cfg.min_grasp_depth > 0 and self._too_shallow(image.spec, stats, z, x, y, a, width, bin):
-            shallow = {"z": z, "surface_height": stats.surface, "stop_height": stop_height, "collision_free": False}
-            return Adaptation.rejected(Rejection.TOO_SHALLOW, stats.known_fraction, **shallow)
-        if (
-            check_depth
-            and cfg.min_held_height > 0
-            and self._held_height(image.spec, stats, floor, x, y, a, width, bin) < cfg.min_held_height
+        if check_depth and (
+            rejected := self._depth_rejection(image.spec, stats, z, stop_height, floor, (x, y, a, width), bin)
         ):
-            return Adaptation.rejected(Rejection.NOTHING_HELD, stats.known_fraction, surface_height=stats.surface)
+            return rejected
         desired = self._desired_angles(window, stats, width, image.spec.pixels_per_metre)
         wanted_b, wanted_c = (variant or _MODEL_BASED).desired(cfg.b_gain * desired.beta, cfg.c_gain * desired.gamma)
         intervals = self._intervals(image, x, y, a, primitive, stop_height, mode, wanted_b, wanted_c, sizes)
@@ -154,6 +149,17 @@ class LateralController:
             rejection=rejection,
             collision_free=collision_free,
         )
+
+    def _depth_rejection(self, spec, stats, z: float, stop_height: float, floor: float, planar: tuple, bin):
+        """The ``too_shallow`` or ``nothing_held`` rejection of the grasp ``planar`` (x, y, a, width)
+        with its TCP at ``z`` [m], or None when it passes both depth checks."""
+        cfg, (x, y, a, width) = self.config, planar
+        if cfg.min_grasp_depth > 0 and self._too_shallow(spec, stats, z, x, y, a, width, bin):
+            shallow = {"z": z, "surface_height": stats.surface, "stop_height": stop_height, "collision_free": False}
+            return Adaptation.rejected(Rejection.TOO_SHALLOW, stats.known_fraction, **shallow)
+        if cfg.min_held_height > 0 and self._held_height(spec, stats, floor, x, y, a, width, bin) < cfg.min_held_height:
+            return Adaptation.rejected(Rejection.NOTHING_HELD, stats.known_fraction, surface_height=stats.surface)
+        return None
 
     def _clear_of_floor_and_walls(self, spec, planar: tuple, bin: Bin | None, pose: tuple, intervals, surface):
         """(b, c, z, rejection or None) after the checks that need the angles: the tilted fingertips

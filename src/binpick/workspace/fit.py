@@ -32,6 +32,7 @@ from ..errors import FrameError
 from ..frame import RGBDFrame
 from ..geometry import invert_transform, make_transform
 from .bin import Bin
+from .quality import FitQuality, measure_quality
 
 __all__ = ["WorkspaceFit", "fit_workspace", "fit_floor_plane"]
 
@@ -42,6 +43,7 @@ _FLAT = 0.008  # [m] the inner size is the extent of cells this close to the pla
 _CELL = 0.005  # [m] height map resolution
 _MAX_TILT = np.deg2rad(60.0)  # the floor's normal lies within this of the view axis
 _MAX_RIM = 0.40  # [m] the highest wall looked for
+_WALLED = 0.3  # a floor region is enclosed by walls when this share of the cells round it is raised
 
 
 @dataclass(frozen=True)
@@ -58,6 +60,8 @@ class WorkspaceFit:
     """Share of the measured points that lie on the floor plane."""
     walls: bool
     """Whether walls were found (False: a table)."""
+    quality: FitQuality
+    """How much to trust it (:mod:`binpick.workspace.quality`)."""
 
 
 def fit_floor_plane(points: np.ndarray, rng: np.random.Generator, iterations: int = 400) -> tuple[np.ndarray, float]:
@@ -95,31 +99,79 @@ def _refit(points: np.ndarray, normal: np.ndarray, offset: float, inlier: float 
     return refined, -float(refined @ centre)
 
 
-def fit_workspace(frame: RGBDFrame, rng: np.random.Generator | None = None) -> WorkspaceFit:
-    """The bin (or table) and the camera pose in its frame, from one frame (see the module docstring)."""
-    points = frame.camera.depth_to_points(frame.depth, frame="cam")[0].astype(np.float64)
+def fit_workspace(
+    frame: RGBDFrame,
+    rng: np.random.Generator | None = None,
+    region: np.ndarray | None = None,
+    table: bool = False,
+    inner_size: tuple[float, float] | None = None,
+) -> WorkspaceFit:
+    """The bin (or table) and the camera pose in its frame, from one frame (see the module docstring).
+
+    ``region`` (H, W) bool: only these pixels are looked at (a region of interest, a mask); ``table``:
+    no walls are looked for; ``inner_size`` (W, H) [m]: the bin's known inner size (the fit finds its
+    centre, yaw and wall height)."""
+    depth = frame.depth if region is None else np.where(region, frame.depth, np.nan).astype(np.float32)
+    points = frame.camera.depth_to_points(depth, frame="cam")[0].astype(np.float64)
     if len(points) < 1000:
         raise FrameError(f"only {len(points)} pixels have depth: too few to find the floor")
     normal, offset = fit_floor_plane(points, rng or np.random.default_rng(0))
     # The farthest big plane may be the table the bin stands on: refit to the floor enclosed by walls.
     grid, cell_of_point = _grid_for(points, normal, offset)
-    floor = _bin_floor(grid)
-    on_floor = floor.ravel()[cell_of_point] & (np.abs(points @ normal + offset) < _FLOOR_BAND)
+    on_floor = _bin_floor(grid, _look(normal, offset))
+    on_floor = on_floor.ravel()[cell_of_point] & (np.abs(points @ normal + offset) < _FLOOR_BAND)
     normal, offset = _refit(points[on_floor], normal, offset, inlier=_FLOOR_BAND)
     grid, _ = _grid_for(points, normal, offset)
-    floor = _bin_floor(grid)
-    rectangle, walls, rim = _bin_rectangle(grid, floor)
+    look = _look(normal, offset)
+    floor = _bin_floor(grid, look)
+    rectangle, walls, rim = _bin_rectangle(grid, floor, table)
+    heights = points @ normal + offset
+    inliers = floor.ravel()[grid.cell_of_point] & (np.abs(heights) < _INLIER)
+    rms, share = float(np.sqrt(np.mean(heights[inliers] ** 2))), float(inliers.mean())
+    figures = (grid.height, grid.origin, _CELL)
+    quality = measure_quality(*figures, rectangle, rim if walls else 0.0, normal, look, share, rms)
+    if inner_size is not None:
+        rectangle = _sized(rectangle, inner_size, quality.rim_coverage)
+        quality = measure_quality(*figures, rectangle, rim if walls else 0.0, normal, look, share, rms)
+    T_world_cam, bin = _placed(rectangle, normal, offset, rim if walls else 0.0)
+    return WorkspaceFit(T_world_cam, bin, rms, share, walls, quality)
+
+
+def _placed(rectangle, normal: np.ndarray, offset: float, rim: float) -> tuple[np.ndarray, Bin]:
+    """(T_world_cam (4, 4) with the world at the inner floor's centre, x along its longer side; the bin)."""
     (cu, cv), (side_a, side_b), angle = rectangle
     yaw = np.deg2rad(angle) + (0.0 if side_a >= side_b else np.pi / 2)  # x along the longer side
     axes = _plane_axes(normal)
     centre_cam = axes[:, :2] @ np.array([cu, cv]) - offset * normal
     x_bin = axes[:, :2] @ np.array([np.cos(yaw), np.sin(yaw)])
     T_cam_bin = make_transform(np.column_stack([x_bin, np.cross(normal, x_bin), normal]), centre_cam)
-    bin = Bin((max(side_a, side_b), min(side_a, side_b)), rim if walls else 0.0)
-    heights = points @ normal + offset
-    inliers = floor.ravel()[grid.cell_of_point] & (np.abs(heights) < _INLIER)
-    rms = float(np.sqrt(np.mean(heights[inliers] ** 2)))
-    return WorkspaceFit(invert_transform(T_cam_bin), bin, rms, float(inliers.mean()), walls)
+    return invert_transform(T_cam_bin), Bin((max(side_a, side_b), min(side_a, side_b)), rim)
+
+
+def _sized(rectangle, inner_size: tuple[float, float], coverage: tuple[float, ...]):
+    """``rectangle`` with the known ``inner_size`` (W, H) [m], its longer side along the fitted longer
+    side.  Where the fit is shorter (a wall out of view), it grows away from the side whose wall
+    was seen better (``coverage``: +along, -along, +across, -across, as
+    :attr:`~binpick.workspace.quality.FitQuality.rim_coverage`)."""
+    (cu, cv), (side_a, side_b), angle = rectangle
+    longer, shorter = max(inner_size), min(inner_size)
+    known_a, known_b = (longer, shorter) if side_a >= side_b else (shorter, longer)
+    theta = np.deg2rad(angle)
+    along, across = np.array([np.cos(theta), np.sin(theta)]), np.array([-np.sin(theta), np.cos(theta)])
+    shift = np.zeros(2)
+    for axis, fitted, known, (plus, minus) in (
+        (along, side_a, known_a, coverage[:2]),
+        (across, side_b, known_b, coverage[2:]),
+    ):
+        if known > fitted and plus != minus:
+            shift += 0.5 * (known - fitted) * (1.0 if plus < minus else -1.0) * axis
+    return (float(cu + shift[0]), float(cv + shift[1])), (known_a, known_b), angle
+
+
+def _look(normal: np.ndarray, offset: float) -> np.ndarray:
+    """(u, v) [m] in the plane where the camera's optical axis meets it (the camera looks at the bin)."""
+    along = -offset / min(float(normal[2]), -1e-6)  # normal points at the camera: n_z < 0
+    return _plane_axes(normal)[:, :2].T @ np.array([0.0, 0.0, along])
 
 
 def _grid_for(points: np.ndarray, normal: np.ndarray, offset: float):
@@ -151,10 +203,13 @@ class _HeightGrid:
         self.height = np.where(np.isfinite(top), top, np.nan).reshape(self.shape)
 
 
-def _bin_floor(grid: _HeightGrid) -> np.ndarray:
-    """(rows, cols) bool: the floor region of the bin, the largest region of cells within
-    ``_FLOOR_BAND`` of the plane that walls enclose (does not reach the edge of the view); the
-    largest region of all where none is enclosed (a table, or a bin wider than the view)."""
+def _bin_floor(grid: _HeightGrid, look: np.ndarray) -> np.ndarray:
+    """(rows, cols) bool: the floor region of the bin.  Of the regions of cells within
+    ``_FLOOR_BAND`` of the plane that walls enclose (they do not reach the edge of the view) and are
+    at least half the largest one's size, the nearest to ``look`` (u, v) [m], where the camera's
+    axis meets the plane (pieces of one floor between objects lead to the same bin; of two bins,
+    the one the camera looks at); the largest region of all where none is enclosed (a table, or a
+    bin wider than the view)."""
     band = np.isfinite(grid.height) & (np.abs(np.nan_to_num(grid.height, nan=1.0)) < _FLOOR_BAND)
     count, labels, stats, _ = cv2.connectedComponentsWithStats(band.astype(np.uint8), connectivity=4)
     if count <= 1:
@@ -164,22 +219,47 @@ def _bin_floor(grid: _HeightGrid) -> np.ndarray:
     right, bottom = left + stats[1:, cv2.CC_STAT_WIDTH], top + stats[1:, cv2.CC_STAT_HEIGHT]
     area = stats[1:, cv2.CC_STAT_AREA].astype(float)
     enclosed = (left > 0) & (top > 0) & (right < cols) & (bottom < rows) & (area >= 50)
-    label = 1 + int(np.argmax(np.where(enclosed, area, -1.0) if enclosed.any() else area))
-    if area[label - 1] < 50:
-        raise FrameError("the floor plane was found but hardly any of it is visible: is the bin in view?")
-    return labels == label
+    raised = np.nan_to_num(grid.height, nan=-1.0) >= _FLOOR_BAND
+    for index in np.flatnonzero(enclosed):  # by walls (raised cells), not by holes in the depth
+        enclosed[index] = _raised_border(labels, index + 1, stats[index + 1], raised) >= _WALLED
+    if not enclosed.any():
+        label = 1 + int(np.argmax(area))
+        if area[label - 1] < 50:
+            raise FrameError("the floor plane was found but hardly any of it is visible: is the bin in view?")
+        return labels == label
+    big = np.flatnonzero(enclosed & (area >= 0.5 * area[enclosed].max())) + 1
+    look_cell = (np.asarray(look) - grid.origin) / _CELL
+    distance = [np.min(np.linalg.norm(np.argwhere(labels == b) + 0.5 - look_cell, axis=1)) for b in big]
+    return labels == big[int(np.argmin(distance))]
 
 
-def _bin_rectangle(grid: _HeightGrid, seed: np.ndarray):
+def _raised_border(labels: np.ndarray, label: int, box, raised: np.ndarray) -> float:
+    """The share of the cells just outside region ``label`` (its bounding ``box`` from
+    connectedComponentsWithStats) that stand above the floor band (walls, objects)."""
+    x, y, w, h = (int(v) for v in box[:4])
+    r0, r1, c0, c1 = max(y - 1, 0), y + h + 1, max(x - 1, 0), x + w + 1
+    region = labels[r0:r1, c0:c1] == label
+    border = (cv2.dilate(region.astype(np.uint8), np.ones((3, 3), np.uint8)) > 0) & ~region
+    return float(raised[r0:r1, c0:c1][border].mean()) if border.any() else 0.0
+
+
+def _bin_rectangle(grid: _HeightGrid, seed: np.ndarray, table: bool = False):
     """((centre u, v), (side, side), angle [deg]) of the inner floor in plane coordinates, whether
-    walls were found, and the rim height [m]; ``seed`` is a piece of the bin's floor."""
+    walls were found and the rim height [m]; ``seed`` is a piece of the bin's floor; ``table``: the
+    user says there are no walls."""
     flat = np.abs(np.nan_to_num(grid.height, nan=1.0)) < _FLAT
+    if table:
+        _, _, angle = _min_area_rectangle(seed, grid)
+        return _extent_along(seed & flat, grid, angle), False, 0.0
     interior, rim = _interior(grid, seed)
     if interior is None:  # no walls all round: a table, or a bin whose walls leave the view
         rim = _rim_height(grid, seed)
         _, _, angle = _min_area_rectangle(seed, grid)
-        return _extent_along(seed & flat, grid, angle), rim >= _NO_WALLS, rim if rim >= _NO_WALLS else 0.0
+        walls = rim >= _NO_WALLS
+        return _extent_along(seed & flat, grid, angle), walls, rim if walls else 0.0
     _, _, angle = _min_area_rectangle(interior, grid)  # the walls give the orientation ...
+    # The walls' tops seen just outside: the enclosing threshold is lower where the tops have gaps.
+    rim = max(rim, _rim_height(grid, interior))
     return _extent_along(interior & flat, grid, angle), True, rim  # ... the flat floor the size (walls may taper)
 
 
@@ -261,6 +341,10 @@ def _extent_along(mask: np.ndarray, grid: _HeightGrid, angle: float):
     ((centre u, v), (side along angle, side across), angle), as :func:`_min_area_rectangle`."""
     theta = np.deg2rad(angle)
     axes = np.array([[np.cos(theta), np.sin(theta)], [-np.sin(theta), np.cos(theta)]])
+    if not mask.any():
+        raise FrameError(
+            "no flat floor was found in the depth image (within 8 mm of the fitted plane): is the floor in view?"
+        )
     centres = grid.origin + (np.argwhere(mask) + 0.5) * _CELL
     local = centres @ axes.T
     # The 0.25th-99.75th percentiles, not the extremes: stray floor-height cells on sloped walls or in

@@ -1,0 +1,198 @@
+"""How much to trust a fitted bin: the figures ``binpick setup`` writes, and the rules that refuse a fit.
+
+A fit (:func:`binpick.workspace.fit.fit_workspace`) can be wrong in ways that look plausible: a
+wall or a box top taken for the floor, a chain of objects taken for a rim, the ground beside a
+bin taken for a table.  Each leaves a trace in the heights above the fitted plane, measured here
+on the fit's height grid (cells of ``cell`` metres in the plane; heights [m] above the floor, NaN
+unknown):
+
+``tilt_deg``               the floor's normal against the camera's axis (a wall taken for the floor
+                           is steep);
+``floor_fraction``         share of the measured points on the floor plane;
+``plane_residual``         RMS distance [m] of the floor points from the plane;
+``below_floor``            share of the known cells inside the inner rectangle lying more than 2 cm
+                           below the floor: inside a bin nothing is (a wall or a box top taken for
+                           the floor has the real floor behind it);
+``rim_coverage``           per side of the inner rectangle (+u, -u, +v, -v in the rectangle's
+                           axes), the share of positions along it where something in a 6 cm band
+                           outside stands at least half the rim high (a side that is no wall: low);
+``touches_view_edge``      whether the inner rectangle reaches the edge of what the camera saw (its
+                           size there is a guess);
+``look_offset``            how far [m] outside the inner rectangle the camera's axis meets the floor
+                           (0: inside; the camera looks at the bin or table it serves).
+
+:func:`doubts` turns them into refusals, each one line naming the figure and the option that
+fixes it.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import SetupRefused
+
+__all__ = ["FitQuality", "SetupLimits", "measure_quality", "doubts", "check_fit"]
+
+_BELOW = 0.02  # [m] cells this far below the floor are behind it
+_BAND = 0.06  # [m] the band outside each side where the wall is looked for (flared walls reach out)
+
+
+@dataclass(frozen=True)
+class SetupLimits:
+    """When a fit is refused (see :func:`doubts`); ``binpick setup`` options change them."""
+
+    max_tilt_deg: float = 50.0
+    """The floor's normal may lie this far from the camera's axis [deg] (``--max-tilt``)."""
+    max_below_floor: float = 0.02
+    """Share of the inner floor's cells that may lie behind the floor."""
+    min_rim_coverage: float = 0.5
+    """Share of each side's band that must stand as a wall, for a bin with walls."""
+    max_look_offset: float = 0.05
+    """How far [m] outside the fitted floor the camera's axis may meet it."""
+
+
+@dataclass(frozen=True)
+class FitQuality:
+    """The figures of one fit (see the module docstring)."""
+
+    tilt_deg: float
+    floor_fraction: float
+    plane_residual: float
+    below_floor: float
+    rim_coverage: tuple[float, float, float, float]
+    touches_view_edge: bool
+    look_offset: float
+
+    def to_dict(self) -> dict:
+        return {
+            "tilt_deg": round(self.tilt_deg, 2),
+            "floor_fraction": round(self.floor_fraction, 4),
+            "plane_residual": round(self.plane_residual, 5),
+            "below_floor": round(self.below_floor, 4),
+            "rim_coverage": [round(side, 3) for side in self.rim_coverage],
+            "touches_view_edge": self.touches_view_edge,
+            "look_offset": round(self.look_offset, 4),
+        }
+
+
+def measure_quality(
+    heights: np.ndarray,
+    origin: np.ndarray,
+    cell: float,
+    rectangle,
+    rim: float,
+    normal: np.ndarray,
+    look: np.ndarray,
+    floor_fraction: float,
+    plane_residual: float,
+) -> FitQuality:
+    """The figures of a fit: ``heights`` (rows, cols) [m] above the plane on the grid whose cell
+    (0, 0) has its corner at ``origin`` (u, v) [m]; ``rectangle`` ((centre u, v), (side, side),
+    angle [deg]) the inner floor; ``rim`` [m] (0: a table); ``normal`` (3,) the floor's unit
+    normal in the camera frame, pointing at the camera; ``look`` (u, v) [m] where the camera's axis
+    meets the plane."""
+    (cu, cv), (side_a, side_b), angle = rectangle
+    theta = math.radians(angle)
+    rows, cols = np.indices(heights.shape)
+    u, v = origin[0] + (rows + 0.5) * cell, origin[1] + (cols + 0.5) * cell
+    along = (u - cu) * math.cos(theta) + (v - cv) * math.sin(theta)
+    across = -(u - cu) * math.sin(theta) + (v - cv) * math.cos(theta)
+    known = np.isfinite(heights)
+    inside = (np.abs(along) <= 0.5 * side_a) & (np.abs(across) <= 0.5 * side_b)
+    inner_known = inside & known
+    below = float((heights[inner_known] < -_BELOW).mean()) if inner_known.any() else 1.0
+    coverage = _rim_coverage(heights, known, along, across, (side_a, side_b), rim)
+    edge = np.zeros_like(known)
+    edge[[0, -1], :] = edge[:, [0, -1]] = True
+    touches = bool((inside & (edge | ~_seen(known))).any())
+    tilt = math.degrees(math.acos(min(1.0, abs(float(normal[2])))))
+    offset = np.array([look[0] - cu, look[1] - cv])
+    local = np.abs([offset @ (math.cos(theta), math.sin(theta)), offset @ (-math.sin(theta), math.cos(theta))])
+    look_offset = float(np.linalg.norm(np.maximum(local - 0.5 * np.array([side_a, side_b]), 0.0)))
+    return FitQuality(tilt, floor_fraction, plane_residual, below, coverage, touches, look_offset)
+
+
+def _rim_coverage(heights, known, along, across, sides, rim: float) -> tuple[float, float, float, float]:
+    """Per side (+along, -along, +across, -across), the share of the positions along it (1 cm
+    apart) where something in the band just outside stands at least half the rim high (all 0 for
+    a table).  The highest cell per position, so that a flared wall, which reaches its rim a few
+    centimetres out, counts as a vertical one does; positions with no known cell are left out."""
+    if rim <= 0:
+        return (0.0, 0.0, 0.0, 0.0)
+    half_a, half_b = 0.5 * sides[0], 0.5 * sides[1]
+    sides_bands = (
+        ((along > half_a) & (along <= half_a + _BAND) & (np.abs(across) <= half_b), across),
+        ((along < -half_a) & (along >= -half_a - _BAND) & (np.abs(across) <= half_b), across),
+        ((across > half_b) & (across <= half_b + _BAND) & (np.abs(along) <= half_a), along),
+        ((across < -half_b) & (across >= -half_b - _BAND) & (np.abs(along) <= half_a), along),
+    )
+    return tuple(_covered(heights, known & band, position, 0.5 * rim) for band, position in sides_bands)
+
+
+def _covered(heights: np.ndarray, band: np.ndarray, position: np.ndarray, wall: float) -> float:
+    """Share of the 1 cm positions of the known ``band`` cells whose highest cell reaches ``wall`` [m]."""
+    if not band.any():
+        return 0.0
+    slot = np.floor(position[band] / 0.01).astype(np.int64)
+    slot -= slot.min()
+    top = np.full(slot.max() + 1, -np.inf)
+    np.maximum.at(top, slot, heights[band])
+    seen = np.isfinite(top)
+    return float((top[seen] >= wall).mean())
+
+
+def _seen(known: np.ndarray) -> np.ndarray:
+    """Cells inside what the camera saw: ``known`` with its holes filled (shadows and dropouts
+    inside the view are seen ground; only the unknown region reaching the grid's edge is not)."""
+    import cv2
+
+    count, labels = cv2.connectedComponents((~known).astype(np.uint8), connectivity=4)
+    edge = np.unique(np.concatenate([labels[0], labels[-1], labels[:, 0], labels[:, -1]]))
+    return ~np.isin(labels, edge[edge > 0]) | known
+
+
+def doubts(
+    quality: FitQuality, walls: bool, limits: SetupLimits = SetupLimits(), size_known: bool = False
+) -> list[str]:
+    """Why the fit should not be written, one line each naming the figure and the option to pass
+    (empty: no doubt).  ``size_known``: the user gave the inner size, so walls out of view and a
+    floor that reaches the view's edge are no doubt."""
+    found = []
+    if quality.tilt_deg > limits.max_tilt_deg:
+        found.append(
+            f"the fitted floor is tilted {quality.tilt_deg:.1f} deg from the camera's axis (limit "
+            f"{limits.max_tilt_deg:.0f}): a wall may have been taken for it; pass --mask or --roi to show the "
+            "floor, or --max-tilt if the camera is that oblique"
+        )
+    if quality.below_floor > limits.max_below_floor:
+        found.append(
+            f"{100 * quality.below_floor:.0f} % of the fitted inner floor lies more than 2 cm below the fitted "
+            "plane: a wall or an object's top was taken for the floor; pass --mask or --roi to show the floor"
+        )
+    if walls and not size_known and min(quality.rim_coverage) < limits.min_rim_coverage:
+        seen = sum(side >= limits.min_rim_coverage for side in quality.rim_coverage)
+        found.append(
+            f"walls stand on only {seen} of the 4 sides of the fitted floor (coverage "
+            f"{', '.join(f'{side:.2f}' for side in quality.rim_coverage)}): objects may have been taken for a rim, "
+            "or the bin reaches out of view; pass --inner-size W,H (a known bin), --table (no walls) or --roi"
+        )
+    if quality.look_offset > limits.max_look_offset:
+        found.append(
+            f"the camera looks {100 * quality.look_offset:.0f} cm beside the fitted {'bin' if walls else 'table'}: "
+            "something else was fitted; pass --roi X0,Y0,X1,Y1 or --mask PNG around the bin"
+        )
+    if walls and not size_known and quality.touches_view_edge:
+        found.append("the fitted bin reaches the edge of the view: its size is a guess; pass --inner-size W,H")
+    return found
+
+
+def check_fit(fit, limits: SetupLimits = SetupLimits(), size_known: bool = False) -> None:
+    """Raise :class:`~binpick.errors.SetupRefused` with the first of :func:`doubts` (and how many
+    more there are) when ``fit`` (a :class:`~binpick.workspace.fit.WorkspaceFit`) is doubtful."""
+    found = doubts(fit.quality, fit.walls, limits, size_known)
+    if found:
+        more = f" ({len(found) - 1} more in setup.json)" if len(found) > 1 else ""
+        raise SetupRefused(f"setup refused: {found[0]}{more}")
