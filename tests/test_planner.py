@@ -410,6 +410,11 @@ def test_several_grasps_are_spread_over_the_bin_and_one_grasp_is_unchanged(clutt
     assert [g.rank for g in spread.grasps] == list(range(5))
     assert spread.grasps[0].index == close.grasps[0].index  # the best grasp is the same either way
     assert all(a.reward >= b.reward for a, b in zip(spread.grasps, spread.grasps[1:]))  # greedy: still by reward
+    assert not any(g.spread_fill_in for g in spread.grasps)
+    # Asked for a spread the bin has no room for, the nearer grasps fill the list and say so.
+    wide = Planner(model, GRIPPER, cluttered.bin, PlannerConfig(grasps=5, spread=0.2)).plan(frame)
+    assert len(wide.grasps) == 5 and not wide.grasps[0].spread_fill_in
+    assert any(g.spread_fill_in for g in wide.grasps) and wide.to_dict()["grasps"][-1]["spread_fill_in"]
     one = Planner(model, GRIPPER, cluttered.bin, PlannerConfig(grasps=1)).plan(frame)
     one_close = Planner(model, GRIPPER, cluttered.bin, PlannerConfig(grasps=1, spread=0.0)).plan(frame)
     assert [g.index for g in one.grasps] == [

@@ -360,8 +360,10 @@ class Planner:
         state = Ranking()
         spread = max(cfg.nms_radius, cfg.spread) if cfg.grasps > 1 else cfg.nms_radius
         set_aside = self._adapt_pass(range(len(c)), spread, image, c, avoid_xy, rejections, to_grasp, state)
-        if len(state.grasps) < cfg.grasps:  # too few far apart: the nearer ones fill the list
+        if len(state.grasps) < cfg.grasps:  # too few far apart: the nearer ones fill the list, marked
+            first = len(state.grasps)
             set_aside = self._adapt_pass(set_aside, cfg.nms_radius, image, c, avoid_xy, rejections, to_grasp, state)
+            state.grasps[first:] = [replace(grasp, spread_fill_in=True) for grasp in state.grasps[first:]]
         rejections["near_a_better_grasp"] += len(set_aside)
         if not rejections["near_a_better_grasp"]:
             del rejections["near_a_better_grasp"]

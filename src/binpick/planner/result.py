@@ -44,6 +44,9 @@ class PlannedGrasp:
     lateral_variant: str = "model"
     """The lateral choice b and c came from: ``model`` (the model-based controller), or the name of
     the learned-lateral model's variant (:data:`binpick.lateral.LEARNED_VARIANTS`)."""
+    spread_fill_in: bool = False
+    """True when the grasp lies nearer than ``PlannerConfig.spread`` to a better one: too few
+    grasps were that far apart, so it fills the list (only ``nms_radius`` from the others)."""
 
     def to_dict(self) -> dict:
         return {
@@ -54,6 +57,7 @@ class PlannedGrasp:
             "relaxed": self.relaxed,
             "collision_free": self.collision_free,
             "lateral_variant": self.lateral_variant,
+            "spread_fill_in": self.spread_fill_in,
             "pose_plane": self.pose_plane.to_dict(),
             "pose_world": self.pose_world.to_dict(),
             "pose_camera": self.pose_camera.to_dict(),
