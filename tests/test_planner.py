@@ -484,3 +484,19 @@ def test_a_learned_lateral_model_plans_with_the_variant_it_rates_best(cluttered)
     plain = RewardModel(model.backend, ModelCard(architecture("fast", layers=layers), rotations=6))
     with pytest.raises(CheckpointMismatch, match="no lateral variants"):
         Planner(plain, GRIPPER, cluttered.bin, PlannerConfig(lateral_policy="learned"))
+
+
+def test_what_stands_beyond_a_fitted_rim_taller_than_it_is_an_obstacle_of_its_height():
+    # The fit found a bin 4 cm too short: the 12 cm box standing just beyond its +x rim (8 cm) was
+    # painted at the rim's height, and grasps beside that "wall" put the jaws into the box.
+    real = Bin((0.36, 0.18), 0.08)
+    scene = SyntheticScene(
+        real, (Box((0.155, 0.0, 0.06), (0.015, 0.03, 0.06)), Box((0.0, 0.0, 0.02), (0.02, 0.02, 0.02)))
+    )
+    fitted = Bin((0.28, 0.18), 0.08)
+    planner = Planner(HeightHeuristic(GRIPPER.primitive_widths), GRIPPER, fitted)
+    image = planner.orthographic(scene.render(Camera(D435_640x480, look_at([0, 0, 0.6], [0, 0, 0]))))
+    rows, cols = image.spec.plane_to_pixel(np.array([0.155]), np.array([0.0]))
+    assert image.height[int(rows[0]), int(cols[0])] == pytest.approx(0.12, abs=0.004)  # the box, not the rim
+    rows, cols = image.spec.plane_to_pixel(np.array([0.15]), np.array([0.08]))
+    assert image.height[int(rows[0]), int(cols[0])] == pytest.approx(0.08)  # beyond the rim elsewhere: the rim

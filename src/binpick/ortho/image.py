@@ -166,22 +166,29 @@ class OrthoImage:
     def known_fraction(self) -> float:
         return float(self.known.mean())
 
-    def masked(self, keep: np.ndarray, fill_height: float = np.nan, fill_color=(0, 0, 0)) -> "OrthoImage":
+    def masked(
+        self, keep: np.ndarray, fill_height: float = np.nan, fill_color=(0, 0, 0), taller_than_fill: float | None = None
+    ) -> "OrthoImage":
         """A copy in which cells where ``keep`` is False are painted with ``fill_height`` [m].
 
         Typical use: ``image.masked(spec.bin_interior(bin), fill_height=bin.wall_height)`` paints
         everything outside the bin as solid rim, so that neither the network nor the controller
-        plans into the walls; ``fill_height=nan`` marks it unknown instead.
+        plans into the walls; ``fill_height=nan`` marks it unknown instead.  ``taller_than_fill``
+        [m]: outside cells measured more than this above ``fill_height`` keep their height (what
+        stands beyond the rim, taller than it, is an obstacle as tall as it is).
         """
         keep = np.asarray(keep, dtype=bool)
         if keep.shape != self.spec.shape:
             raise ValueError(f"mask must have shape {self.spec.shape}, got {keep.shape}")
         height = self.height.copy()
-        height[~keep] = np.float32(fill_height)
+        paint = ~keep
+        if taller_than_fill is not None:
+            paint &= ~(np.nan_to_num(height, nan=-np.inf) > fill_height + taller_than_fill)
+        height[paint] = np.float32(fill_height)
         color = None
         if self.color is not None:
             color = self.color.copy()
-            color[~keep] = np.asarray(fill_color, dtype=np.uint8)
+            color[paint] = np.asarray(fill_color, dtype=np.uint8)
         return OrthoImage(height, self.spec, color)
 
 

@@ -65,6 +65,9 @@ from .result import PlannedGrasp, PlanResult
 __all__ = ["Planner"]
 
 
+_BEYOND_RIM = 0.01
+"""[m] Outside the bin, what stands more than this above the rim keeps its measured height."""
+
 _FALLBACK_CANDIDATES = 4
 """Per grasp asked for, how many too-shallow candidates are kept for the fallback (some of them
 fail the collision checks when adapted again)."""
@@ -178,7 +181,9 @@ class Planner:
         image = render_depth(frame.depth, frame.camera, spec, frame.color)
         if self.bin.wall_height <= 0:
             return image
-        return image.masked(self.interior, fill_height=self.bin.wall_height)
+        # What stands beyond the rim more than 1 cm taller than it (a fit too small, a neighbour's
+        # tall box) keeps its height: an obstacle, not ground at the rim's height.
+        return image.masked(self.interior, fill_height=self.bin.wall_height, taller_than_fill=_BEYOND_RIM)
 
     def _looks_empty(self, image: OrthoImage, allowed: np.ndarray) -> bool:
         """Whether the bin's floor was seen (at least half of the candidate centres over it measured)

@@ -121,6 +121,7 @@ def fit_workspace(
     on_floor = _bin_floor(grid, _look(normal, offset))
     on_floor = on_floor.ravel()[cell_of_point] & (np.abs(points @ normal + offset) < _FLOOR_BAND)
     normal, offset = _refit(points[on_floor], normal, offset, inlier=_FLOOR_BAND)
+    normal, offset = _refit(points[on_floor], normal, offset)  # then the floor itself, not what lies flat on it
     grid, _ = _grid_for(points, normal, offset)
     look = _look(normal, offset)
     floor = _bin_floor(grid, look)
@@ -260,7 +261,10 @@ def _bin_rectangle(grid: _HeightGrid, seed: np.ndarray, table: bool = False):
     _, _, angle = _min_area_rectangle(interior, grid)  # the walls give the orientation ...
     # The walls' tops seen just outside: the enclosing threshold is lower where the tops have gaps.
     rim = max(rim, _rim_height(grid, interior))
-    return _extent_along(interior & flat, grid, angle), True, rim  # ... the flat floor the size (walls may taper)
+    # ... and the size: what lies inside them below half their height (objects along a wall hide
+    # the flat floor's edge, not the wall's foot; a flared wall counts up to half its height).
+    low = interior & (np.nan_to_num(grid.height, nan=np.inf) < 0.5 * rim)
+    return _extent_along(low if low.any() else interior & flat, grid, angle), True, rim
 
 
 def _interior(grid: _HeightGrid, seed: np.ndarray) -> tuple[np.ndarray | None, float]:
