@@ -46,13 +46,13 @@ def test_a_right_fit_has_no_doubt_and_its_figures_say_why():
     assert doubts(fit.quality, fit.walls) == []
     quality = fit.quality.to_dict()
     assert quality["below_floor"] < 0.01 and min(quality["rim_coverage"]) > 0.9 and quality["look_offset"] == 0
-    assert not quality["touches_view_edge"] and abs(quality["tilt_deg"] - math.degrees(0.2)) < 1.0
+    assert quality["out_of_view"] == 0 and abs(quality["tilt_deg"] - math.degrees(0.2)) < 1.0
 
 
 def test_a_bin_out_of_view_is_refused_until_its_size_is_given(tmp_path, capsys):
     frame, bin = _cut_view()
     fit = fit_workspace(frame)
-    assert fit.quality.touches_view_edge
+    assert fit.quality.out_of_view > 0.02
     with pytest.raises(SetupRefused, match="--inner-size"):
         check_fit(fit)
     options = _files(tmp_path, frame)

@@ -292,7 +292,8 @@ def _touches_edge(mask: np.ndarray) -> bool:
 
 
 def _rim_height(grid: _HeightGrid, floor: np.ndarray) -> float:
-    """For walls not seen all round: the rim height [m], 0 when few cells around the floor are raised.
+    """For walls not seen all round: the rim height [m], 0 when few cells around the floor are raised
+    or they are raised beside fewer than two of its sides.
 
     Per side of the floor's rectangle, the 90th percentile of the raised cells (over ``_NO_WALLS``)
     in a 3 cm band just outside the floor region; then the median over the sides where a wall was
@@ -313,7 +314,8 @@ def _rim_height(grid: _HeightGrid, floor: np.ndarray) -> float:
         raised = heights[(side == label) & (heights > _NO_WALLS)]
         if raised.size >= max(3, 0.05 * np.count_nonzero(side == label)):
             rims.append(np.percentile(raised, 90))
-    return float(np.median(rims))
+    # Something raised beside one side only (a robot's fingers in view, a box beside a table) is no bin.
+    return float(np.median(rims)) if len(rims) >= 2 else 0.0
 
 
 def _side_of(cells: np.ndarray, floor: np.ndarray) -> np.ndarray:

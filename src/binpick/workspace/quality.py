@@ -16,8 +16,10 @@ unknown):
 ``rim_coverage``           per side of the inner rectangle (+u, -u, +v, -v in the rectangle's
                            axes), the share of positions along it where something in a 6 cm band
                            outside stands at least half the rim high (a side that is no wall: low);
-``touches_view_edge``      whether the inner rectangle reaches the edge of what the camera saw (its
-                           size there is a guess);
+``floor_beyond``           per side, the share of known cells 6-12 cm beyond it at the floor's own
+                           height (within 5 mm): beyond a real wall is its outside, not more floor;
+``out_of_view``            the share of the inner rectangle beyond the edge of what the camera saw
+                           (its size there is a guess);
 ``look_offset``            how far [m] outside the inner rectangle the camera's axis meets the floor
                            (0: inside; the camera looks at the bin or table it serves).
 
@@ -37,6 +39,7 @@ from ..errors import SetupRefused
 __all__ = ["FitQuality", "SetupLimits", "measure_quality", "doubts", "check_fit"]
 
 _BELOW = 0.02  # [m] cells this far below the floor are behind it
+_LEVEL = 0.005  # [m] cells this close to the plane are at the floor's own height
 _BAND = 0.06  # [m] the band outside each side where the wall is looked for (flared walls reach out)
 
 
@@ -50,6 +53,10 @@ class SetupLimits:
     """Share of the inner floor's cells that may lie behind the floor."""
     min_rim_coverage: float = 0.5
     """Share of each side's band that must stand as a wall, for a bin with walls."""
+    max_floor_beyond: float = 0.3
+    """Share of a band beyond a wall that may lie at the floor's height."""
+    max_out_of_view: float = 0.02
+    """Share of the fitted inner floor that may lie beyond what the camera saw."""
     max_look_offset: float = 0.05
     """How far [m] outside the fitted floor the camera's axis may meet it."""
 
@@ -63,7 +70,8 @@ class FitQuality:
     plane_residual: float
     below_floor: float
     rim_coverage: tuple[float, float, float, float]
-    touches_view_edge: bool
+    floor_beyond: tuple[float, float, float, float]
+    out_of_view: float
     look_offset: float
 
     def to_dict(self) -> dict:
@@ -73,7 +81,8 @@ class FitQuality:
             "plane_residual": round(self.plane_residual, 5),
             "below_floor": round(self.below_floor, 4),
             "rim_coverage": [round(side, 3) for side in self.rim_coverage],
-            "touches_view_edge": self.touches_view_edge,
+            "floor_beyond": [round(side, 3) for side in self.floor_beyond],
+            "out_of_view": round(self.out_of_view, 4),
             "look_offset": round(self.look_offset, 4),
         }
 
@@ -105,14 +114,15 @@ def measure_quality(
     inner_known = inside & known
     below = float((heights[inner_known] < -_BELOW).mean()) if inner_known.any() else 1.0
     coverage = _rim_coverage(heights, known, along, across, (side_a, side_b), rim)
+    beyond = _floor_beyond(heights, known, along, across, (side_a, side_b)) if rim > 0 else (0.0,) * 4
     edge = np.zeros_like(known)
     edge[[0, -1], :] = edge[:, [0, -1]] = True
-    touches = bool((inside & (edge | ~_seen(known))).any())
+    unseen = float((inside & (edge | ~_seen(known))).sum() / max(int(inside.sum()), 1))
     tilt = math.degrees(math.acos(min(1.0, abs(float(normal[2])))))
     offset = np.array([look[0] - cu, look[1] - cv])
     local = np.abs([offset @ (math.cos(theta), math.sin(theta)), offset @ (-math.sin(theta), math.cos(theta))])
     look_offset = float(np.linalg.norm(np.maximum(local - 0.5 * np.array([side_a, side_b]), 0.0)))
-    return FitQuality(tilt, floor_fraction, plane_residual, below, coverage, touches, look_offset)
+    return FitQuality(tilt, floor_fraction, plane_residual, below, coverage, beyond, unseen, look_offset)
 
 
 def _rim_coverage(heights, known, along, across, sides, rim: float) -> tuple[float, float, float, float]:
@@ -130,6 +140,20 @@ def _rim_coverage(heights, known, along, across, sides, rim: float) -> tuple[flo
         ((across < -half_b) & (across >= -half_b - _BAND) & (np.abs(along) <= half_a), along),
     )
     return tuple(_covered(heights, known & band, position, 0.5 * rim) for band, position in sides_bands)
+
+
+def _floor_beyond(heights, known, along, across, sides) -> tuple[float, float, float, float]:
+    """Per side (as :func:`_rim_coverage`), the share of known cells 6-12 cm beyond it within 5 mm of the floor."""
+    half_a, half_b = 0.5 * sides[0], 0.5 * sides[1]
+    near, far = _BAND, 2 * _BAND
+    bands = (
+        (along > half_a + near) & (along <= half_a + far) & (np.abs(across) <= half_b),
+        (along < -half_a - near) & (along >= -half_a - far) & (np.abs(across) <= half_b),
+        (across > half_b + near) & (across <= half_b + far) & (np.abs(along) <= half_a),
+        (across < -half_b - near) & (across >= -half_b - far) & (np.abs(along) <= half_a),
+    )
+    level = known & (np.abs(np.nan_to_num(heights, nan=1.0)) < _LEVEL)
+    return tuple(float(level[band].sum() / max(int((band & known).sum()), 1)) for band in bands)
 
 
 def _covered(heights: np.ndarray, band: np.ndarray, position: np.ndarray, wall: float) -> float:
@@ -179,13 +203,22 @@ def doubts(
             f"{', '.join(f'{side:.2f}' for side in quality.rim_coverage)}): objects may have been taken for a rim, "
             "or the bin reaches out of view; pass --inner-size W,H (a known bin), --table (no walls) or --roi"
         )
+    if walls and not size_known and max(quality.floor_beyond) > limits.max_floor_beyond:
+        side = int(np.argmax(quality.floor_beyond))
+        found.append(
+            f"the floor goes on beyond a fitted wall ({100 * quality.floor_beyond[side]:.0f} % of a band 6-12 cm "
+            "beyond it at floor height): objects may have been taken for a wall; pass --inner-size W,H or --roi"
+        )
     if quality.look_offset > limits.max_look_offset:
         found.append(
             f"the camera looks {100 * quality.look_offset:.0f} cm beside the fitted {'bin' if walls else 'table'}: "
             "something else was fitted; pass --roi X0,Y0,X1,Y1 or --mask PNG around the bin"
         )
-    if walls and not size_known and quality.touches_view_edge:
-        found.append("the fitted bin reaches the edge of the view: its size is a guess; pass --inner-size W,H")
+    if walls and not size_known and quality.out_of_view > limits.max_out_of_view:
+        found.append(
+            f"{100 * quality.out_of_view:.0f} % of the fitted bin lies beyond the edge of the view: its size is a "
+            "guess; pass --inner-size W,H"
+        )
     return found
 
 
