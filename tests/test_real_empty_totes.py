@@ -21,6 +21,7 @@ REALDATA = Path(__file__).resolve().parents[1] / ".." / "shared" / "realdata" / 
 FIXTURES = Path(__file__).resolve().parent / "data"
 
 pytestmark = [
+    pytest.mark.slow,  # four plans of real frames with the shipped model: the slow tier
     pytest.mark.realdata,
     pytest.mark.skipif(not REALDATA.is_dir(), reason="../shared/realdata is not here"),
 ]

@@ -69,6 +69,7 @@ def test_a_bin_out_of_view_is_refused_until_its_size_is_given(tmp_path, capsys):
     assert abs(abs(pose[0, 3]) - 0.08) < 0.01 and abs(abs(pose[1, 3]) - 0.02) < 0.01
 
 
+@pytest.mark.slow
 def test_a_steep_floor_is_refused_below_the_tilt_limit():
     frame, _, _ = synthetic_view((0.35, 0.25), 0.06, 0.5, 0.5, 4)  # 29 degrees
     fit = fit_workspace(frame)
@@ -76,6 +77,7 @@ def test_a_steep_floor_is_refused_below_the_tilt_limit():
     assert "--max-tilt" in doubts(fit.quality, fit.walls, SetupLimits(max_tilt_deg=20.0))[0]
 
 
+@pytest.mark.slow
 def test_a_table_is_a_table_when_told_and_roi_and_mask_restrict_the_view(tmp_path, capsys):
     frame, _, _ = synthetic_view((0.35, 0.25), 0.06, 0.3, 0.1, 6)
     assert not fit_workspace(frame, table=True).walls

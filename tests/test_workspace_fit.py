@@ -168,11 +168,15 @@ def test_setup_then_plan_on_real_arc_frames(tmp_path, camera, capsys):
         "--color",
         files["color"],
     ]
-    # The near wall leaves the view: the size is a guess, and setup says so instead of writing it.
-    code = main(["setup", *map(str, frame_options), "--out", str(tmp_path / "guess")])
-    assert code == 2 and "--inner-size" in capsys.readouterr().err
-    assert not (tmp_path / "guess" / "bin.json").exists() and (tmp_path / "guess" / "setup.json").exists()
+    # The near wall leaves the view: a fit that guesses more than 2 % of the floor is refused, naming
+    # the option; one that is written must hold the tote (the hand-fitted size, 2-3 cm either way).
     by_hand = json.loads((Path(__file__).parent / "data" / f"arc_camera{camera}_bin.json").read_text())
+    code = main(["setup", *map(str, frame_options), "--out", str(tmp_path / "guess")])
+    if code == 2:
+        assert "--inner-size" in capsys.readouterr().err and not (tmp_path / "guess" / "bin.json").exists()
+    else:
+        written = config.load(Bin, tmp_path / "guess" / "bin.json")
+        np.testing.assert_allclose(written.inner_size, by_hand["inner_size"], atol=0.03)
     known = ",".join(str(side) for side in by_hand["inner_size"])  # the tote's size, as a user knows it
     bin, plan = setup_then_plan(frame_options, tmp_path / "cell", setup_options=["--inner-size", known])
     assert bin.inner_size == tuple(by_hand["inner_size"])

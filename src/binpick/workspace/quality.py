@@ -17,7 +17,9 @@ unknown):
                            axes), the share of positions along it where something in a 6 cm band
                            outside stands at least half the rim high (a side that is no wall: low);
 ``floor_beyond``           per side, the share of known cells 6-12 cm beyond it at the floor's own
-                           height (within 5 mm): beyond a real wall is its outside, not more floor;
+                           height (within 5 mm): more floor beyond a fitted wall (objects taken for
+                           it), or a tray on a table; a figure to look at, not a refusal (a bin on a
+                           table of its floor's height is as common);
 ``out_of_view``            the share of the inner rectangle beyond the edge of what the camera saw
                            (its size there is a guess);
 ``look_offset``            how far [m] outside the inner rectangle the camera's axis meets the floor
@@ -53,8 +55,6 @@ class SetupLimits:
     """Share of the inner floor's cells that may lie behind the floor."""
     min_rim_coverage: float = 0.5
     """Share of each side's band that must stand as a wall, for a bin with walls."""
-    max_floor_beyond: float = 0.3
-    """Share of a band beyond a wall that may lie at the floor's height."""
     max_out_of_view: float = 0.02
     """Share of the fitted inner floor that may lie beyond what the camera saw."""
     max_look_offset: float = 0.05
@@ -202,12 +202,6 @@ def doubts(
             f"walls stand on only {seen} of the 4 sides of the fitted floor (coverage "
             f"{', '.join(f'{side:.2f}' for side in quality.rim_coverage)}): objects may have been taken for a rim, "
             "or the bin reaches out of view; pass --inner-size W,H (a known bin), --table (no walls) or --roi"
-        )
-    if walls and not size_known and max(quality.floor_beyond) > limits.max_floor_beyond:
-        side = int(np.argmax(quality.floor_beyond))
-        found.append(
-            f"the floor goes on beyond a fitted wall ({100 * quality.floor_beyond[side]:.0f} % of a band 6-12 cm "
-            "beyond it at floor height): objects may have been taken for a wall; pass --inner-size W,H or --roi"
         )
     if quality.look_offset > limits.max_look_offset:
         found.append(
