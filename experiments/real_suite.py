@@ -89,7 +89,8 @@ def fitted(options: list[str], out: Path) -> dict:
     if code == 0:
         payload = json.loads(stdout.getvalue())
         return {"outcome": "written", "inner_size": payload["inner_size"], "walls": payload["walls"],
-                "wall_height": payload["wall_height"], "quality": payload["quality"]}  # fmt: skip
+                "wall_height": payload["wall_height"], "quality": payload["quality"],
+                "warnings": payload["warnings"]}  # fmt: skip
     return {"outcome": "refused", "line": stderr.getvalue().strip().splitlines()[-1]}
 
 
@@ -104,9 +105,11 @@ def main() -> None:
         row = fitted(export(args.gqcnn, name, frame, args.out / "frames" / name), args.out / name)
         seen = judged.get(name, {})
         verdict = "refused" if row["outcome"] == "refused" else seen.get("verdict", "unjudged")
+        verdict += " (warned)" if row.get("warnings") else ""
         rows[name] = {**row, "verdict": verdict, "fit_was": seen.get("verdict"), "judged": seen.get("why")}
         print(f"{name:20s} {verdict:9s} {row.get('line') or row['inner_size']}", flush=True)
-    counts = {v: sum(r["verdict"] == v for r in rows.values()) for v in ("right", "refused", "wrong", "unjudged")}
+    kinds = ("right", "right (warned)", "refused", "wrong", "wrong (warned)", "unjudged")
+    counts = {v: sum(r["verdict"] == v for r in rows.values()) for v in kinds}
     counts["right_fits_refused"] = sum(r["verdict"] == "refused" and r["fit_was"] == "right" for r in rows.values())
     print(json.dumps(counts))
     (args.out / "suite.json").write_text(json.dumps({"summary": counts, "frames": rows}, indent=1) + "\n")

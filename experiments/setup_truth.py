@@ -14,7 +14,8 @@ the sensors with their noise, 0-30 objects dropped in.  One frame is fitted
              judged), the wall height within 1 cm;
 ``refused``  the fit was refused (:class:`binpick.errors.SetupRefused`: a doubt of
              :mod:`binpick.workspace.quality`; or no floor was found);
-``wrong``    anything else: a wrong fit that would have been written.
+``wrong``    anything else: a wrong fit that would have been written;
+``... (warned)``  right or wrong, written with a warning (:func:`binpick.workspace.quality.cautions`).
 
 Each row also says what the fit was before the doubts were asked (``fitted``: right or wrong), so
 that refusals of right fits show too.
@@ -40,7 +41,7 @@ from binpick.geometry import invert_transform  # noqa: E402
 from binpick.sim.randomize import draw_cell  # noqa: E402
 from binpick.sim.world import SimCell  # noqa: E402
 from binpick.workspace.fit import fit_workspace  # noqa: E402
-from binpick.workspace.quality import doubts  # noqa: E402
+from binpick.workspace.quality import cautions, doubts  # noqa: E402
 
 TRUTH_RANGES = CellRanges(
     bin_side=(0.15, 0.70),
@@ -100,9 +101,9 @@ def one_cell(seed: int) -> dict:
         except FrameError as error:  # no floor, or two of them
             return row | {"verdict": "refused", "reason": str(error)}
         verdict, errors = judge(fit, config, frame.camera.T_world_cam)
-        found = doubts(fit.quality, fit.walls)
-        row |= {"fitted": verdict, **errors, "quality": fit.quality.to_dict(), "doubts": found}
-        return row | {"verdict": "refused" if found else verdict}
+        found, warned = doubts(fit.quality, fit.walls), cautions(fit.quality, fit.walls)
+        row |= {"fitted": verdict, **errors, "quality": fit.quality.to_dict(), "doubts": found, "warnings": warned}
+        return row | {"verdict": "refused" if found else verdict + (" (warned)" if warned else "")}
     finally:
         cell.close()
 

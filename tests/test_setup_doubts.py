@@ -16,7 +16,7 @@ from binpick.geometry import make_transform, rot_z
 from binpick.synthetic import SyntheticScene
 from binpick.workspace import Bin
 from binpick.workspace.fit import fit_workspace
-from binpick.workspace.quality import SetupLimits, check_fit, doubts
+from binpick.workspace.quality import SetupLimits, cautions, check_fit, doubts
 from test_workspace_fit import synthetic_view
 
 
@@ -47,6 +47,11 @@ def test_a_right_fit_has_no_doubt_and_its_figures_say_why():
     quality = fit.quality.to_dict()
     assert quality["below_floor"] < 0.01 and min(quality["rim_coverage"]) > 0.9 and quality["look_offset"] == 0
     assert quality["out_of_view"] == 0 and abs(quality["tilt_deg"] - math.degrees(0.2)) < 1.0
+    # The synthetic bin stands on ground of its floor's height: a warning (not a refusal) says so.
+    assert min(quality["floor_beyond"]) > 0.9 and "the floor goes on beyond a fitted wall" in cautions(
+        fit.quality, fit.walls
+    )[0]
+    assert cautions(fit.quality, fit.walls, size_known=True) == []
 
 
 def test_a_bin_out_of_view_is_refused_until_its_size_is_given(tmp_path, capsys):

@@ -41,7 +41,7 @@ def run(args: argparse.Namespace) -> int:
     from ..view.draw import write_png
     from ..view.setup import setup_picture
     from ..workspace.fit import fit_workspace
-    from ..workspace.quality import SetupLimits, check_fit, doubts
+    from ..workspace.quality import SetupLimits, cautions, check_fit, doubts
 
     frame, camera_format = load_frame_of(args)
     inner_size = _numbers(args.inner_size, 2, "--inner-size", "W,H in metres") if args.inner_size else None
@@ -60,6 +60,7 @@ def run(args: argparse.Namespace) -> int:
         "floor_fraction": fit.floor_fraction,
         "quality": fit.quality.to_dict(),
         "doubts": doubts(fit.quality, fit.walls, limits, size_known=inner_size is not None),
+        "warnings": cautions(fit.quality, fit.walls, limits, size_known=inner_size is not None),
         "limits": config.to_dict(limits),
         "camera_format": camera_format,
     }
@@ -77,7 +78,8 @@ def run(args: argparse.Namespace) -> int:
         payload,
         f"{kind if fit.walls else 'a table (no walls)'}; camera {payload['camera_height']:.3f} m above "
         f"the floor (floor fit RMS {1000 * fit.floor_rms:.1f} mm); wrote {out}/pose.json, bin.json, setup.png "
-        f"(check it by eye), then: binpick plan --pose {out}/pose.json --bin {out}/bin.json ...",
+        f"(check it by eye), then: binpick plan --pose {out}/pose.json --bin {out}/bin.json ..."
+        + "".join(f"\nwarning: {line}" for line in payload["warnings"]),
     )
     return 0
 

@@ -26,7 +26,8 @@ unknown):
                            (0: inside; the camera looks at the bin or table it serves).
 
 :func:`doubts` turns them into refusals, each one line naming the figure and the option that
-fixes it.
+fixes it; :func:`cautions` into warnings, for what a right fit can show too (a fit is written
+with them, and ``setup.json`` and the command's output say them).
 """
 
 from __future__ import annotations
@@ -38,7 +39,7 @@ import numpy as np
 
 from ..errors import SetupRefused
 
-__all__ = ["FitQuality", "SetupLimits", "measure_quality", "doubts", "check_fit"]
+__all__ = ["FitQuality", "SetupLimits", "measure_quality", "doubts", "cautions", "check_fit"]
 
 _BELOW = 0.02  # [m] cells this far below the floor are behind it
 _LEVEL = 0.005  # [m] cells this close to the plane are at the floor's own height
@@ -55,6 +56,8 @@ class SetupLimits:
     """Share of the inner floor's cells that may lie behind the floor."""
     min_rim_coverage: float = 0.5
     """Share of each side's band that must stand as a wall, for a bin with walls."""
+    max_floor_beyond: float = 0.3
+    """Share of a band beyond a fitted wall at the floor's height above which setup warns."""
     max_out_of_view: float = 0.02
     """Share of the fitted inner floor that may lie beyond what the camera saw."""
     max_look_offset: float = 0.05
@@ -223,3 +226,18 @@ def check_fit(fit, limits: SetupLimits = SetupLimits(), size_known: bool = False
     if found:
         more = f" ({len(found) - 1} more in setup.json)" if len(found) > 1 else ""
         raise SetupRefused(f"setup refused: {found[0]}{more}")
+
+
+def cautions(
+    quality: FitQuality, walls: bool, limits: SetupLimits = SetupLimits(), size_known: bool = False
+) -> list[str]:
+    """What a right fit can show too, but a wrong one often does: warnings, one line each."""
+    found = []
+    if walls and not size_known and max(quality.floor_beyond) > limits.max_floor_beyond:
+        share = max(quality.floor_beyond)
+        found.append(
+            f"the floor goes on beyond a fitted wall ({100 * share:.0f} % of a band 6-12 cm beyond it lies at floor "
+            "height): objects along a wall may have been taken for it, or the bin stands on ground of its floor's "
+            "height; look at setup.png, and pass --inner-size W,H or --roi if the bin is larger"
+        )
+    return found
