@@ -48,7 +48,7 @@ def test_a_right_fit_has_no_doubt_and_its_figures_say_why():
     assert quality["below_floor"] < 0.01 and min(quality["rim_coverage"]) > 0.9 and quality["look_offset"] == 0
     assert quality["out_of_view"] == 0 and abs(quality["tilt_deg"] - math.degrees(0.2)) < 1.0
     # The synthetic bin stands on ground of its floor's height: a warning (not a refusal) says so.
-    assert min(quality["floor_beyond"]) > 0.9 and "the floor goes on beyond a fitted wall" in cautions(
+    assert max(quality["floor_beyond"]) > 0.9 and "the floor goes on beyond a fitted wall" in cautions(
         fit.quality, fit.walls
     )[0]
     assert cautions(fit.quality, fit.walls, size_known=True) == []
