@@ -295,3 +295,15 @@ def test_plan_view_saves_a_rerun_recording_with_the_cloud_bin_grasps_and_heatmap
     for rank in range(len(payload["grasps"])):
         assert f"/world/grasps/{rank}" in printed.stdout
     assert "Boxes3D:labels" in printed.stdout and "Points3D:positions" in printed.stdout
+
+
+def test_timing_times_the_users_own_frame_and_names_the_machine(synthetic_frame):
+    from cli_runs import run_json
+
+    report = run_json(
+        ["timing", "--repeats", "1", "--synthetic", *frame_options(synthetic_frame), "--gripper", "franka-hand"]
+    )
+    assert set(report["frames"]) == {"yours"} and report["frames"]["yours"].startswith("your frame: 640x480")
+    assert {"yours/shipped/6dof", "yours/shipped/planar"} == set(report["configurations"])
+    assert report["configurations"]["yours/shipped/6dof"]["overall"]["median"] > 0
+    assert report["machine"]["cores"] >= 1 and report["machine"]["cpu"]

@@ -17,7 +17,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-__all__ = ["collect_info", "package_versions", "provenance"]
+__all__ = ["collect_info", "package_versions", "provenance", "machine"]
 
 _PACKAGES = ("binpick", "numpy", "numba", "opencv-python-headless", "mujoco", "torch", "safetensors", "onnxruntime")
 
@@ -103,6 +103,23 @@ def _rendering_backends() -> dict[str, dict]:
         "raycast": {"available": has_mujoco, "library": None},
         "selected": os.environ.get("MUJOCO_GL"),
     }
+
+
+def machine() -> dict:
+    """The CPU this runs on: its model name (from /proc/cpuinfo, else the platform's word), the cores
+    this process may use and the machine's; timings name it, since machines of one kind differ."""
+    import platform
+
+    model = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.lower().startswith("model name"):
+                model = line.split(":", 1)[1].strip()
+                break
+    except OSError:  # not Linux
+        pass
+    usable = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    return {"cpu": model, "cores": usable, "machine_cores": os.cpu_count()}
 
 
 def _devices(probe_torch: bool) -> dict:

@@ -6,6 +6,10 @@ objects.  Each configuration plans ``repeats`` times after a warm-up; processing
 image, inputs, rotations, candidate mask), inference (the network) and adaption (controller and
 checks until one grasp is accepted) are reported as median and interquartile range [ms].
 
+A user's own frame (``binpick timing --depth ... --bin ...``, or ``--bag``) is timed with the
+shipped configurations beside them, with the user's gripper and bin.  The report names the machine
+(CPU model, cores): absolute times differ 3-4 x between machines of one kind.
+
 Configurations: ``shipped`` (the given or the default shipped model, as ``binpick plan`` runs it:
 the candidate cells rated by the split network where that pays, :mod:`binpick.model.sparse`),
 ``shipped-boxes`` (the whole network on each rotation's candidate box: the planner of 0.2.0 and
@@ -78,53 +82,84 @@ def _stats(samples: list[float]) -> dict:
 
 
 def run_timing(
-    repeats: int = 20, backend: str = "auto", model_folder: str | None = None, log=print, frames=tuple(FRAMES)
+    repeats: int = 20,
+    backend: str = "auto",
+    model_folder: str | None = None,
+    log=print,
+    frames=tuple(FRAMES),
+    own_frame: tuple | None = None,
 ) -> dict:
-    """Timing of every configuration on every frame, 6-DoF and planar; see the module docstring."""
-    from ..info import provenance
-    from ..model.backend import RewardModel, load_model
+    """Timing of every configuration on every frame, 6-DoF and planar; see the module docstring.
+
+    ``own_frame``: (name, description, :class:`~binpick.frame.RGBDFrame`, bin, gripper) of a user's
+    frame, timed with the shipped configurations beside the synthetic ``frames``."""
+    from ..info import machine, provenance
+    from ..model.backend import load_model
     from ..pretrained import DEFAULT_MODEL, model_path
 
-    gripper = Gripper()
     shipped = load_model(model_folder or model_path(DEFAULT_MODEL), backend)
     report = {"frames": {}, "repeats": repeats, "model": str(model_folder or DEFAULT_MODEL), "configurations": {}}
-    report["binpick"] = provenance()
+    report |= {"binpick": provenance(), "machine": machine()}
     with tempfile.TemporaryDirectory() as scratch:
-        whole = RewardModel(shipped.backend, shipped.card)  # without its split network
-        models = {
-            "shipped": (shipped, None, True, "model-based"),
-            "shipped-boxes": (whole, None, True, "model-based"),
-            "shipped-full-grid": (whole, None, False, "model-based"),
-        }
-        if shipped.card.lateral_variants:  # also as it plans with --lateral learned (6-DoF only)
-            models["shipped-learned"] = (shipped, None, True, "learned")
-        if _installed("torch"):
-            paper = _untrained_model("paper", 20, gripper, Path(scratch) / "paper", backend)
-            models["paper"] = (paper, 110, False, "model-based")
-        else:
-            log("paper: skipped (the paper's network is built in torch, which is not installed)")
-        for frame_name in frames:
-            bin, count, height = FRAMES[frame_name]
-            scene = SyntheticScene.random(np.random.default_rng(0), count, bin)
-            frame = scene.render(Camera(D435_640x480, look_at((0.0, 0.0, height), (0.0, 0.0, 0.0))))
-            report["frames"][frame_name] = (
-                f"synthetic 640x480, {bin.inner_size[0]} x {bin.inner_size[1]} m bin, {count} objects, top-down"
-            )
-            planners = {}
-            for name, (model, size, candidates_only, policy) in models.items():
-                for mode in ("6dof",) if policy == "learned" else ("6dof", "planar"):
-                    settings = PlannerConfig(
-                        mode=mode,
-                        image_size=size,
-                        grasps=1,
-                        rate_candidates_only=candidates_only,
-                        lateral_policy=policy,
-                    )
-                    planners[f"{frame_name}/{name}/{mode}"] = Planner(model, gripper, bin, settings)
-            for key, row in _time_planners(planners, frame, repeats).items():
+        models = _configurations(shipped, Gripper(), Path(scratch), backend, log)
+        for name, description, frame, bin, gripper in _timed_frames(frames, own_frame):
+            report["frames"][name] = description
+            chosen = models if own_frame is None or name != own_frame[0] else _shipped_only(models)
+            for key, row in _time_planners(_planners(name, chosen, gripper, bin), frame, repeats).items():
                 report["configurations"][key] = row
                 _log_row(log, key, row)
     return report
+
+
+def _configurations(shipped, gripper: Gripper, scratch: Path, backend: str, log) -> dict:
+    """name -> (model, image size or None, rate candidates only, lateral policy) of every configuration."""
+    from ..model.backend import RewardModel
+
+    whole = RewardModel(shipped.backend, shipped.card)  # without its split network
+    models = {
+        "shipped": (shipped, None, True, "model-based"),
+        "shipped-boxes": (whole, None, True, "model-based"),
+        "shipped-full-grid": (whole, None, False, "model-based"),
+    }
+    if shipped.card.lateral_variants:  # also as it plans with --lateral learned (6-DoF only)
+        models["shipped-learned"] = (shipped, None, True, "learned")
+    if _installed("torch"):
+        models["paper"] = (
+            _untrained_model("paper", 20, gripper, scratch / "paper", backend),
+            110,
+            False,
+            "model-based",
+        )
+    else:
+        log("paper: skipped (the paper's network is built in torch, which is not installed)")
+    return models
+
+
+def _shipped_only(models: dict) -> dict:
+    return {name: models[name] for name in ("shipped", "shipped-learned") if name in models}
+
+
+def _timed_frames(frames, own_frame):
+    """(name, description, frame, bin, gripper) of each synthetic frame, then the user's."""
+    for frame_name in frames:
+        bin, count, height = FRAMES[frame_name]
+        scene = SyntheticScene.random(np.random.default_rng(0), count, bin)
+        frame = scene.render(Camera(D435_640x480, look_at((0.0, 0.0, height), (0.0, 0.0, 0.0))))
+        description = f"synthetic 640x480, {bin.inner_size[0]} x {bin.inner_size[1]} m bin, {count} objects, top-down"
+        yield frame_name, description, frame, bin, Gripper()
+    if own_frame is not None:
+        yield own_frame
+
+
+def _planners(frame_name: str, models: dict, gripper: Gripper, bin: Bin) -> dict:
+    planners = {}
+    for name, (model, size, candidates_only, policy) in models.items():
+        for mode in ("6dof",) if policy == "learned" else ("6dof", "planar"):
+            settings = PlannerConfig(
+                mode=mode, image_size=size, grasps=1, rate_candidates_only=candidates_only, lateral_policy=policy
+            )
+            planners[f"{frame_name}/{name}/{mode}"] = Planner(model, gripper, bin, settings)
+    return planners
 
 
 ROUND = 5
