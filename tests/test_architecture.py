@@ -24,6 +24,7 @@ LAYERS = {
     "pretrained": {"core"},
     "model": {"core", "pretrained"},
     "sim": {"core"},
+    "bullet": {"core"},
     "planner": {"core", "model"},
     "data": {"core"},
     "learn": {"core", "model", "planner", "data", "pretrained"},
