@@ -105,3 +105,37 @@ def test_the_learning_loop_trains_on_a_cell_in_another_process(served_cell, tmp_
     elsewhere = [*command[:5], str(tmp_path / "other"), *command[6:]]
     missing = subprocess.run(elsewhere, capture_output=True, text=True, timeout=120, env=env)
     assert missing.returncode == 2 and "BINPICK_CELL_URL" in missing.stderr and "Traceback" not in missing.stderr
+
+
+@pytest.mark.parametrize(
+    "fields, words",
+    [
+        ({"reward": 2}, "reward must be 0 or 1"),
+        ({"reward": 0.5}, "reward must be 0 or 1"),
+        ({"final_width": float("nan")}, "final_width must be a finite number"),
+        ({"collisions": "wall"}, "collisions must be a tuple"),
+        ({"collisions": ("ceiling",)}, "collisions must be a tuple"),
+        ({"objects_lifted": -1}, "objects_lifted must be a whole number"),
+        ({"unstable": "no"}, "unstable must be true or false"),
+    ],
+)
+def test_a_cell_reply_that_is_no_grasp_outcome_is_refused_before_it_is_stored(fields, words):
+    from binpick.cell.protocol import GraspOutcome
+    from binpick.errors import ConfigError
+
+    with pytest.raises(ConfigError, match=words):
+        GraspOutcome(**{"reward": 1, "final_width": 0.02, **fields})
+
+
+def test_a_remote_reply_with_fields_no_outcome_has_is_one_line(monkeypatch):
+    from binpick.cell.protocol import GraspCommand
+    from binpick.cell.remote import RemoteCell
+    from binpick.errors import ConfigError
+
+    cell = RemoteCell.__new__(RemoteCell)  # no server: its reply is given
+    cell.url = "http://127.0.0.1:1"
+    monkeypatch.setattr(
+        cell, "_call", lambda *args: {"reward": 1, "final_width": 0.02, "collisions": [], "teleported": True}
+    )
+    with pytest.raises(ConfigError, match="teleported"):
+        cell.execute(GraspCommand(np.eye(4), 0.04))

@@ -40,6 +40,8 @@ A cell in another process or on another machine: :mod:`binpick.cell.remote`.
 
 from __future__ import annotations
 
+import math
+import numbers
 from dataclasses import dataclass, field
 from typing import Protocol, runtime_checkable
 
@@ -130,6 +132,26 @@ class GraspOutcome:
     """How many objects the gripper carried out of the pick bin (None: the cell cannot tell); more
     than one is a double pick."""
     details: dict = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        """A cell's reply is checked before anything stores or learns from it: one line naming the field."""
+        if self.reward not in (0, 1) or isinstance(self.reward, bool):
+            raise ConfigError(f"a grasp outcome's reward must be 0 or 1, got {self.reward!r}")
+        for name in ("final_width", "stop_height", "duration"):
+            value = getattr(self, name)
+            if not isinstance(value, numbers.Real) or isinstance(value, bool) or not math.isfinite(value) or value < 0:
+                raise ConfigError(f"a grasp outcome's {name} must be a finite number >= 0, got {value!r}")
+        if not isinstance(self.collisions, tuple) or any(kind not in COLLISION_KINDS for kind in self.collisions):
+            raise ConfigError(
+                f"a grasp outcome's collisions must be a tuple of {COLLISION_KINDS}, got {self.collisions!r}"
+            )
+        lifted = self.objects_lifted
+        if lifted is not None and (not isinstance(lifted, numbers.Integral) or isinstance(lifted, bool) or lifted < 0):
+            raise ConfigError(
+                f"a grasp outcome's objects_lifted must be a whole number >= 0, got {self.objects_lifted!r}"
+            )
+        if not isinstance(self.unstable, (bool, np.bool_)):
+            raise ConfigError(f"a grasp outcome's unstable must be true or false, got {self.unstable!r}")
 
     @property
     def double_pick(self) -> bool:

@@ -25,14 +25,14 @@ import json
 import os
 import urllib.error
 import urllib.request
-from dataclasses import asdict
+from dataclasses import asdict, fields
 from http.server import BaseHTTPRequestHandler, HTTPServer
 
 import numpy as np
 
 from .. import config as config_io
 from ..camera import Camera, Intrinsics
-from ..errors import UsageError
+from ..errors import ConfigError, UsageError
 from ..frame import RGBDFrame
 from ..gripper import Gripper
 from ..workspace import Bin
@@ -154,7 +154,11 @@ class RemoteCell:
             "/execute",
             {"T_world_grasp": command.T_world_grasp.tolist(), "width": command.width, "primitive": command.primitive},
         )
-        return GraspOutcome(**{**answer, "collisions": tuple(answer["collisions"])})
+        known = {f.name for f in fields(GraspOutcome)}
+        if not isinstance(answer, dict) or set(answer) - known:
+            extra = sorted(set(answer) - known) if isinstance(answer, dict) else answer
+            raise ConfigError(f"{self.url}/execute answered fields a grasp outcome does not have: {extra!r}")
+        return GraspOutcome(**{**answer, "collisions": tuple(answer.get("collisions", ()))})
 
     def remaining(self) -> int | None:
         return self._call("GET", "/remaining")["remaining"]

@@ -126,7 +126,7 @@ class GraspPrimitive:
         problem = self._release(carried, problem)
         outcome = GraspOutcome(
             reward=reward if problem is None else 0,
-            final_width=width,
+            final_width=max(width, 0.0),  # fingers pressed into each other read a hair below 0
             object_id=self.state.objects[taken].name if (reward and taken is not None) else None,
             collisions=tuple(sorted(approach.touched)),
             stop_height=approach.stop_height,
