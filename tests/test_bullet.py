@@ -43,7 +43,9 @@ def test_nothing_to_grasp_fails_and_the_table_stops_the_approach(cell):
     assert below.reward == 0 and below.collisions == ("object",)  # the palm would start inside the table
 
 
-def test_the_planner_clears_a_small_pile(cell):
+@pytest.mark.parametrize("scene", ["pile", "packed"])
+def test_the_planner_clears_a_small_pile(scene):
+    cell = BulletCell(BulletConfig(scene=scene), objects=held_out_objects()[:10])
     cell.reset(5, 2)
     planner = Planner(HeightHeuristic(cell.gripper.primitive_widths), cell.gripper, cell.bin, PlannerConfig(grasps=1))
     rewards = []
@@ -53,3 +55,4 @@ def test_the_planner_clears_a_small_pile(cell):
         grasp = planner.plan(cell.observe()).grasps[0]
         rewards.append(cell.execute(GraspCommand(grasp.T_world_grasp, grasp.width, grasp.primitive)).reward)
     assert sum(rewards) >= 1 and cell.remaining() <= 1
+    cell.close()

@@ -134,7 +134,7 @@ class BulletCell:
                 (row - 1) * 0.09 + rng.uniform(-0.01, 0.01),
                 0.1,
             ]
-            rotation = make_transform(np.eye(3))[:3, :3] @ _yaw(rng.uniform(-math.pi, math.pi))
+            rotation = _yaw(rng.uniform(-math.pi, math.pi))
         position = list(np.clip(position, [-half, -half, 0.0], [half, half, 1.0]))
         return p.loadURDF(
             str(urdf), position, _xyzw(rotation), globalScaling=self.config.object_scale, physicsClientId=client
