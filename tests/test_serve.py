@@ -175,6 +175,12 @@ def test_a_session_avoids_a_reported_failure(server, frame_files):
         client.outcome("never-planned", success=True)
 
 
+def _png_header(width: int, height: int) -> str:
+    """base64 of a PNG signature and IHDR chunk naming ``width`` x ``height`` 16-bit grey, and no pixels."""
+    ihdr = width.to_bytes(4, "big") + height.to_bytes(4, "big") + bytes([16, 0, 0, 0, 0])
+    return base64.b64encode(b"\x89PNG\r\n\x1a\n" + (13).to_bytes(4, "big") + b"IHDR" + ihdr + b"\0" * 4).decode()
+
+
 @pytest.mark.parametrize(
     "change, status, words",
     [
@@ -187,6 +193,10 @@ def test_a_session_avoids_a_reported_failure(server, frame_files):
         (lambda r: {**r, "gripper": "no-such-gripper"}, 400, "unknown gripper preset"),
         (lambda r: {**r, "lateral": "learned"}, 400, "no lateral variants"),
         (lambda r: {**r, "extra": 1}, 422, "extra"),
+        # A few bytes that claim a 20,000 x 20,000 image: refused from the header, never decoded.
+        (lambda r: {**r, "depth": {"format": "png", "data": _png_header(20000, 20000)}}, 400, "more than any depth"),
+        (lambda r: {**r, "depth": {"format": "png", "data": _png_header(320, 240)}}, 400, "is 320x240, but the camera"),
+        (lambda r: {**r, "color": {"format": "png", "data": _png_header(30000, 20000)}}, 400, "more than any depth"),
     ],
 )
 def test_bad_requests_get_a_4xx_with_one_line_and_the_server_keeps_serving(server, frame_files, change, status, words):

@@ -46,7 +46,13 @@ __all__ = [
     "pose_from_matrix",
     "DEPTH_FORMATS",
     "FrameWarning",
+    "image_header_shape",
+    "check_image_header",
+    "MAX_PIXELS",
 ]
+
+MAX_PIXELS = 4096 * 4096
+"""The most pixels a depth or colour image may have (what the largest depth sensors give, with room)."""
 
 
 class FrameWarning(UserWarning):
@@ -139,6 +145,51 @@ def decode_depth(data: bytes, suffix: str, name: str = "depth") -> np.ndarray:
     if depth.ndim != 2:
         raise FrameError(f"{name}: depth must be 2-D, got shape {depth.shape}")
     return depth
+
+
+def image_header_shape(data: bytes, suffix: str) -> tuple[int, int] | None:
+    """(rows, columns) of an image file's bytes read from its header alone (PNG's IHDR, a ``.npy``
+    header, a JPEG's start-of-frame), without decoding it; None where the header does not say."""
+    suffix = suffix.lower() if suffix.startswith(".") else "." + suffix.lower()
+    if data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) >= 24:
+        return int.from_bytes(data[20:24], "big"), int.from_bytes(data[16:20], "big")
+    if suffix == ".npy" or data[:6] == b"\x93NUMPY":
+        try:
+            stream = io.BytesIO(data)
+            version = np.lib.format.read_magic(stream)
+            read = np.lib.format.read_array_header_1_0 if version == (1, 0) else np.lib.format.read_array_header_2_0
+            shape = read(stream)[0]
+        except (ValueError, OSError, EOFError):
+            return None
+        return (int(shape[0]), int(shape[1])) if len(shape) >= 2 else None
+    if data[:2] == b"\xff\xd8":
+        return _jpeg_shape(data)
+    return None
+
+
+def _jpeg_shape(data: bytes) -> tuple[int, int] | None:
+    """(rows, columns) from a JPEG's first start-of-frame marker."""
+    at = 2
+    while at + 9 < len(data) and data[at] == 0xFF:
+        marker, length = data[at + 1], int.from_bytes(data[at + 2 : at + 4], "big")
+        if marker in (0xC0, 0xC1, 0xC2):
+            return int.from_bytes(data[at + 5 : at + 7], "big"), int.from_bytes(data[at + 7 : at + 9], "big")
+        at += 2 + length
+    return None
+
+
+def check_image_header(data: bytes, suffix: str, name: str, expected: tuple[int, int] | None = None) -> None:
+    """Refuse, before decoding, an image whose header names more than :data:`MAX_PIXELS` pixels or
+    (``expected`` (rows, columns) given) another size than the camera's; unknown headers pass."""
+    shape = image_header_shape(data, suffix)
+    if shape is None:
+        return
+    if shape[0] * shape[1] > MAX_PIXELS:
+        raise FrameError(
+            f"{name}: {shape[1]}x{shape[0]} pixels is more than any depth sensor gives ({MAX_PIXELS} at most)"
+        )
+    if expected is not None and tuple(shape) != tuple(expected):
+        raise FrameError(f"{name} is {shape[1]}x{shape[0]}, but the camera intrinsics are {expected[1]}x{expected[0]}")
 
 
 def _decode_array(data: bytes, suffix: str, name: str) -> np.ndarray:

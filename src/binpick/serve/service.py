@@ -25,7 +25,7 @@ from .. import config as config_io
 from ..camera.files import intrinsics_from_dict
 from ..cell import GraspCommand, GraspOutcome
 from ..errors import BinpickError, ConfigError, FrameError
-from ..frame import RGBDFrame, assemble_frame, decode_color, decode_depth, pose_from_matrix
+from ..frame import RGBDFrame, assemble_frame, check_image_header, decode_color, decode_depth, pose_from_matrix
 from ..gripper import Gripper
 from ..gripper.presets import gripper_preset
 from ..planner import Planner, PlannerConfig, plan_report
@@ -212,12 +212,18 @@ _DECODER = ThreadPoolExecutor(max_workers=2, thread_name_prefix="binpick-decode"
 
 
 def _frame(request) -> RGBDFrame:
-    """The request's RGBD frame, checked as ``binpick plan`` checks files."""
+    """The request's RGBD frame, checked as ``binpick plan`` checks files; the images' sizes are
+    read from their headers and checked before anything is decoded (a small file can hold a huge
+    image)."""
+    intrinsics = intrinsics_from_dict(request.intrinsics, "intrinsics")
+    depth_bytes = _decoded(request.depth, "depth")
+    check_image_header(depth_bytes, request.depth.format, "depth", intrinsics.shape)
     color = None
     if request.color is not None:
-        color = _DECODER.submit(decode_color, _decoded(request.color, "color"), "color")
-    raw = decode_depth(_decoded(request.depth, "depth"), request.depth.format, "depth")
-    intrinsics = intrinsics_from_dict(request.intrinsics, "intrinsics")
+        color_bytes = _decoded(request.color, "color")
+        check_image_header(color_bytes, "png", "color")  # another resolution is resized: the cap only
+        color = _DECODER.submit(decode_color, color_bytes, "color")
+    raw = decode_depth(depth_bytes, request.depth.format, "depth")
     pose = pose_from_matrix(request.pose, "pose") if request.pose is not None else None
     color = color.result() if color is not None else None
     return assemble_frame(raw, intrinsics, request.depth_unit, pose, color, "depth", "color")
