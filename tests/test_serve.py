@@ -145,6 +145,15 @@ def test_the_server_plans_what_the_cli_plans(server, frame_files):
     assert served["gripper"] == local["gripper"] and served["planner"] == local["planner"]
 
 
+def test_a_base_pose_gives_every_grasp_its_robot_waypoints(server, frame_files):
+    base = np.eye(4)
+    base[:3, 3] = (0.5, 0.0, 0.1)
+    served = PlanClient(server, TOKEN).plan({**request_for(frame_files), "base_pose": base.tolist()})
+    for grasp in served["grasps"]:
+        np.testing.assert_allclose(grasp["robot"]["T_base_grasp"], base @ np.array(grasp["T_world_grasp"]), atol=1e-9)
+        assert [w["name"] for w in grasp["robot"]["waypoints"]] == ["pre_grasp", "grasp", "lift", "retreat"]
+
+
 def test_plan_with_server_flag_prints_the_same_json(server, frame_files):
     out = io.StringIO()
     with contextlib.redirect_stdout(out):

@@ -41,6 +41,7 @@ __all__ = [
     "read_color",
     "read_intrinsics",
     "read_pose",
+    "read_transform",
     "decode_depth",
     "decode_color",
     "pose_from_matrix",
@@ -240,15 +241,24 @@ def pose_from_matrix(matrix, name: str = "pose") -> np.ndarray:
 
 def read_pose(path: str | os.PathLike) -> np.ndarray:
     """T_world_cam (4, 4) from JSON (key ``T_world_cam``) or a 4x4 text matrix (camera to world)."""
-    path = _existing(path, "camera pose")
+    return read_transform(path, "T_world_cam", "camera pose", "camera-to-world")
+
+
+def read_transform(path: str | os.PathLike, key: str, what: str, meaning: str) -> np.ndarray:
+    """A rigid transform (4, 4) from JSON (under ``key``) or a 4x4 text matrix; errors name ``what``
+    the file holds and the ``meaning`` of the matrix (``camera-to-world``...)."""
+    path = _existing(path, what)
     if path.suffix.lower() == ".json":
         data = read_json_object(path)
-        if "T_world_cam" not in data:
-            raise FrameError(f"{path}: missing key 'T_world_cam' (a 4x4 camera-to-world matrix)")
-        matrix = data["T_world_cam"]
+        if key not in data:
+            raise FrameError(f"{path}: missing key {key!r} (a 4x4 {meaning} matrix)")
+        matrix = data[key]
     else:
         matrix = _read_text_matrix(path, (4, 4))
-    return pose_from_matrix(matrix, str(path))
+    try:
+        return as_transform(matrix, f"{path}: {key}")
+    except (TypeError, ValueError) as error:
+        raise FrameError(str(error)) from None
 
 
 def load_frame(

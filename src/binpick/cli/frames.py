@@ -60,6 +60,11 @@ def register(subparsers) -> None:
         action="store_true",
         help='when nothing passes every check, return too-shallow grasps (marked "relaxed": "too_shallow")',
     )
+    plan.add_argument(
+        "--base-pose",
+        help="T_base_world (JSON key T_base_world, or 4x4 text): each grasp also in the robot's base frame, "
+        "with waypoints and the gripper command (docs/conventions.md)",
+    )
     plan.add_argument("--draw", help="write a picture (image, reward heatmap, grasps) to this PNG")
     plan.add_argument("--server", help="ask binpick serve at this URL (e.g. http://127.0.0.1:8765) instead")
     plan.add_argument("--token", help="the server's token (with --server)")
@@ -123,6 +128,7 @@ def run_plan(args: argparse.Namespace) -> int:
 
 
 def _plan_here(args: argparse.Namespace) -> dict:
+    from ..frame import read_transform
     from ..planner import Planner, PlannerConfig, plan_report
     from ..view.draw import plan_picture, write_png
 
@@ -142,7 +148,10 @@ def _plan_here(args: argparse.Namespace) -> dict:
         ),
     )
     result = planner.plan(frame)
-    payload = {**plan_report(result, planner, args.model), "camera_format": camera_format}
+    base = (
+        read_transform(args.base_pose, "T_base_world", "robot base pose", "world-to-base") if args.base_pose else None
+    )
+    payload = {**plan_report(result, planner, args.model, base), "camera_format": camera_format}
     if "no_candidate_over_the_bin" in result.rejections:
         from ..workspace.diagnose import view_hint
 
@@ -170,6 +179,7 @@ def _plan_on_server(args: argparse.Namespace) -> dict:
         ("--model", args.model != DEFAULT_MODEL),
         ("--backend", args.backend != "auto"),
         ("--selection", args.selection != "greedy"),
+        ("--base-pose", args.base_pose),
     ):
         if given:
             raise UsageError(f"{flag} is chosen by the server (binpick serve); leave it out with --server")

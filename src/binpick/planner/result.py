@@ -98,13 +98,21 @@ class PlanResult:
         }
 
 
-def plan_report(result: PlanResult, planner, model_name: str) -> dict:
+def plan_report(result: PlanResult, planner, model_name: str, T_base_world=None) -> dict:
     """The JSON object of ``binpick plan --json`` and of the service's ``POST /plan``: the result,
-    the model's name, and the resolved settings it was planned with (gripper, bin, planner)."""
+    the model's name, and the resolved settings it was planned with (gripper, bin, planner).  With
+    ``T_base_world`` (4, 4), each grasp also carries ``robot``: its pose in the robot's base frame,
+    waypoints and gripper command (:mod:`binpick.planner.waypoints`)."""
     from .. import config as config_io
 
+    payload = result.to_dict()
+    if T_base_world is not None:
+        from .waypoints import robot_waypoints
+
+        for grasp, row in zip(result.grasps, payload["grasps"]):
+            row["robot"] = robot_waypoints(grasp, T_base_world, planner.bin)
     return {
-        **result.to_dict(),
+        **payload,
         "model": str(model_name),
         "mode": planner.config.mode,
         "gripper": config_io.to_dict(planner.gripper),

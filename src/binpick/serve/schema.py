@@ -33,6 +33,9 @@ class PlanRequest(_Strict):
     intrinsics: dict[str, Any] = Field(description="width, height, fx, fy, cx, cy [px] (or K and width, height)")
     color: EncodedImage | None = None
     pose: list[list[float]] | None = Field(None, description="T_world_cam, 4 x 4; default: world = camera")
+    base_pose: list[list[float]] | None = Field(
+        None, description="T_base_world, 4 x 4: each grasp also carries `robot` (base-frame pose, waypoints, gripper)"
+    )
     bin: dict[str, Any] | None = Field(None, description="binpick.workspace.Bin fields; default: the default bin")
     gripper: dict[str, Any] | str | None = Field(
         None, description="binpick.gripper.Gripper fields or a preset name (franka-hand, ...); default gripper"

@@ -135,7 +135,8 @@ class PlanningService:
                 result = planner.plan(frame)
             else:
                 result = self._plan_in_session(request.session, planner, frame)
-        return {**plan_report(result, planner, self.config.model), "session": request.session}
+        base = pose_from_matrix(request.base_pose, "base_pose") if request.base_pose is not None else None
+        return {**plan_report(result, planner, self.config.model, base), "session": request.session}
 
     def outcome(self, request) -> dict:
         """Record how grasp ``rank`` of the session's last plan went (an :class:`OutcomeRequest`)."""
