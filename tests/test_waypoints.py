@@ -44,3 +44,23 @@ def test_without_a_base_pose_nothing_changes_and_bad_settings_are_one_line(tmp_p
     assert "robot" not in run_json(["plan", *frame_options(files), "--model", "heuristic"])["grasps"][0]
     with pytest.raises(ConfigError, match="standoff must be >= 0"):
         WaypointConfig(standoff=-0.1)
+
+
+def test_a_plan_goes_into_a_ros2_bag_that_reads_back(tmp_path):
+    pytest.importorskip("rosbags")
+    from rosbags.highlevel import AnyReader
+    from rosbags.typesys import Stores, get_typestore
+
+    files = write_frame(tmp_path, SyntheticScene.random(np.random.default_rng(5), 6))
+    (tmp_path / "base.json").write_text(json.dumps({"T_base_world": T_BASE_WORLD.tolist()}))
+    options = [*frame_options(files), "--model", "heuristic", "--base-pose", tmp_path / "base.json"]
+    plan = run_json(["plan", *options, "--ros-bag", tmp_path / "plan_bag"])
+    with AnyReader([tmp_path / "plan_bag"], default_typestore=get_typestore(Stores.ROS2_HUMBLE)) as reader:
+        read = {c.topic: reader.deserialize(raw, c.msgtype) for c, _, raw in reader.messages()}
+    poses = read["/binpick/grasps"]
+    assert poses.header.frame_id == "base" and len(poses.poses) == len(plan["grasps"])
+    best = np.array(plan["grasps"][0]["robot"]["T_base_grasp"])
+    assert [poses.poses[0].position.x, poses.poses[0].position.y, poses.poses[0].position.z] == pytest.approx(
+        best[:3, 3]
+    )
+    assert len(read["/binpick/markers"].markers) == len(plan["grasps"])

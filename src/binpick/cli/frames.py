@@ -65,6 +65,9 @@ def register(subparsers) -> None:
         help="T_base_world (JSON key T_base_world, or 4x4 text): each grasp also in the robot's base frame, "
         "with waypoints and the gripper command (docs/conventions.md)",
     )
+    plan.add_argument(
+        "--ros-bag", help="also write the grasps as a ROS 2 bag (MCAP) folder: PoseArray and arrow markers"
+    )
     plan.add_argument("--draw", help="write a picture (image, reward heatmap, grasps) to this PNG")
     plan.add_argument("--server", help="ask binpick serve at this URL (e.g. http://127.0.0.1:8765) instead")
     plan.add_argument("--token", help="the server's token (with --server)")
@@ -158,6 +161,10 @@ def _plan_here(args: argparse.Namespace) -> dict:
         payload["hint"] = view_hint(frame, bin)
     if args.draw:
         payload["drawing"] = str(write_png(args.draw, plan_picture(result)))
+    if args.ros_bag:
+        from ..view.ros_bag import write_plan_bag
+
+        payload["ros_bag"] = str(write_plan_bag(args.ros_bag, payload))
     if args.view:
         from ..view.scene3d import record_plan
 
