@@ -63,6 +63,7 @@ def judge(fit, config, T_world_cam: np.ndarray) -> tuple[str, dict]:
     normal = math.degrees(math.acos(float(np.clip(T_bin_fit[2, 2], -1.0, 1.0))))
     table = truth.wall_height <= 0
     errors = {"normal_deg": normal, "table": table, "fitted_walls": bool(fit.walls)}
+    errors |= {"fitted_size": list(fit.bin.inner_size), "fitted_wall": fit.bin.wall_height}
     if table:
         return ("right" if not fit.walls and normal <= 1.0 else "wrong"), errors
     sides_true, sides_fit = sorted(truth.inner_size), sorted(fit.bin.inner_size)

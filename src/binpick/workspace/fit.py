@@ -32,6 +32,7 @@ from ..errors import FrameError
 from ..frame import RGBDFrame
 from ..geometry import invert_transform, make_transform
 from .bin import Bin
+from .faces import to_wall_faces
 from .quality import FitQuality, measure_quality
 
 __all__ = ["WorkspaceFit", "fit_workspace", "fit_floor_plane"]
@@ -126,6 +127,8 @@ def fit_workspace(
     look = _look(normal, offset)
     floor = _bin_floor(grid, look)
     rectangle, walls, rim = _bin_rectangle(grid, floor, table)
+    if walls:  # the floor's edge in a wall's shadow falls short of the wall: the tops say where it stands
+        rectangle = to_wall_faces(grid.height, grid.origin, _CELL, rectangle, rim)
     heights = points @ normal + offset
     inliers = floor.ravel()[grid.cell_of_point] & (np.abs(heights) < _INLIER)
     rms, share = float(np.sqrt(np.mean(heights[inliers] ** 2))), float(inliers.mean())

@@ -1,0 +1,68 @@
+"""Where a bin's walls stand, from their tops: the inner size where the floor's edge is hidden.
+
+A camera that looks into a bin obliquely cannot see the floor along the near walls (they shadow
+it), nor the foot of any wall behind objects; the floor's extent then falls short of the walls by
+up to several centimetres.  The walls' tops stay in view.  Per side of the fitted inner rectangle,
+:func:`to_wall_faces` finds, at each 1 cm position along it, the innermost cell at the rim's height
+within 10 cm inside to 6 cm outside the side, and moves the side to their median, but only where
+the cells between the side and the tops are mostly unknown (a shadow): where they are measured,
+the floor rises there (a flared wall), and the side stays at the floor's edge (the conservative
+choice, since the planner models walls as vertical).  Heights [m] above the floor on the fit's grid.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+__all__ = ["to_wall_faces"]
+
+_INSIDE, _OUTSIDE = 0.10, 0.06  # [m] where a side's wall top is looked for, from the side
+_TOP = 0.015  # [m] cells this close to the rim (or up to 3 cm above it) are the wall's top
+_SLOT = 0.01  # [m] positions along a side
+
+
+def to_wall_faces(heights: np.ndarray, origin: np.ndarray, cell: float, rectangle, rim: float):
+    """``rectangle`` ((centre u, v), (side, side), angle [deg]) with each side moved to its wall's
+    inner face where a shadow hid the floor's edge (see the module docstring)."""
+    (cu, cv), (side_a, side_b), angle = rectangle
+    theta = math.radians(angle)
+    rows, cols = np.indices(heights.shape)
+    u, v = origin[0] + (rows + 0.5) * cell - cu, origin[1] + (cols + 0.5) * cell - cv
+    along, across = u * math.cos(theta) + v * math.sin(theta), -u * math.sin(theta) + v * math.cos(theta)
+    known = np.isfinite(heights)
+    top = known & (np.abs(np.nan_to_num(heights, nan=-1.0) - rim - 0.0075) <= _TOP + 0.0075)
+    faces = []
+    for coordinate, position, half, half_other in ((along, across, 0.5 * side_a, 0.5 * side_b),
+                                                   (across, along, 0.5 * side_b, 0.5 * side_a)):  # fmt: skip
+        for sign in (1.0, -1.0):
+            faces.append(_face(sign * coordinate, position, half, half_other, top, known, cell))
+    plus_a, minus_a, plus_b, minus_b = faces
+    shift = np.array([0.5 * (plus_a - minus_a), 0.5 * (plus_b - minus_b)])
+    centre = np.array([cu, cv]) + shift @ np.array(
+        [[math.cos(theta), math.sin(theta)], [-math.sin(theta), math.cos(theta)]]
+    )
+    return (float(centre[0]), float(centre[1])), (float(plus_a + minus_a), float(plus_b + minus_b)), float(angle)
+
+
+def _face(coordinate, position, half: float, half_other: float, top, known, cell: float) -> float:
+    """The distance [m] from the centre to one side's wall face (``half`` where no shadow hid it)."""
+    beside = np.abs(position) < half_other - 0.02
+    band = top & beside & (coordinate > half - _INSIDE) & (coordinate < half + _OUTSIDE)
+    if not band.any():
+        return half
+    slots = np.floor(position[band] / _SLOT).astype(np.int64)
+    slots -= slots.min()
+    innermost = np.full(slots.max() + 1, np.inf)
+    np.minimum.at(innermost, slots, coordinate[band])
+    seen = np.isfinite(innermost)
+    if seen.sum() < 0.3 * (2 * half_other / _SLOT):
+        return half
+    face = float(np.median(innermost[seen])) - 0.5 * cell
+    if face <= half:
+        return half  # the tops stand inside the floor's edge: objects at rim height, not the wall
+    between = beside & (coordinate > half) & (coordinate < face)
+    if between.any() and known[between].mean() >= 0.5:
+        return half  # measured all the way: a flared wall rising there, not a shadow
+    return face
