@@ -32,7 +32,7 @@ from ..errors import FrameError
 from ..frame import RGBDFrame
 from ..geometry import invert_transform, make_transform
 from .bin import Bin
-from .faces import to_wall_faces
+from .faces import to_wall_faces, without_edge_intruders
 from .quality import FitQuality, measure_quality
 
 __all__ = ["WorkspaceFit", "fit_workspace", "fit_floor_plane"]
@@ -129,6 +129,8 @@ def fit_workspace(
     rectangle, walls, rim = _bin_rectangle(grid, floor, table)
     if walls:  # the floor's edge in a wall's shadow falls short of the wall: the tops say where it stands
         rectangle = to_wall_faces(grid.height, grid.origin, _CELL, rectangle, rim)
+    elif inner_size is None:  # a table: what enters the view from its edge is no part of the workspace
+        rectangle = without_edge_intruders(grid.height, grid.origin, _CELL, rectangle)
     heights = points @ normal + offset
     inliers = floor.ravel()[grid.cell_of_point] & (np.abs(heights) < _INLIER)
     rms, share = float(np.sqrt(np.mean(heights[inliers] ** 2))), float(inliers.mean())
