@@ -48,9 +48,10 @@ def test_a_right_fit_has_no_doubt_and_its_figures_say_why():
     assert quality["below_floor"] < 0.01 and min(quality["rim_coverage"]) > 0.9 and quality["look_offset"] == 0
     assert quality["out_of_view"] == 0 and abs(quality["tilt_deg"] - math.degrees(0.2)) < 1.0
     # The synthetic bin stands on ground of its floor's height: a warning (not a refusal) says so.
-    assert max(quality["floor_beyond"]) > 0.9 and "the floor goes on beyond a fitted wall" in cautions(
-        fit.quality, fit.walls
-    )[0]
+    assert (
+        max(quality["floor_beyond"]) > 0.9
+        and "the floor goes on beyond a fitted wall" in cautions(fit.quality, fit.walls)[0]
+    )
     assert cautions(fit.quality, fit.walls, size_known=True) == []
 
 
@@ -123,3 +124,27 @@ def test_a_fit_beside_where_the_camera_looks_is_refused():
     fit = fit_workspace(frame)
     assert fit.quality.look_offset > 0.05
     assert any("beside the fitted" in line for line in doubts(fit.quality, fit.walls))
+
+
+def test_what_enters_the_view_from_its_edge_is_cut_off_a_tables_workspace():
+    # A table seen from 0.6 m; a 12 cm tall block (a robot's finger, a fixture) enters the view at its
+    # +x edge. The table's workspace stops short of it; without it, the workspace reaches the edge.
+    from binpick.synthetic import Box
+
+    table = Bin((1.2, 1.2), 0.0)
+    camera = Camera(D435_640x480, look_at((0.0, 0.0, 0.6), (0.0, 0.0, 0.0)))
+    edge_x = 0.6 * D435_640x480.width / 2 / D435_640x480.fx  # where the view ends on the table, +x
+    block = Box((edge_x, 0.0, 0.06), (0.08, 0.05, 0.06))
+    small = Box((0.0, 0.05, 0.015), (0.02, 0.02, 0.015))
+    fit = fit_workspace(SyntheticScene(table, (block, small)).render(camera))
+    free = fit_workspace(SyntheticScene(table, (small,)).render(camera))
+    assert not fit.walls and not free.walls
+
+    def reach(f) -> float:
+        """How far along the true world's +x the fitted workspace reaches [m]."""
+        T_world_fitted = camera.T_world_cam @ np.linalg.inv(f.T_world_cam)
+        half_x, half_y = 0.5 * f.bin.inner_size[0], 0.5 * f.bin.inner_size[1]
+        corners = np.array([[sx * half_x, sy * half_y, 0.0, 1.0] for sx in (-1, 1) for sy in (-1, 1)])
+        return float((corners @ T_world_fitted.T)[:, 0].max())
+
+    assert reach(fit) < edge_x - 0.07 < reach(free)  # cut back past the block; the free table reaches the edge
