@@ -1,0 +1,33 @@
+"""Walls' faces from their tops (binpick.workspace.faces) on hand-made height grids."""
+
+import numpy as np
+
+from binpick.workspace.faces import to_wall_faces
+
+CELL = 0.005
+ORIGIN = np.array([-0.30, -0.25])  # the grid covers u in [-0.30, 0.30), v in [-0.25, 0.25)
+
+
+def _grid(shadow: float = 0.0, flare: float = 0.0) -> np.ndarray:
+    """Heights [m] of a 0.40 x 0.30 m bin (walls 8 cm) centred at (0, 0): its +u wall's foot in a
+    ``shadow`` [m] wide band of unknown cells, or the floor rising over ``flare`` [m] to that wall."""
+    rows, cols = np.indices((120, 100))
+    u, v = ORIGIN[0] + (rows + 0.5) * CELL, ORIGIN[1] + (cols + 0.5) * CELL
+    height = np.where((np.abs(u) <= 0.20) & (np.abs(v) <= 0.15), 0.0, 0.08)
+    height[(u > 0.20 - shadow) & (u <= 0.20) & (np.abs(v) <= 0.15)] = np.nan
+    ramp = (u > 0.20 - flare) & (u <= 0.20) & (np.abs(v) <= 0.15)
+    height[ramp] = 0.08 * (u[ramp] - (0.20 - flare)) / max(flare, 1e-9) * 0.9  # rising, below the rim
+    return height
+
+
+def test_a_side_in_a_walls_shadow_moves_to_the_wall():
+    short = ((-0.025, 0.0), (0.35, 0.30), 0.0)  # the floor seen ends 5 cm short of the +u wall
+    (cu, cv), (side_u, side_v), _ = to_wall_faces(_grid(shadow=0.05), ORIGIN, CELL, short, 0.08)
+    assert abs(side_u - 0.40) <= CELL and abs(cu) <= CELL and abs(side_v - 0.30) <= CELL
+
+
+def test_a_flared_wall_keeps_the_floors_edge_and_a_right_fit_stays():
+    short = ((-0.025, 0.0), (0.35, 0.30), 0.0)
+    assert np.allclose(to_wall_faces(_grid(flare=0.05), ORIGIN, CELL, short, 0.08)[1], (0.35, 0.30))
+    right = ((0.0, 0.0), (0.40, 0.30), 0.0)
+    assert np.allclose(to_wall_faces(_grid(), ORIGIN, CELL, right, 0.08)[1], (0.40, 0.30))
