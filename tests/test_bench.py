@@ -160,3 +160,15 @@ def test_table_one_gets_a_column_per_other_model_when_its_results_are_there(tmp_
     assert "| 50.0 ± 1.0 % | 40 | 1/1 | not counted | 75.0 ± 1.0 % | 40 | 25.0 ± 1.0 % | 40 |" in row
     assert "held-out-clutter protocol (learned lateral): grasp success 25.0 ± 1.0 %" in text
     assert "held-out-clutter protocol (any-cell model): grasp success 75.0 ± 1.0 %, declutter rate 90.0 %" in text
+
+
+def test_the_second_simulators_rows_go_into_the_report(tmp_path):
+    from binpick.eval.report import write_report
+
+    (tmp_path / "bullet").mkdir()
+    row = {"model": "m", "lateral": "model-based", "scene": "pile", "grasp_rate": 0.8, "standard_error": 0.04,
+           "declutter_rate": 0.75, "double_picks": 1, "attempts": 90}  # fmt: skip
+    (tmp_path / "bullet" / "m-model-based-pile.json").write_text(json.dumps(row))
+    text = write_report(tmp_path, log=lambda *_: None).read_text()
+    assert "## A second simulator written by others: PyBullet clutter removal" in text
+    assert "| `m` | model-based | pile | 80.0 ± 4.0 % | 75.0 % | 1 | 90 |" in text

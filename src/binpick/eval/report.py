@@ -4,6 +4,7 @@ Everything is read from a results folder (small files, kept in the repository)::
 
     bench/SCENARIO.POLICY.json   binpick bench all --policy model random heuristic --out results/bench
     timing.json                  binpick timing --json > results/timing.json
+    bullet/*.json                python experiments/bullet_clutter.py ... --json results/bullet/...
     lateral.csv                  Fig. 6 data, from a run's store: binpick report --store runs/.../attempts.sqlite
     aux_tasks.csv                Fig. 7 data, from a run's store: binpick report --aux-store runs/.../attempts.sqlite
 
@@ -250,7 +251,14 @@ def write_report(folder: str | Path, log=print) -> Path:
         "(Table II); ours from the MuJoCo cell and this machine's CPU.",
         "",
     ]
-    for section in (_section_table_one, _section_table_two, _section_fig6, _section_fig7, _section_curves):
+    for section in (
+        _section_table_one,
+        _section_bullet,
+        _section_table_two,
+        _section_fig6,
+        _section_fig7,
+        _section_curves,
+    ):
         lines += section(folder)
     path = folder / "REPORT.md"
     path.write_text("\n".join(lines) + "\n")
@@ -294,6 +302,30 @@ def _section_table_one(folder: Path) -> list[str]:
     )
     if builds:
         lines += ["", "Measured with " + "; ".join(builds) + "."]
+    return lines
+
+
+def _section_bullet(folder: Path) -> list[str]:
+    """The second simulator's rows (``results/bullet/*.json`` of ``experiments/bullet_clutter.py``)."""
+    rows = [json.loads(path.read_text()) for path in sorted((folder / "bullet").glob("*.json"))]
+    if not rows:
+        return []
+    lines = [
+        "",
+        "## A second simulator written by others: PyBullet clutter removal",
+        "",
+        "`python experiments/bullet_clutter.py --model M [--lateral learned] --scene pile|packed --rounds 20 "
+        "--json results/bullet/MODEL-LATERAL-SCENE.json` (PyBullet's physics, renderer and held-out objects, "
+        "VGN's protocol: a round ends after two failures in a row; ± the binomial standard error).",
+        "",
+        "| model | lateral | scene | grasp rate | declutter | double picks | attempts |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for r in sorted(rows, key=lambda r: (r["scene"], r["model"], r["lateral"])):
+        lines.append(
+            f"| `{r['model']}` | {r['lateral']} | {r['scene']} | {_percent(r['grasp_rate'], r['standard_error'])} | "
+            f"{_percent(r['declutter_rate'])} | {r['double_picks']} | {r['attempts']} |"
+        )
     return lines
 
 
