@@ -138,7 +138,8 @@ def sign_test(wins: int, losses: int) -> float:
 def _paired_episode(cell, variants, scenario, seed: int, remember: int, rows: list[dict]):
     """One episode driven by the first variant; every other variant tries each scene and it is restored.
 
-    Appends one row per driver attempt to ``rows``: ``{seed, attempt, LABEL: 0/1/None, LABEL_bc: [b, c]}``.
+    Appends one row per driver attempt to ``rows``: ``{seed, attempt, LABEL: 0/1/None, LABEL_bc: [b, c],
+    LABEL_touched: [what the gripper touched on the way in]}`` (the driver's angles are not recorded).
     """
     from ..planner.policy import PlannerPolicy
     from .episode import run_episode
@@ -160,12 +161,14 @@ def _paired_episode(cell, variants, scenario, seed: int, remember: int, rows: li
             row[label] = None if outcome.unstable else int(outcome.reward)
             pose = policy.last.grasps[0].pose_plane
             row[label + "_bc"] = [round(pose.b, 3), round(pose.c, 3)]
+            row[label + "_touched"] = list(outcome.collisions)
             cell.restore(snapshot)
         rows.append(row)
         return policies[0](frame, history)
 
     def record(result, outcome):
         rows[-1][labels[0]] = None if outcome.unstable else int(outcome.reward)
+        rows[-1][labels[0] + "_touched"] = list(outcome.collisions)
 
     return run_episode(
         cell,
