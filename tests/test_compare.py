@@ -5,6 +5,7 @@ import math
 
 import pytest
 
+from binpick.cell.protocol import COLLISION_KINDS
 from binpick.errors import ConfigError
 from binpick.eval.compare import CompareConfig, planner_variant, sign_test, summarize
 from binpick.eval.scenarios import DEVELOPMENT_SEEDS
@@ -65,5 +66,7 @@ def test_compare_runs_every_variant_on_the_drivers_scenes(tmp_path):
     assert all(row["base"] in (0, 1, None) and row["upright"] in (0, 1, None) for row in rows)
     upright_angles = [row["upright_bc"] for row in rows if "upright_bc" in row]
     assert upright_angles and all(b == 0 and c == 0 for b, c in upright_angles)  # the variant really planned upright
+    touched = [row[f"{label}_touched"] for row in rows for label in ("base", "upright") if f"{label}_touched" in row]
+    assert len(touched) >= len(rows) and all(set(kinds) <= set(COLLISION_KINDS) for kinds in touched)
     assert result["config"]["planners"]["upright"]["lateral"]["b_gain"] == 0
     assert result["summary"]["variants"][0]["variant"] == "base"
