@@ -288,10 +288,7 @@ def test_flat_object_kept_shallow_by_the_floor_is_not_rejected_as_too_shallow():
     assert result.accepted
     # A 3 mm bump leaves no depth at all: rejected.
     height[(X >= 0.029) & (X <= 0.06) & (np.abs(Y) <= 0.03)] = 0.003
-    assert (
-        LateralController(GRIPPER, PLATES).adapt(image(height), 0.0, 0.0, 0.0, 2).rejection
-        is Rejection.TOO_SHALLOW
-    )
+    assert LateralController(GRIPPER, PLATES).adapt(image(height), 0.0, 0.0, 0.0, 2).rejection is Rejection.TOO_SHALLOW
 
 
 def test_flat_object_on_a_floor_tilted_against_the_image_plane_is_kept_above_the_floor():
@@ -447,7 +444,9 @@ def test_extreme_values_give_rejection_or_finite_output():
 
 def test_grasp_near_the_bin_edge_is_rejected_as_outside_bin():
     bin = Bin((0.28, 0.18), 0.08)
-    controller = LateralController(GRIPPER, CFG)
+    # The fingertip rule alone: the wall check (on by default) would reject the grasp first, as a
+    # wall collision.
+    controller = LateralController(GRIPPER, replace(CFG, wall_check=False))
     assert controller.adapt(image(np.zeros_like(X)), 0.0, 0.0, 0.0, 1, bin=bin).accepted
     # The jaw axis along x: at x = 0.13 the outer fingertip (0.02 + 0.01 m out) leaves the bin.
     assert controller.adapt(image(np.zeros_like(X)), 0.13, 0.0, 0.0, 1, bin=bin).rejection is Rejection.OUTSIDE_BIN

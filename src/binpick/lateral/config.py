@@ -111,12 +111,13 @@ class LateralConfig:
     c_gain: float = 1.0
     """The desired c is ``c_gain`` * gamma before it is clipped into its collision-free interval
     (1: the paper; 0: c only where collisions require it)."""
-    wall_check: bool = False
+    wall_check: bool = True
     """Test the palm and fingers against the bin's walls from the bin's geometry, with the TCP at
     its commanded height (:mod:`binpick.lateral.walls`): the TCP is raised until they clear the
     wall top by ``collision_margin``, or the grasp is rejected as ``wall_collision`` when that
     leaves less than ``min_grasp_depth``.  Off: only the image-based collision intervals, tested
-    where the approach is predicted to stop."""
+    where the approach is predicted to stop.  On by default from 0.4 (the paired comparison that
+    decided it: docs/experiments.md)."""
     fingertip_floor_check: bool = False
     """Keep every corner of the tilted fingertips ``floor_clearance`` above the floor and inside the
     bin (the tilt reduced, else the TCP raised); False: only the TCP is kept above the floor, and a

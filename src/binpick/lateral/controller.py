@@ -135,10 +135,10 @@ class LateralController:
         b, c, rejection, collision_free = self._decide(mode, wanted_b, wanted_c, intervals)
         if rejection is None:
             surface = stats.surface if check_depth else None
-            b, c, z, rejection = self._clear_of_floor_and_walls(
-                image.spec, (x, y, a, width), bin, (b, c, z), intervals, surface
+            b, c, z, rejection, touches = self._clear_of_floor_and_walls(
+                image.spec, (x, y, a, width), bin, (b, c, z), intervals, surface, mode
             )
-            stop_height = max(stop_height, z)
+            stop_height, collision_free = max(stop_height, z), collision_free and not touches
         rejection = rejection or self._placement_rejection(image.spec, x, y, a, width, bin, z)
         return Adaptation(
             *(z, b, c, desired.beta, desired.gamma, intervals.b, intervals.c),
@@ -161,10 +161,12 @@ class LateralController:
             return Adaptation.rejected(Rejection.NOTHING_HELD, stats.known_fraction, surface_height=stats.surface)
         return None
 
-    def _clear_of_floor_and_walls(self, spec, planar: tuple, bin: Bin | None, pose: tuple, intervals, surface):
-        """(b, c, z, rejection or None) after the checks that need the angles: the tilted fingertips
-        above the floor (``fingertip_floor_check``), the gripper above the walls (``wall_check``);
-        ``planar`` (x, y, a, width), ``pose`` (b, c, z) as planned, ``surface`` [m] or None."""
+    def _clear_of_floor_and_walls(self, spec, planar: tuple, bin: Bin | None, pose: tuple, intervals, surface, mode):
+        """(b, c, z, rejection or None, whether it touches a wall) after the checks that need the
+        angles: the tilted fingertips above the floor (``fingertip_floor_check``), the gripper above
+        the walls (``wall_check``); ``planar`` (x, y, a, width), ``pose`` (b, c, z) as planned,
+        ``surface`` [m] or None.  In planar mode a wall collision is reported, not a rejection
+        (unless ``reject_planar_collisions``), as the image-based intervals' verdict is."""
         (x, y, a, width), (b, c, z), cfg = planar, pose, self.config
         rejection = None
         if (b or c) and cfg.fingertip_floor_check:
@@ -173,7 +175,10 @@ class LateralController:
         if rejection is None and cfg.wall_check and bin is not None:
             points = self._box_points(width)
             z, rejection = clear_of_walls(points, bin, spec.T_world_plane, (x, y, a, b, c), z, surface, cfg)
-        return b, c, z, rejection
+        reported = mode is ControllerMode.PLANAR and not cfg.reject_planar_collisions
+        if rejection is Rejection.WALL_COLLISION and reported:
+            return b, c, z, None, True
+        return b, c, z, rejection, False
 
     def _box_points(self, width: float) -> np.ndarray:
         """(N, 3) points filling the gripper at opening ``width`` (cached per opening)."""
