@@ -7,7 +7,9 @@ up to several centimetres.  The walls' tops stay in view.  Per side of the fitte
 within 10 cm inside to 6 cm outside the side, and moves the side to their median, but only where
 the cells between the side and the tops are mostly unknown (a shadow): where they are measured,
 the floor rises there (a flared wall), and the side stays at the floor's edge (the conservative
-choice, since the planner models walls as vertical).  Heights [m] above the floor on the fit's grid.
+choice, since the planner models walls as vertical).  :func:`without_edge_intruders` cuts a
+table's workspace back past what enters the view from its edge; :func:`beyond_view` says which
+cells the camera did not see.  Heights [m] above the floor on the fit's grid.
 """
 
 from __future__ import annotations
@@ -16,7 +18,7 @@ import math
 
 import numpy as np
 
-__all__ = ["to_wall_faces", "without_edge_intruders"]
+__all__ = ["to_wall_faces", "without_edge_intruders", "beyond_view"]
 
 _INSIDE, _OUTSIDE = 0.10, 0.06  # [m] where a side's wall top is looked for, from the side
 _TOP = 0.015  # [m] cells this close to the rim (or up to 3 cm above it) are the wall's top
@@ -78,7 +80,7 @@ def without_edge_intruders(heights: np.ndarray, origin: np.ndarray, cell: float,
     (cu, cv), (side_a, side_b), angle = rectangle
     high = np.nan_to_num(heights, nan=-1.0) > raised
     count, labels = cv2.connectedComponents(high.astype(np.uint8), connectivity=8)
-    beyond = _beyond_view(np.isfinite(heights))
+    beyond = beyond_view(np.isfinite(heights))
     beyond = cv2.dilate(beyond.astype(np.uint8), np.ones((3, 3), np.uint8)) > 0  # touching what was not seen
     touching = np.unique(labels[beyond & high])
     intruders = np.isin(labels, touching[touching > 0])
@@ -108,7 +110,7 @@ def without_edge_intruders(heights: np.ndarray, origin: np.ndarray, cell: float,
     return (float(centre[0]), float(centre[1])), (float(side_a), float(side_b)), float(angle)
 
 
-def _beyond_view(known: np.ndarray) -> np.ndarray:
+def beyond_view(known: np.ndarray) -> np.ndarray:
     """Cells outside what the camera saw: the grid's border and the unknown cells connected to it."""
     import cv2
 

@@ -38,6 +38,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import SetupRefused
+from .faces import beyond_view
 
 __all__ = ["FitQuality", "SetupLimits", "measure_quality", "doubts", "cautions", "check_fit"]
 
@@ -118,9 +119,7 @@ def measure_quality(
     below = float((heights[inner_known] < -_BELOW).mean()) if inner_known.any() else 1.0
     coverage = _rim_coverage(heights, known, along, across, (side_a, side_b), rim)
     beyond = _floor_beyond(heights, known, along, across, (side_a, side_b)) if rim > 0 else (0.0,) * 4
-    edge = np.zeros_like(known)
-    edge[[0, -1], :] = edge[:, [0, -1]] = True
-    unseen = float((inside & (edge | ~_seen(known))).sum() / max(int(inside.sum()), 1))
+    unseen = float((inside & beyond_view(known)).sum() / max(int(inside.sum()), 1))
     tilt = math.degrees(math.acos(min(1.0, abs(float(normal[2])))))
     offset = np.array([look[0] - cu, look[1] - cv])
     local = np.abs([offset @ (math.cos(theta), math.sin(theta)), offset @ (-math.sin(theta), math.cos(theta))])
@@ -169,16 +168,6 @@ def _covered(heights: np.ndarray, band: np.ndarray, position: np.ndarray, wall: 
     np.maximum.at(top, slot, heights[band])
     seen = np.isfinite(top)
     return float((top[seen] >= wall).mean())
-
-
-def _seen(known: np.ndarray) -> np.ndarray:
-    """Cells inside what the camera saw: ``known`` with its holes filled (shadows and dropouts
-    inside the view are seen ground; only the unknown region reaching the grid's edge is not)."""
-    import cv2
-
-    count, labels = cv2.connectedComponents((~known).astype(np.uint8), connectivity=4)
-    edge = np.unique(np.concatenate([labels[0], labels[-1], labels[:, 0], labels[:, -1]]))
-    return ~np.isin(labels, edge[edge > 0]) | known
 
 
 def doubts(
