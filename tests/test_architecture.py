@@ -13,8 +13,8 @@ from pathlib import Path
 SOURCE = Path(__file__).resolve().parents[1] / "src"
 
 CORE = {
-    "binpick", "binpick.bags", "binpick.camera", "binpick.cell", "binpick.config", "binpick.errors", "binpick.frame",
-    "binpick.geometry", "binpick.gripper", "binpick.info", "binpick.lateral", "binpick.lazy_exports",
+    "binpick", "binpick.auth", "binpick.bags", "binpick.camera", "binpick.cell", "binpick.config", "binpick.errors",
+    "binpick.frame", "binpick.geometry", "binpick.gripper", "binpick.info", "binpick.lateral", "binpick.lazy_exports",
     "binpick.ortho", "binpick.synthetic", "binpick.view", "binpick.window", "binpick.workspace",
 }  # fmt: skip
 """The core (NumPy, numba, OpenCV): top-level modules and packages, each with its sub-modules."""

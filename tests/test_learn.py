@@ -639,3 +639,43 @@ def test_a_prior_term_keeps_the_rewards_the_data_says_nothing_about_near_the_pri
     few = TrainConfig(steps=600, batch_size=32, max_epochs=2)
     _, report = train_network(windows, tiny, few, copy.deepcopy(prior))
     assert report["steps"] == int(2 * report["train_windows"] / 32) < 600  # two passes over the windows, not 600 steps
+
+
+class _DepthThousandfoldOff:
+    """A cell whose camera gives millimetres where metres are due (the reviewer's misconfigured cell)."""
+
+    def __init__(self, cell):
+        self.cell, self.gripper, self.bin = cell, cell.gripper, cell.bin
+
+    def reset(self, seed=None, count=None):
+        return self.cell.reset(seed, count)
+
+    def observe(self):
+        import dataclasses
+
+        frame = self.cell.observe()
+        return dataclasses.replace(frame, depth=frame.depth * 1000.0)
+
+    def execute(self, command):
+        return self.cell.execute(command)
+
+    def remaining(self):
+        return self.cell.remaining()
+
+
+@pytest.mark.slow
+def test_a_cell_that_never_yields_an_attempt_stops_collecting_with_one_line(tmp_path, monkeypatch):
+    pytest.importorskip("mujoco")
+    from binpick.cell.source import OneCell
+    from binpick.errors import UsageError
+    from binpick.learn import collector as collector_module
+    from binpick.learn.config import LearnConfig
+    from binpick.sim.world import SimCell
+
+    monkeypatch.setattr(collector_module, "MAX_SCENES_WITHOUT_ATTEMPT", 3)
+    cell = _DepthThousandfoldOff(SimCell(None, "train", count=2, seed=0))
+    collector = collector_module.Collector(LearnConfig(), tmp_path, OneCell(cell))
+    for episode in (1, 2):
+        assert list(collector.play_scene(episode, 0)) == []
+    with pytest.raises(UsageError, match="3 scenes in a row gave no attempt in the cell _DepthThousandfoldOff"):
+        list(collector.play_scene(3, 0))

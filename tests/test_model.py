@@ -230,6 +230,32 @@ def test_weights_and_onnx_are_bound_to_their_card(tmp_path):
         load_model(tmp_path / "a", "onnx")
 
 
+def test_weights_are_bound_to_their_card_by_content(tmp_path):
+    pytest.importorskip("onnxruntime")
+    import shutil
+
+    from binpick.errors import ModelError
+    from binpick.model.backend import load_model, write_onnx
+
+    for name, seed in (("a", 0), ("b", 1)):  # two checkpoints of one card: only the weights differ
+        torch.manual_seed(seed)
+        network = GraspNetwork(TINY).eval()
+        save_checkpoint(tmp_path / name, network, ModelCard(TINY, rotations=8))
+        write_onnx(network, ModelCard(TINY, rotations=8), tmp_path / name, check=False)
+    load_checkpoint(tmp_path / "a")
+    load_model(tmp_path / "a", "onnx")
+    for part, backend in (("weights.safetensors", "torch"), ("model.onnx", "onnx"), ("split.onnx", "onnx")):
+        shutil.copy(tmp_path / "a" / part, tmp_path / "kept")
+        shutil.copy(tmp_path / "b" / part, tmp_path / "a" / part)  # the other checkpoint's file
+        with pytest.raises(ModelError, match=f"{part}: its SHA-256 .* is not the"):
+            load_model(tmp_path / "a", backend)
+        (tmp_path / "a" / part).write_bytes(b"")  # an empty file
+        with pytest.raises(ModelError, match=f"{part}: its SHA-256"):
+            load_model(tmp_path / "a", backend)
+        shutil.copy(tmp_path / "kept", tmp_path / "a" / part)
+    load_model(tmp_path / "a", "onnx")
+
+
 @pytest.mark.parametrize("name", SHIPPED)
 def test_every_shipped_model_is_installed_with_its_run_config_and_learning_curve(name):
     import csv
@@ -247,6 +273,14 @@ def test_every_shipped_model_is_installed_with_its_run_config_and_learning_curve
         curve = list(csv.DictReader(handle))
     assert int(curve[-1]["attempts"]) == card.provenance["attempts"]  # the weights are the curve's last point
     assert (folder / "model.onnx").is_file()
+    from safetensors import safe_open
+
+    from binpick.model.checkpoint import CARD_BINDING, file_sha256
+
+    present = {p.name for p in folder.iterdir() if p.suffix in (".safetensors", ".onnx")}
+    assert {part: file_sha256(folder / part) for part in present} == card.file_sha256  # every file bound
+    with safe_open(str(folder / "weights.safetensors"), framework="pt") as handle:
+        assert CARD_BINDING in handle.metadata()  # an edited card is caught with torch as with ONNX
 
 
 def test_a_grown_network_rates_every_lateral_variant_as_its_primitive_was():

@@ -2,6 +2,7 @@
 
 import json
 import os
+import socket
 import subprocess
 import sys
 
@@ -13,6 +14,8 @@ from binpick.errors import UsageError
 from binpick.geometry import make_transform
 
 pytestmark = pytest.mark.slow  # each test starts a simulated cell in a server process
+
+TOKEN = "a-test-token-of-some-length"
 
 SERVER = """
 import sys
@@ -28,7 +31,10 @@ server.serve_forever()
 def served_cell():
     pytest.importorskip("mujoco")
     server = subprocess.Popen(
-        [sys.executable, "-c", SERVER], stdout=subprocess.PIPE, text=True, env={**os.environ, "MUJOCO_GL": "egl"}
+        [sys.executable, "-c", SERVER],
+        stdout=subprocess.PIPE,
+        text=True,
+        env={**os.environ, "MUJOCO_GL": "egl", "BINPICK_CELL_TOKEN": TOKEN},
     )
     try:
         port = int(server.stdout.readline())
@@ -42,7 +48,7 @@ def test_a_served_cell_observes_resets_and_executes_like_the_local_one(served_ce
     from binpick.cell.remote import RemoteCell
     from binpick.sim.world import SimCell
 
-    remote, local = RemoteCell(served_cell), SimCell(count=2, seed=5)
+    remote, local = RemoteCell(served_cell, token=TOKEN), SimCell(count=2, seed=5)
     assert remote.gripper == local.gripper and remote.bin == local.bin
     np.testing.assert_array_equal(remote.bin.T_world_bin, local.bin.T_world_bin)
     assert remote.reset(9, 3) == local.reset(9, 3) == 3
@@ -58,11 +64,43 @@ def test_a_served_cell_observes_resets_and_executes_like_the_local_one(served_ce
 def test_a_failing_cell_and_an_absent_one_are_one_line_errors(served_cell):
     from binpick.cell.remote import RemoteCell
 
-    remote = RemoteCell(served_cell)
-    with pytest.raises(UsageError, match="failed on /execute"):
+    remote = RemoteCell(served_cell, token=TOKEN)
+    with pytest.raises(UsageError, match="refused /execute.*4x4"):
         remote._call("POST", "/execute", {"T_world_grasp": [[1, 0], [0, 1]], "width": 0.04})
     with pytest.raises(UsageError, match="cannot reach the cell"):
-        RemoteCell("http://127.0.0.1:9", timeout=2)
+        RemoteCell("http://127.0.0.1:9", timeout=2, token=TOKEN)
+
+
+def test_the_cell_moves_only_for_its_token_and_only_inside_its_bin(served_cell):
+    from binpick.cell.remote import RemoteCell
+
+    for token in ("", "not-the-right-token-at-all"):  # "": no header sent
+        with pytest.raises(UsageError, match="refused /describe: missing or wrong token.*BINPICK_CELL_TOKEN"):
+            RemoteCell(served_cell, token=token)
+    remote = RemoteCell(served_cell, token=TOKEN)
+    far_and_below = make_transform(np.eye(3), [2.0, 0.0, -0.5])  # the reviewer's pose: 2 m away, under the floor
+    with pytest.raises(UsageError, match="outside the bin's box"):
+        remote.execute(GraspCommand(remote.bin.T_world_bin @ far_and_below, 0.04))
+    with pytest.raises(UsageError, match="width 0.5 m is not in"):
+        remote.execute(GraspCommand(remote.bin.T_world_bin, 0.5))
+
+
+def test_an_idle_connection_does_not_block_the_cell(served_cell):
+    from binpick.cell.remote import RemoteCell
+
+    host, port = served_cell.removeprefix("http://").split(":")
+    with socket.create_connection((host, int(port))) as idle:  # connects, sends nothing
+        idle.sendall(b"POST /reset HTTP/1.1\r\n")  # and stops half-way through its request
+        assert RemoteCell(served_cell, timeout=30, token=TOKEN).remaining() is not None
+
+
+def test_a_cell_server_is_not_made_without_a_token(monkeypatch):
+    from binpick.cell.remote import cell_server
+
+    monkeypatch.delenv("BINPICK_CELL_TOKEN", raising=False)
+    monkeypatch.delenv("BINPICK_CELL_TOKEN_FILE", raising=False)
+    with pytest.raises(UsageError, match="a remote cell moves a robot: set BINPICK_CELL_TOKEN"):
+        cell_server(object(), port=0)
 
 
 def test_the_learning_loop_trains_on_a_cell_in_another_process(served_cell, tmp_path):
@@ -90,7 +128,11 @@ def test_the_learning_loop_trains_on_a_cell_in_another_process(served_cell, tmp_
     command = [sys.executable, "-m", "binpick", "learn", "--out", str(run), "--config", str(path), "--json"]
     command += ["--cell", "binpick.cell.remote:from_env"]
     done = subprocess.run(
-        command, capture_output=True, text=True, timeout=600, env={**os.environ, "BINPICK_CELL_URL": served_cell}
+        command,
+        capture_output=True,
+        text=True,
+        timeout=600,
+        env={**os.environ, "BINPICK_CELL_URL": served_cell, "BINPICK_CELL_TOKEN": TOKEN},
     )
     assert done.returncode == 0, done.stderr
     assert json.loads(done.stdout)["attempts"] == 8

@@ -164,6 +164,12 @@ def test_a_full_disk_gives_a_clear_error_and_leaves_the_store_as_it_was(tmp_path
         ),
         ("UPDATE attempts SET reward = NULL WHERE id = 4", "reward"),
         ("UPDATE attempts SET controller = '{not json' WHERE id = 5", "JSON"),
+        ("UPDATE attempts SET x = NULL WHERE id = 6", "non-finite action"),  # how SQLite stores a NaN
+        ("UPDATE attempts SET final_width = 'wide' WHERE id = 6", "non-finite action or width"),
+        ("UPDATE attempts SET primitive = 99 WHERE id = 7", "primitive outside the run's"),
+        ("UPDATE attempts SET primitive = NULL WHERE id = 7", "primitive outside the run's"),
+        ("UPDATE attempts SET collisions = '\"wall\"' WHERE id = 2", "collisions that are not a list"),
+        ("UPDATE attempts SET mode = NULL WHERE id = 2", "mode"),
     ],
 )
 def test_validate_names_damaged_rows(tmp_path, damage, words):
@@ -178,6 +184,28 @@ def test_validate_names_damaged_rows(tmp_path, damage, words):
     connection.close()
     with AttemptStore(path, readonly=True) as store, pytest.raises(StoreError, match=words):
         store.validate()
+
+
+@pytest.mark.parametrize(
+    "change, words",
+    [
+        ({"reward": 2}, "reward must be 0 or 1"),
+        ({"reward": 0.5}, "reward must be 0 or 1"),
+        ({"final_width": float("nan")}, "final_width must be a finite number"),
+        ({"z": float("inf")}, "z must be a finite number"),
+        ({"primitive": None}, "primitive must be a whole number"),
+        ({"collisions": "wall"}, "collisions must be a list"),
+        ({"mode": "5dof"}, "mode must be 6dof or planar"),
+    ],
+)
+def test_an_attempt_that_validate_would_reject_is_never_stored(tmp_path, change, words):
+    import dataclasses
+
+    with AttemptStore(tmp_path / "a.sqlite", create=True) as store:
+        store.add(attempt(0))
+        with pytest.raises(StoreError, match=f"refused to store attempt s0/1: {words}"):
+            store.add(dataclasses.replace(attempt(1), **change))
+        assert len(store) == 1 and store.validate()["integrity"] == "ok"
 
 
 def test_a_second_learn_on_the_same_run_is_refused_and_partial_checkpoints_are_swept(tmp_path):

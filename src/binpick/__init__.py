@@ -10,8 +10,9 @@ every import in the source and checks it, circles and the size of files and func
   images), :mod:`~binpick.window` (grasp windows, the rotated batch), :mod:`binpick.gripper` (the
   gripper and its presets), :mod:`binpick.lateral` (the controller C_bc), :mod:`binpick.cell` (the
   Cell protocol, cell ranges, cell sources, a remote cell), :mod:`binpick.view` (pictures),
-  :mod:`~binpick.config` (configs as JSON), :mod:`~binpick.errors`, :mod:`~binpick.info` (versions,
-  provenance), :mod:`~binpick.synthetic` (exact synthetic bins);
+  :mod:`~binpick.config` (configs as JSON), :mod:`~binpick.auth` (the HTTP endpoints' shared
+  secrets), :mod:`~binpick.errors`, :mod:`~binpick.info` (versions, provenance),
+  :mod:`~binpick.synthetic` (exact synthetic bins);
 - :mod:`binpick.pretrained` (shipped weights), then :mod:`binpick.model` (the reward network: torch
   or ONNX Runtime, never mujoco), :mod:`binpick.sim` (the MuJoCo cell, never torch) and
   :mod:`binpick.bullet` (a second simulator written by others, PyBullet, as an evaluation cell);

@@ -163,6 +163,7 @@ def run_train(args: argparse.Namespace) -> int:
     )
     inputs = InputConfig(channels=args.channels)
     with AttemptStore(args.store, readonly=True) as store:
+        store.validate()  # a store validate rejects is not trained on
         attempts = store.attempts()
         if args.limit:
             attempts = attempts[: args.limit]

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import importlib.util
 
+from ..auth import read_token_file, token_from_env
 from ..errors import UsageError
 from ..model.backend import BACKENDS
 from ..pretrained import DEFAULT_MODEL
@@ -23,7 +24,12 @@ def register(subparsers) -> None:
         help=f"checkpoint folder, shipped model (default {DEFAULT_MODEL}) or heuristic",
     )
     serve.add_argument("--backend", default="auto", choices=BACKENDS)
-    serve.add_argument("--token", help="require 'Authorization: Bearer TOKEN' on every request but /health")
+    serve.add_argument(
+        "--token-file",
+        help="require 'Authorization: Bearer TOKEN' on every request but /health, TOKEN from this file's first "
+        "line (default: $BINPICK_TOKEN or the file named by $BINPICK_TOKEN_FILE; none: no token, this machine only)",
+    )
+    serve.add_argument("--token", help="the token itself (visible to every local user in ps: prefer --token-file)")
     serve.add_argument("--max-queue", type=int, default=8, help="requests that may wait for the planner (default 8)")
     serve.add_argument("--max-request-mb", type=float, default=32.0, help="largest request body [MB] (default 32)")
     serve.set_defaults(handler=run)
@@ -33,10 +39,9 @@ def run(args: argparse.Namespace) -> int:
     if importlib.util.find_spec("fastapi") is None or importlib.util.find_spec("uvicorn") is None:
         raise UsageError("the planning service needs FastAPI and uvicorn: pip install 'binpick[serve]'")
     from ..serve.app import run_server
-    from ..serve.service import ServeConfig
+    from ..serve.service import TOKEN_VARIABLE, ServeConfig
 
-    config = ServeConfig(
-        args.host, args.port, args.model, args.backend, args.token, args.max_queue, args.max_request_mb
-    )
+    token = args.token or (read_token_file(args.token_file) if args.token_file else token_from_env(TOKEN_VARIABLE))
+    config = ServeConfig(args.host, args.port, args.model, args.backend, token, args.max_queue, args.max_request_mb)
     run_server(config, log=progress(args))
     return 0

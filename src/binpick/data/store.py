@@ -15,6 +15,7 @@ another schema version, a store locked by another writer, or a full disk.
 
 from __future__ import annotations
 
+import functools
 import io
 import json
 import os
@@ -26,9 +27,11 @@ from pathlib import Path
 
 import numpy as np
 
+from ..cell.protocol import COLLISION_KINDS
 from ..errors import StoreError
+from .validity import FINITE_COLUMNS, MAX_PRIMITIVES, attempt_problem
 
-__all__ = ["Attempt", "AttemptStore", "StoreError", "SCHEMA_VERSION"]
+__all__ = ["Attempt", "AttemptStore", "StoreError", "SCHEMA_VERSION", "attempt_problem"]
 
 SCHEMA_VERSION = 1
 _APPLICATION_ID = 0x42504B31  # "BPK1": marks the file as a binpick attempt store
@@ -63,6 +66,21 @@ _COLUMNS = (
 
 _JSON_COLUMNS = ("method_params", "controller", "timings", "collisions")
 """Columns that hold JSON text."""
+
+
+def _read_errors(method):
+    """A damaged file met while reading becomes a StoreError naming it (not sqlite3's traceback)."""
+
+    @functools.wraps(method)
+    def reading(self, *args, **kwargs):
+        try:
+            return method(self, *args, **kwargs)
+        except sqlite3.DatabaseError as error:
+            raise StoreError(
+                f"{self.path}: {self._explain(error)}; restore it from a copy or start a new run"
+            ) from None
+
+    return reading
 
 
 @dataclass
@@ -235,7 +253,12 @@ class AttemptStore:
     # ------------------------------------------------------------------ writing
 
     def add(self, attempt: Attempt) -> int:
-        """Append one attempt in its own committed transaction; returns its id."""
+        """Append one attempt in its own committed transaction; returns its id.  An attempt that
+        :meth:`validate` would reject (a reward other than 0 or 1, a missing or non-finite action or
+        width, an unknown collision kind) is refused with a StoreError and nothing is stored."""
+        problem = attempt_problem(attempt)
+        if problem:
+            raise StoreError(f"{self.path}: refused to store attempt {attempt.scene_id}/{attempt.step}: {problem}")
         record = asdict(attempt)
         record["method_params"] = json.dumps(attempt.method_params)
         record["controller"] = json.dumps(attempt.controller)
@@ -258,15 +281,23 @@ class AttemptStore:
         with self._transaction():
             self.connection.execute("INSERT OR REPLACE INTO meta (key, value) VALUES (?, ?)", (key, json.dumps(value)))
 
+    @_read_errors
     def get_meta(self, key: str, default=None):
         row = self.connection.execute("SELECT value FROM meta WHERE key = ?", (key,)).fetchone()
-        return json.loads(row[0]) if row else default
+        try:
+            return json.loads(row[0]) if row else default
+        except (TypeError, ValueError):
+            raise StoreError(
+                f"{self.path}: the run's {key!r} is not JSON (the store was edited); start a new run"
+            ) from None
 
     # ------------------------------------------------------------------ reading
 
+    @_read_errors
     def __len__(self) -> int:
         return int(self.connection.execute("SELECT COUNT(*) FROM attempts").fetchone()[0])
 
+    @_read_errors
     def attempts(self, start: int = 0, with_crops: bool = True, end: int | None = None) -> list[Attempt]:
         """Attempts with ``start < id <= end`` (``end`` None: all after ``start``), oldest first."""
         names = [name for name, _ in _COLUMNS]
@@ -285,6 +316,7 @@ class AttemptStore:
             result.append(Attempt(**record, crop_height=height, crop_color=color))
         return result
 
+    @_read_errors
     def summary(self) -> dict:
         """Counts and rates by exploration method (for progress lines and ``validate``)."""
         total, successes = self.connection.execute("SELECT COUNT(*), COALESCE(SUM(reward), 0) FROM attempts").fetchone()
@@ -298,10 +330,12 @@ class AttemptStore:
             "schema_version": SCHEMA_VERSION,
         }
 
+    @_read_errors
     def validate(self) -> dict:
         """Integrity check, schema, and every row sound: ids without gaps, no attempt stored twice
-        (the same scene, episode and step), a reward of 0 or 1, its JSON fields parseable, its crop
-        decodable; raises StoreError naming the rows on a problem."""
+        (the same scene, episode and step), a reward of 0 or 1, a finite action and width, a primitive
+        of the run's, a scene, method and mode, collisions of known kinds, its JSON fields parseable,
+        its crop decodable; raises StoreError naming the rows on a problem."""
         check = self.connection.execute("PRAGMA integrity_check").fetchone()[0]
         if check != "ok":
             raise StoreError(f"{self.path}: integrity check failed: {check}")
@@ -321,8 +355,37 @@ class AttemptStore:
         yield "stored twice (the same scene, episode and step)", [row[0] for row in self.connection.execute(twice)]
         rewards = "SELECT id FROM attempts WHERE reward IS NULL OR reward NOT IN (0, 1)"
         yield "without a reward of 0 or 1", [row[0] for row in self.connection.execute(rewards)]
+        unsound = " OR ".join(f"{name} IS NULL OR typeof({name}) NOT IN ('real', 'integer') OR abs({name}) > 1e300"
+                              for name in FINITE_COLUMNS)  # fmt: skip
+        yield "with a missing or non-finite action or width", self._ids(unsound)
+        primitives = "primitive IS NULL OR typeof(primitive) != 'integer' OR primitive < 0 OR primitive >= ?"
+        yield "with a primitive outside the run's", self._ids(primitives, (self._primitive_count(),))
+        texts = "scene_id IS NULL OR method IS NULL OR mode IS NULL OR mode NOT IN ('6dof', 'planar')"
+        yield "without a scene, a method or a mode (6dof or planar)", self._ids(texts)
+        yield "with collisions that are not a list of known kinds", self._bad_collision_rows()
         yield "with a JSON field that does not parse", self._bad_json_rows()
         yield "with undecodable images", self._bad_crop_rows()
+
+    def _ids(self, where: str, parameters: tuple = ()) -> list[int]:
+        return [row[0] for row in self.connection.execute(f"SELECT id FROM attempts WHERE {where}", parameters)]
+
+    def _primitive_count(self) -> int:
+        """Primitives of the run that wrote the store (its config's network), else a generous bound."""
+        config = self.get_meta("config") or {}
+        network = config.get("network") if isinstance(config, dict) else None
+        count = network.get("primitives") if isinstance(network, dict) else None
+        return count if isinstance(count, int) and count > 0 else MAX_PRIMITIVES
+
+    def _bad_collision_rows(self) -> list[int]:
+        bad = []
+        for attempt_id, text in self.connection.execute("SELECT id, collisions FROM attempts"):
+            try:
+                kinds = json.loads(text) if text else []
+            except (TypeError, ValueError):
+                continue  # counted as JSON that does not parse
+            if not isinstance(kinds, list) or any(kind not in COLLISION_KINDS for kind in kinds):
+                bad.append(attempt_id)
+        return bad
 
     def _bad_json_rows(self) -> list[int]:
         bad = []
@@ -342,6 +405,7 @@ class AttemptStore:
                 bad.append(attempt_id)
         return bad
 
+    @_read_errors
     def export(self, path: str | os.PathLike) -> Path:
         """Write all attempts as NumPy arrays into one ``.npz`` (crops stacked; NaN where missing)."""
         attempts = self.attempts()

@@ -19,12 +19,16 @@ from ..cell import GraspCommand
 from ..cell.protocol import objects_left, reset_cell
 from ..cell.source import CellSource
 from ..data.store import Attempt
+from ..errors import UsageError
 from ..planner import Planner, PlannerConfig
 from ..window import crop_window
 from .checkpoints import ConstantModel, initial_card, newest_checkpoint
 from .config import LearnConfig, scene_seed
 
-__all__ = ["Collector"]
+__all__ = ["Collector", "MAX_SCENES_WITHOUT_ATTEMPT"]
+
+MAX_SCENES_WITHOUT_ATTEMPT = 25
+"""Scenes in a row without a single attempt after which collecting stops: the cell or its frames are off."""
 
 
 class Collector:
@@ -43,6 +47,10 @@ class Collector:
         self.planner: Planner | None = None
         """For the cell and model in use (made when either changes)."""
         self.settings = PlannerConfig(mode=config.mode, grasps=1, max_candidates=150, lateral=config.lateral)
+        self.scenes_without_attempt = 0
+        self.last_rejections: dict[str, int] = {}
+        self.last_warnings: list[str] = []
+        """Why the planner proposed nothing, the last time it did not."""
 
     def refresh_model(self) -> None:
         """Switch to the newest complete checkpoint of the run, if it is not the one in use.
@@ -76,8 +84,25 @@ class Collector:
         """Fill the bin for ``episode`` and yield its attempts until it is empty or its attempt limit is reached.
 
         ``count`` is the number of attempts stored before this scene; the schedule's exploration
-        method and temperature follow it as the scene's attempts are yielded.
+        method and temperature follow it as the scene's attempts are yielded.  After
+        :data:`MAX_SCENES_WITHOUT_ATTEMPT` scenes in a row without one, a UsageError names the cell
+        and why the planner rejected its grasps (a depth unit or bin pose that is off, typically).
         """
+        yielded = False
+        for attempt in self._scene_attempts(episode, count):
+            yielded = True
+            yield attempt
+        self.scenes_without_attempt = 0 if yielded else self.scenes_without_attempt + 1
+        if self.scenes_without_attempt >= MAX_SCENES_WITHOUT_ATTEMPT:
+            rejected = ", ".join(f"{n} {why}" for why, n in sorted(self.last_rejections.items())) or "none"
+            raise UsageError(
+                f"{self.scenes_without_attempt} scenes in a row gave no attempt in the cell "
+                f"{getattr(self.cell, 'url', type(self.cell).__name__)}: the last plan rejected {rejected}"
+                f"{'; ' + self.last_warnings[0] if self.last_warnings else ''} "
+                "(check the cell's depth unit, camera pose and bin with binpick plan on one of its frames)"
+            )
+
+    def _scene_attempts(self, episode: int, count: int) -> Iterator[Attempt]:
         config, schedule = self.config, self.config.schedule
         objects = self._new_scene(episode, count)
         policy = config.lateral_policy_for(episode)
@@ -91,6 +116,7 @@ class Collector:
             result = self._current_planner().plan(self.cell.observe(), rng, selection, lateral_policy=policy)
             step += 1
             if not result.grasps:
+                self.last_rejections, self.last_warnings = dict(result.rejections), list(result.warnings)
                 return  # nothing graspable: next scene
             grasp = result.grasps[0]
             outcome = self.cell.execute(GraspCommand(grasp.T_world_grasp, grasp.width, grasp.primitive))

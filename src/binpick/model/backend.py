@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import MissingFileError, ModelError, UsageError
-from .checkpoint import ONNX_FILE, SPLIT_ONNX_FILE, ModelCard, read_card
+from .checkpoint import ONNX_FILE, SPLIT_ONNX_FILE, ModelCard, check_file_digest, read_card, record_file_digests
 
 __all__ = [
     "TorchBackend",
@@ -71,6 +71,7 @@ def _onnx_session(path: str | os.PathLike, threads: int | None):
         return onnxruntime.InferenceSession(str(path), options, providers=providers)
     except (
         onnxruntime.capi.onnxruntime_pybind11_state.Fail,
+        onnxruntime.capi.onnxruntime_pybind11_state.InvalidArgument,  # an empty file: "No graph was found"
         onnxruntime.capi.onnxruntime_pybind11_state.InvalidProtobuf,
         onnxruntime.capi.onnxruntime_pybind11_state.NoSuchFile,
     ) as error:
@@ -326,9 +327,12 @@ def load_model(
             raise MissingFileError(
                 f"{onnx_path}: no such file; export it first (binpick.model.backend.export_onnx) or use --backend torch"
             )
+        check_file_digest(card, onnx_path)
         dense = OnnxBackend(onnx_path, threads)
         _check_onnx(dense.session, card, onnx_path)
         split_path = folder / SPLIT_ONNX_FILE
+        if split_path.is_file():
+            check_file_digest(card, split_path)
         split = OnnxSplit(split_path, threads) if split_path.is_file() else None
         if split is not None:
             _check_onnx(split.session, card, split_path)
@@ -383,6 +387,7 @@ def write_onnx(network, card: ModelCard, folder: str | os.PathLike, check: bool 
             split_path.unlink(missing_ok=True)
     if check:
         _compare_with_torch(network, card, path, split_path if split_path.is_file() else None)
+    record_file_digests(folder, (ONNX_FILE, SPLIT_ONNX_FILE) if split_path.is_file() else (ONNX_FILE,))
     return path
 
 

@@ -13,6 +13,7 @@ openings that the gripper's stroke allows (a gripper that opens none is refused)
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import json
 import os
 from dataclasses import dataclass, field
@@ -24,7 +25,16 @@ from ..lateral.config import LateralVariant
 from .architecture import NetworkConfig
 from .inputs import InputConfig
 
-__all__ = ["ModelCard", "CheckpointMismatch", "save_checkpoint", "load_checkpoint", "read_card"]
+__all__ = [
+    "ModelCard",
+    "CheckpointMismatch",
+    "save_checkpoint",
+    "load_checkpoint",
+    "read_card",
+    "file_sha256",
+    "record_file_digests",
+    "check_file_digest",
+]
 
 CARD_FILE = "model.json"
 WEIGHTS_FILE = "weights.safetensors"
@@ -52,6 +62,11 @@ class ModelCard:
     the first is the model-based controller's); empty: one, the model-based controller.  The
     network's reward channels are (primitive, variant) pairs, primitive-major:
     ``network.primitives`` = len(``primitive_widths``) x max(1, len(``lateral_variants``))."""
+
+    file_sha256: dict = field(default_factory=dict, compare=False)
+    """SHA-256 (hex) of each file written with the card (``weights.safetensors``, ``model.onnx``,
+    ``split.onnx``), checked when the file is loaded: a file edited, truncated or taken from another
+    checkpoint is refused.  Empty in cards written before 0.4.0 (nothing is checked)."""
 
     @property
     def variant_count(self) -> int:
@@ -82,8 +97,42 @@ def save_checkpoint(folder: str | os.PathLike, network, card: ModelCard) -> Path
     folder.mkdir(parents=True, exist_ok=True)
     state = {k: v.detach().cpu().contiguous() for k, v in network.state_dict().items()}
     save_file(state, str(folder / WEIGHTS_FILE), metadata={CARD_BINDING: card_binding(card)})
+    card = dataclasses.replace(card, file_sha256={WEIGHTS_FILE: file_sha256(folder / WEIGHTS_FILE)})
     config_io.save(_with_provenance(card), folder / CARD_FILE)
     return folder
+
+
+def file_sha256(path: str | os.PathLike) -> str:
+    """The SHA-256 of a file's bytes, as 64 hex digits."""
+    digest = hashlib.sha256()
+    with open(path, "rb") as file:
+        for block in iter(lambda: file.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def record_file_digests(folder: str | os.PathLike, names: tuple[str, ...]) -> None:
+    """Write the SHA-256 of ``folder/name`` for each name into the folder's card (others kept)."""
+    path = Path(folder) / CARD_FILE
+    card = json.loads(path.read_text())
+    card["file_sha256"] = {**card.get("file_sha256", {}), **{n: file_sha256(Path(folder) / n) for n in names}}
+    temporary = path.with_name(path.name + ".tmp")
+    temporary.write_text(json.dumps(card, indent=2) + "\n")
+    os.replace(temporary, path)
+
+
+def check_file_digest(card: ModelCard, path: str | os.PathLike) -> None:
+    """Raise ModelError when ``path``'s bytes are not those its card recorded (nothing recorded: no check)."""
+    path = Path(path)
+    expected = card.file_sha256.get(path.name)
+    if expected is None:
+        return
+    found = file_sha256(path)
+    if found != expected:
+        raise ModelError(
+            f"{path}: its SHA-256 {found[:12]}... is not the {expected[:12]}... in {CARD_FILE}: the file was "
+            "changed, truncated or comes from another checkpoint; copy the checkpoint folder again"
+        )
 
 
 def _with_provenance(card: ModelCard) -> ModelCard:
@@ -143,6 +192,7 @@ def load_checkpoint(folder: str | os.PathLike, device: str = "cpu"):
     weights = Path(folder) / WEIGHTS_FILE
     if not weights.is_file():
         raise MissingFileError(f"{weights}: no such file (the checkpoint folder is incomplete)")
+    check_file_digest(card, weights)
     try:
         state = load_file(str(weights), device=device)
         with safe_open(str(weights), framework="pt") as handle:
@@ -151,7 +201,11 @@ def load_checkpoint(folder: str | os.PathLike, device: str = "cpu"):
         if isinstance(error, ModelError):
             raise
         raise ModelError(f"{weights}: not readable safetensors weights ({error}); copy the checkpoint again") from None
-    missing, unexpected = network.load_state_dict(state, strict=False)
+    try:
+        missing, unexpected = network.load_state_dict(state, strict=False)
+    except RuntimeError as error:  # a tensor of another shape: the card's architecture was edited
+        shapes = [line.strip() for line in str(error).splitlines() if "size mismatch" in line][:1]
+        raise CheckpointMismatch(f"{weights}: weights do not fit the card's architecture ({shapes or error})") from None
     if missing or unexpected:
         raise CheckpointMismatch(
             f"{weights}: weights do not fit the card's architecture "

@@ -9,7 +9,7 @@ Anything else is a 500 and is logged with its traceback; the server keeps servin
 
 from __future__ import annotations
 
-import hmac
+import socket
 import time
 
 from fastapi import Depends, FastAPI, Header, Request
@@ -17,7 +17,8 @@ from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
 
 from .. import __version__
-from ..errors import BinpickError
+from ..auth import is_loopback, token_matches
+from ..errors import BinpickError, UsageError
 from .schema import ErrorResponse, OutcomeRequest, OutcomeResponse, PlanRequest, PlanResponse
 from .service import Overloaded, PlanningService, ServeConfig, UnknownSession
 
@@ -59,8 +60,7 @@ def _token_check(token: str | None):
     def authorized(authorization: str | None = Header(None)) -> None:
         if token is None:
             return
-        given = (authorization or "").removeprefix("Bearer ").strip()
-        if not hmac.compare_digest(given.encode(), token.encode()):
+        if not token_matches(authorization, token):
             raise _Unauthorized("missing or wrong token: send the header 'Authorization: Bearer TOKEN'")
 
     return authorized
@@ -140,15 +140,34 @@ class _BodyLimit:
 
 
 def run_server(config: ServeConfig, log=print, http: str = "auto") -> None:
-    """Load and warm the model, then serve until interrupted; ``http`` is uvicorn's HTTP protocol
-    (``auto``: httptools when installed, else h11; ``benchmarks/bench_serve.py --http`` compares)."""
+    """Bind the port, load and warm the model, then serve until interrupted; ``http`` is uvicorn's
+    HTTP protocol (``auto``: httptools when installed, else h11; ``benchmarks/bench_serve.py --http``
+    compares).  The port is bound first, so that a busy one is one line before the model loads and
+    "listening" is printed only when it is true."""
     import uvicorn
 
+    listening = _bound_socket(config.host, config.port)
     started = time.perf_counter()
     service = PlanningService(config, log)
     warm_ms = service.warm_up()
+    server = uvicorn.Server(uvicorn.Config(create_app(service), http=http, log_level="warning"))
+    plain = "" if is_loopback(config.host) else "; plain HTTP beyond this machine: put TLS in front"
     log(
         f"binpick serve: model {config.model} warm in {time.perf_counter() - started:.1f} s (a plan {warm_ms:.0f} ms); "
-        f"listening on http://{config.host}:{config.port} (token {'required' if config.token else 'off'})"
+        f"listening on http://{config.host}:{config.port} (token {'required' if config.token else 'off'}{plain})"
     )
-    uvicorn.run(create_app(service), host=config.host, port=config.port, http=http, log_level="warning")
+    server.run(sockets=[listening])
+
+
+def _bound_socket(host: str, port: int) -> socket.socket:
+    family = socket.AF_INET6 if ":" in host else socket.AF_INET
+    listening = socket.socket(family, socket.SOCK_STREAM)
+    listening.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+    try:
+        listening.bind((host, port))
+    except OSError as error:
+        listening.close()
+        raise UsageError(
+            f"cannot listen on {host}:{port}: {error.strerror} (another server there? pick --port)"
+        ) from None
+    return listening

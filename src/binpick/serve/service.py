@@ -22,6 +22,7 @@ import numpy as np
 
 from .. import __version__
 from .. import config as config_io
+from ..auth import is_loopback
 from ..camera.files import intrinsics_from_dict
 from ..cell import GraspCommand, GraspOutcome
 from ..errors import BinpickError, ConfigError, FrameError
@@ -32,7 +33,10 @@ from ..planner import Planner, PlannerConfig, plan_report
 from ..pretrained import DEFAULT_MODEL
 from ..workspace import Bin
 
-__all__ = ["ServeConfig", "PlanningService", "Overloaded", "UnknownSession"]
+__all__ = ["ServeConfig", "PlanningService", "Overloaded", "UnknownSession", "TOKEN_VARIABLE"]
+
+TOKEN_VARIABLE = "BINPICK_TOKEN"
+"""The service's token when ``--token-file`` is not given: this variable, or a file named by ``BINPICK_TOKEN_FILE``."""
 
 
 @dataclass(frozen=True)
@@ -63,6 +67,11 @@ class ServeConfig:
             raise ConfigError("max_queue must be >= 0, max_sessions and max_planners >= 1, max_request_mb > 0")
         if self.token is not None and not self.token:
             raise ConfigError("the token must not be empty")
+        if self.token is None and not is_loopback(self.host):
+            raise ConfigError(
+                f"serving on {self.host!r} without a token lets anyone on the network plan: set {TOKEN_VARIABLE} "
+                f"(or {TOKEN_VARIABLE}_FILE, --token-file), and put TLS in front (a reverse proxy)"
+            )
 
 
 class Overloaded(BinpickError):

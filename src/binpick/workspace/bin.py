@@ -51,10 +51,14 @@ class Bin:
     floor_plane: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
     def __post_init__(self) -> None:
-        if len(self.inner_size) != 2 or min(self.inner_size) <= 0:
+        if len(self.inner_size) != 2 or not all(np.isfinite(v) and v > 0 for v in self.inner_size):
             raise ConfigError(f"inner_size must be two positive lengths [m], got {self.inner_size}")
         if max(self.inner_size) > 5.0:
             raise ConfigError(f"inner_size {self.inner_size} m is implausible for a bin (unit mm?)")
+        if not (np.isfinite(self.wall_height) and np.isfinite(self.wall_thickness)):
+            raise ConfigError(
+                f"wall_height and wall_thickness must be finite, got {self.wall_height}, {self.wall_thickness}"
+            )
         if self.wall_height < 0 or self.wall_thickness < 0:
             raise ConfigError("wall_height and wall_thickness must not be negative")
         object.__setattr__(self, "inner_size", tuple(float(v) for v in self.inner_size))
