@@ -206,6 +206,9 @@ def _png_header(width: int, height: int) -> str:
         (lambda r: {**r, "depth": {"format": "png", "data": _png_header(20000, 20000)}}, 400, "more than any depth"),
         (lambda r: {**r, "depth": {"format": "png", "data": _png_header(320, 240)}}, 400, "is 320x240, but the camera"),
         (lambda r: {**r, "color": {"format": "png", "data": _png_header(30000, 20000)}}, 400, "more than any depth"),
+        # A legal 5 x 5 m bin: refused before it holds the planner for a minute.
+        (lambda r: {**r, "bin": {**r["bin"], "inner_size": [5.0, 5.0]}}, 400, "inner area 25.00 m^2 is over"),
+        (lambda r: {**r, "bin": {**r["bin"], "inner_size": [float("nan"), 0.2]}}, 400, "inner_size"),
     ],
 )
 def test_bad_requests_get_a_4xx_with_one_line_and_the_server_keeps_serving(server, frame_files, change, status, words):
@@ -239,6 +242,33 @@ def test_an_overloaded_server_answers_503_and_recovers(frame_files):
         assert raw_post(url, "/plan", body, None)[0] == 200
 
 
+def test_a_body_that_stops_half_way_is_answered_408_and_the_server_keeps_serving(frame_files):
+    with running(ServeConfig(port=_free_port(), read_timeout_s=0.5)) as url:
+        host, port = url.removeprefix("http://").split(":")
+        with socket.create_connection((host, int(port)), timeout=30) as stalled:
+            stalled.sendall(b"POST /plan HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\n")
+            stalled.sendall(b'Content-Length: 1000\r\n\r\n{"depth": ')  # ... and nothing more
+            answer = stalled.recv(4096).decode()
+        assert answer.startswith("HTTP/1.1 408") and "stopped arriving for 0.5 s" in answer
+        assert raw_post(url, "/plan", json.dumps(request_for(frame_files)).encode(), None)[0] == 200
+
+
+def test_no_open_bind_without_a_token_and_a_busy_port_is_one_line_before_the_model_loads(capsys, monkeypatch):
+    from binpick.errors import ConfigError
+
+    monkeypatch.delenv("BINPICK_TOKEN", raising=False)
+    monkeypatch.delenv("BINPICK_TOKEN_FILE", raising=False)
+    with pytest.raises(ConfigError, match="without a token lets anyone on the network plan"):
+        ServeConfig(host="0.0.0.0")
+    assert ServeConfig(host="0.0.0.0", token="a-token-for-the-network").token
+    with socket.socket() as busy:
+        busy.bind(("127.0.0.1", 0))
+        busy.listen()
+        code = main(["serve", "--port", str(busy.getsockname()[1]), "--model", "no-such-model"])
+    message = capsys.readouterr().err.strip()
+    assert code == 2 and "cannot listen on 127.0.0.1" in message and "\n" not in message  # not the model's error
+
+
 def test_an_unreachable_server_is_one_line(frame_files, capsys):
     code = main(
         [
@@ -255,3 +285,16 @@ def test_an_unreachable_server_is_one_line(frame_files, capsys):
     )
     message = capsys.readouterr().err.strip()
     assert code == 2 and "cannot reach" in message and "\n" not in message
+
+
+def test_a_session_belongs_to_the_client_that_opened_it(frame_files):
+    from binpick.serve.schema import OutcomeRequest, PlanRequest
+    from binpick.serve.service import UnknownSession
+
+    service = PlanningService(ServeConfig(port=_free_port()), log=lambda message: None)
+    service.plan(PlanRequest(**{**request_for(frame_files), "session": "cell-1"}), client="10.0.0.1")
+    failed = OutcomeRequest(session="cell-1", rank=0, success=False)
+    assert service.outcome(failed, client="10.0.0.1")["failures_since_success"] == 1
+    with pytest.raises(UnknownSession, match="session 'cell-1' of this client has no plan"):
+        service.outcome(failed, client="10.0.0.2")  # another client cannot report into it
+    assert service.outcome(failed, client="10.0.0.1")["failures_since_success"] == 2

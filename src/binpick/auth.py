@@ -63,10 +63,16 @@ def token_matches(authorization: str | None, token: str) -> bool:
 
 
 def is_loopback(host: str) -> bool:
-    """Whether binding ``host`` keeps a server reachable from this machine only."""
+    """Whether binding ``host`` keeps a server reachable from this machine only (every address
+    the name resolves to is a loopback one)."""
     if not host:  # "" binds every interface
         return False
     try:
-        return ipaddress.ip_address(socket.gethostbyname(host)).is_loopback
-    except (OSError, ValueError):
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        pass
+    try:
+        addresses = {info[4][0] for info in socket.getaddrinfo(host, None)}
+    except OSError:
         return False
+    return bool(addresses) and all(ipaddress.ip_address(a.split("%")[0]).is_loopback for a in addresses)

@@ -31,6 +31,9 @@ def register(subparsers) -> None:
     )
     serve.add_argument("--token", help="the token itself (visible to every local user in ps: prefer --token-file)")
     serve.add_argument("--max-queue", type=int, default=8, help="requests that may wait for the planner (default 8)")
+    serve.add_argument(
+        "--max-bin-m2", type=float, default=1.0, help="largest bin floor planned [m^2] (default 1: 1 x 1 m)"
+    )
     serve.add_argument("--max-request-mb", type=float, default=32.0, help="largest request body [MB] (default 32)")
     serve.set_defaults(handler=run)
 
@@ -42,6 +45,15 @@ def run(args: argparse.Namespace) -> int:
     from ..serve.service import TOKEN_VARIABLE, ServeConfig
 
     token = args.token or (read_token_file(args.token_file) if args.token_file else token_from_env(TOKEN_VARIABLE))
-    config = ServeConfig(args.host, args.port, args.model, args.backend, token, args.max_queue, args.max_request_mb)
+    config = ServeConfig(
+        args.host,
+        args.port,
+        args.model,
+        args.backend,
+        token,
+        args.max_queue,
+        args.max_request_mb,
+        max_bin_m2=args.max_bin_m2,
+    )
     run_server(config, log=progress(args))
     return 0

@@ -2,13 +2,16 @@
 
 Routes: ``GET /health`` (open), ``GET /info``, ``POST /plan``, ``POST /outcome``; ``/docs`` and
 ``/openapi.json`` describe them.  Every error the user can cause is a 4xx with one line in
-``detail`` (the CLI's message): 400 bad input, 401 token, 404 unknown session, 413 body too large,
-422 a malformed request; 503 when the planner is busy with ``max_queue`` waiting requests.
+``detail`` (the CLI's message): 400 bad input, 401 token, 404 unknown session, 408 a body that
+stopped arriving, 413 body too large, 422 a malformed request; 503 when the planner is busy with
+``max_queue`` waiting requests or a request waited ``max_wait_s`` for its turn.
 Anything else is a 500 and is logged with its traceback; the server keeps serving.
 """
 
 from __future__ import annotations
 
+import asyncio
+import json
 import socket
 import time
 
@@ -26,14 +29,14 @@ __all__ = ["create_app", "run_server"]
 
 _DRAIN_FACTOR = 4
 """An oversized body is read (and dropped) up to this many times the limit before the 413."""
-_ERRORS = {status: {"model": ErrorResponse} for status in (400, 401, 404, 413, 422, 503)}
+_ERRORS = {status: {"model": ErrorResponse} for status in (400, 401, 404, 408, 413, 422, 503)}
 
 
 def create_app(service: PlanningService) -> FastAPI:
     """The application around a (warm) service."""
     config = service.config
     app = FastAPI(title="binpick planning service", version=__version__, description=__doc__)
-    app.add_middleware(_BodyLimit, max_bytes=int(config.max_request_mb * 1e6))
+    app.add_middleware(_BodyLimit, max_bytes=int(config.max_request_mb * 1e6), read_timeout_s=config.read_timeout_s)
     authorized = _token_check(config.token)
     _add_error_handlers(app)
 
@@ -46,14 +49,19 @@ def create_app(service: PlanningService) -> FastAPI:
         return service.info()
 
     @app.post("/plan", response_model=PlanResponse, dependencies=[Depends(authorized)], responses=_ERRORS)
-    def plan(request: PlanRequest) -> dict:
-        return service.plan(request)
+    def plan(request: PlanRequest, http: Request) -> dict:
+        return service.plan(request, _client(http))
 
     @app.post("/outcome", response_model=OutcomeResponse, dependencies=[Depends(authorized)], responses=_ERRORS)
-    def outcome(request: OutcomeRequest) -> dict:
-        return service.outcome(request)
+    def outcome(request: OutcomeRequest, http: Request) -> dict:
+        return service.outcome(request, _client(http))
 
     return app
+
+
+def _client(http: Request) -> str:
+    """Who asks: the peer's address (a session belongs to the client that opened it)."""
+    return http.client.host if http.client else ""
 
 
 def _token_check(token: str | None):
@@ -98,15 +106,18 @@ class _BodyLimit:
     the 413 instead of a reset connection.
     """
 
-    def __init__(self, app, max_bytes: int):
-        self.app, self.max_bytes = app, max_bytes
+    def __init__(self, app, max_bytes: int, read_timeout_s: float = 30.0):
+        self.app, self.max_bytes, self.read_timeout_s = app, max_bytes, read_timeout_s
 
     async def __call__(self, scope, receive, send):
         if scope["type"] != "http":
             return await self.app(scope, receive, send)
-        body = await self._read(receive)
+        try:
+            body = await self._read(receive)
+        except TimeoutError:
+            return await self._refuse(send, 408, f"the request body stopped arriving for {self.read_timeout_s:g} s")
         if body is None:
-            return await self._refuse(send)
+            return await self._refuse(send, 413, f"request body over {self.max_bytes / 1e6:g} MB: send a smaller image")
         handed = False
 
         async def replay():
@@ -122,7 +133,7 @@ class _BodyLimit:
         """The whole body, or None when it is over the limit (or the client went away)."""
         chunks, size, more = [], 0, True
         while more and size <= _DRAIN_FACTOR * self.max_bytes:
-            message = await receive()
+            message = await asyncio.wait_for(receive(), self.read_timeout_s)
             if message["type"] != "http.request":
                 return None
             chunk = message.get("body", b"")
@@ -132,10 +143,11 @@ class _BodyLimit:
             more = message.get("more_body", False)
         return b"".join(chunks) if size <= self.max_bytes else None
 
-    async def _refuse(self, send) -> None:
-        body = f'{{"detail": "request body over {self.max_bytes / 1e6:g} MB: send a smaller image"}}'.encode()
+    async def _refuse(self, send, status: int, detail: str) -> None:
+        body = json.dumps({"detail": detail}).encode()
         headers = [(b"content-type", b"application/json"), (b"content-length", str(len(body)).encode())]
-        await send({"type": "http.response.start", "status": 413, "headers": headers})
+        headers.append((b"connection", b"close"))
+        await send({"type": "http.response.start", "status": status, "headers": headers})
         await send({"type": "http.response.body", "body": body})
 
 

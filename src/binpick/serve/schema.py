@@ -49,7 +49,10 @@ class PlanRequest(_Strict):
         False, description="when nothing passes every check, return too-shallow grasps marked relaxed"
     )
     session: str | None = Field(
-        None, max_length=128, description="a cell's id: its reported failures are avoided in its next plans"
+        None,
+        max_length=128,
+        description="a cell's id: its reported failures are avoided in its next plans; a session belongs to "
+        "the client address that opened it and lives until the server restarts",
     )
 
 

@@ -4,8 +4,11 @@ One :class:`PlanningService` holds one reward model (loaded and warmed once), a 
 planners (one per gripper, bin, mode and grasp count asked for), and sessions: a session is one
 cell's sequence of plans and reported outcomes, planned by the benchmark's policy
 (:class:`binpick.planner.policy.PlannerPolicy`: after a failure one of the best five, the failures
-since the last success avoided).  Plans run one at a time (the network uses every core); at most
-``max_queue`` requests wait, a request beyond that is refused with :class:`Overloaded`.
+since the last success avoided).  A session belongs to the client (its address) that opened it:
+another client naming it reaches a session of its own.  Sessions live in this process's memory
+only: a restart forgets them, and beyond ``max_sessions`` the least recently used is forgotten.
+Plans run one at a time (the network uses every core); at most ``max_queue`` requests wait, a
+request beyond that is refused with :class:`Overloaded`.
 """
 
 from __future__ import annotations
@@ -59,12 +62,21 @@ class ServeConfig:
     """Sessions kept (the least recently used is forgotten first)."""
     max_planners: int = 8
     """Planners kept warm (one per gripper, bin, mode and grasp count)."""
+    max_bin_m2: float = 1.0
+    """Bins with a larger inner floor are refused (planning time grows with the area; a 5 x 5 m
+    bin took over a minute)."""
+    max_wait_s: float = 60.0
+    """A request that waits longer for its turn to plan is answered 503."""
+    read_timeout_s: float = 30.0
+    """A request body that stops arriving for this long is answered 408 and its connection closed."""
 
     def __post_init__(self) -> None:
         if not 0 < self.port < 65536:
             raise ConfigError(f"port must lie in 1..65535, got {self.port}")
         if self.max_queue < 0 or self.max_sessions < 1 or self.max_planners < 1 or not self.max_request_mb > 0:
             raise ConfigError("max_queue must be >= 0, max_sessions and max_planners >= 1, max_request_mb > 0")
+        if not (self.max_bin_m2 > 0 and self.max_wait_s > 0 and self.read_timeout_s > 0):
+            raise ConfigError("max_bin_m2, max_wait_s and read_timeout_s must be positive")
         if self.token is not None and not self.token:
             raise ConfigError("the token must not be empty")
         if self.token is None and not is_loopback(self.host):
@@ -101,7 +113,8 @@ class PlanningService:
         self.log = log
         self.model = load_reward_model(config.model, config.backend)
         self._planners: OrderedDict[str, Planner] = OrderedDict()
-        self._sessions: OrderedDict[str, _Session] = OrderedDict()
+        self._sessions: OrderedDict[tuple[str, str], _Session] = OrderedDict()
+        """By (client address, session name)."""
         self._state_lock = threading.Lock()  # the caches and the waiting count
         self._plan_lock = threading.Lock()  # one plan at a time
         self._waiting = 0
@@ -130,29 +143,47 @@ class PlanningService:
             "model_card": config_io.to_dict(self.model.card),
         }
 
-    def plan(self, request) -> dict:
-        """The plan JSON (as ``binpick plan --json``) for a :class:`~binpick.serve.schema.PlanRequest`."""
-        frame = _frame(request)
-        gripper = _gripper(request.gripper)
-        bin = config_io.from_dict(Bin, request.bin, "bin") if request.bin else Bin()
-        settings = PlannerConfig(
-            mode=request.mode, grasps=request.grasps, fallback=request.fallback, lateral_policy=request.lateral
-        )
-        planner = self._planner(gripper, bin, settings)
-        with self._admitted():
-            if request.session is None:
-                result = planner.plan(frame)
-            else:
-                result = self._plan_in_session(request.session, planner, frame)
+    def plan(self, request, client: str = "") -> dict:
+        """The plan JSON (as ``binpick plan --json``) for a :class:`~binpick.serve.schema.PlanRequest`.
+
+        Admission comes first: with ``max_queue`` requests waiting, the answer is 503 before the
+        images are decoded; a bin over ``max_bin_m2`` is refused before it is planned; a request
+        that waits for the planner longer than ``max_wait_s`` is answered 503 (its client has
+        likely given up)."""
+        with self._queued():
+            frame = _frame(request)
+            gripper = _gripper(request.gripper)
+            bin = config_io.from_dict(Bin, request.bin, "bin") if request.bin else Bin()
+            self._check_area(bin)
+            settings = PlannerConfig(
+                mode=request.mode, grasps=request.grasps, fallback=request.fallback, lateral_policy=request.lateral
+            )
+            planner = self._planner(gripper, bin, settings)
+            with self._turn():
+                if request.session is None:
+                    result = planner.plan(frame)
+                else:
+                    result = self._plan_in_session((client, request.session), planner, frame)
         base = pose_from_matrix(request.base_pose, "base_pose") if request.base_pose is not None else None
         return {**plan_report(result, planner, self.config.model, base), "session": request.session}
 
-    def outcome(self, request) -> dict:
-        """Record how grasp ``rank`` of the session's last plan went (an :class:`OutcomeRequest`)."""
+    def _check_area(self, bin: Bin) -> None:
+        area = float(np.prod(bin.inner_size))
+        if area > self.config.max_bin_m2:
+            raise ConfigError(
+                f"bin: inner area {area:.2f} m^2 is over this service's {self.config.max_bin_m2:g} m^2 "
+                "(binpick serve --max-bin-m2; planning time grows with the area)"
+            )
+
+    def outcome(self, request, client: str = "") -> dict:
+        """Record how grasp ``rank`` of the session's last plan went (an :class:`OutcomeRequest`);
+        ``client`` (its address) must be the one that planned in it."""
         with self._state_lock:
-            session = self._sessions.get(request.session)
+            session = self._sessions.get((client, request.session))
         if session is None or session.last is None:
-            raise UnknownSession(f"session {request.session!r} has no plan to report on (plan in it first)")
+            raise UnknownSession(
+                f"session {request.session!r} of this client has no plan to report on (plan in it first)"
+            )
         if request.rank >= len(session.last.grasps):
             raise UnknownSession(f"the last plan of session {request.session!r} has no grasp of rank {request.rank}")
         grasp = session.last.grasps[request.rank]
@@ -160,7 +191,7 @@ class PlanningService:
         session.history.append((command, GraspOutcome(reward=int(request.success), final_width=0.0)))
         return {"session": request.session, "failures_since_success": _failures_since_success(session.history)}
 
-    def _plan_in_session(self, name: str, planner: Planner, frame: RGBDFrame):
+    def _plan_in_session(self, name: tuple[str, str], planner: Planner, frame: RGBDFrame):
         from ..planner.policy import PlannerPolicy
 
         with self._state_lock:
@@ -187,18 +218,27 @@ class PlanningService:
         return planner
 
     @contextmanager
-    def _admitted(self):
-        """Hold the plan lock, or raise Overloaded when ``max_queue`` requests already wait."""
+    def _queued(self):
+        """Count this request as waiting, or raise Overloaded when ``max_queue`` already wait."""
         with self._state_lock:
             if self._waiting > self.config.max_queue:
                 raise Overloaded(f"{self._waiting} requests are waiting already; try again shortly")
             self._waiting += 1
         try:
-            with self._plan_lock:
-                yield
+            yield
         finally:
             with self._state_lock:
                 self._waiting -= 1
+
+    @contextmanager
+    def _turn(self):
+        """Hold the plan lock, or raise Overloaded after ``max_wait_s`` without it."""
+        if not self._plan_lock.acquire(timeout=self.config.max_wait_s):
+            raise Overloaded(f"no turn to plan within {self.config.max_wait_s:g} s; try again shortly")
+        try:
+            yield
+        finally:
+            self._plan_lock.release()
 
 
 def _failures_since_success(history: list) -> int:
