@@ -41,3 +41,15 @@ def test_a_bin_beside_the_view_and_a_camera_too_high_are_told_apart(frame):
     raised[2, 3] += 0.6  # the pose says 0.6 m higher than the camera is: the floor comes out 0.6 m up
     hint = view_hint(RGBDFrame(seen.depth, Camera(seen.camera.intrinsics, raised), seen.color), bin)
     assert hint is not None and "above it" in hint
+
+
+def test_a_bin_far_away_or_a_pose_in_millimetres_is_not_blamed_on_the_depth_unit(frame):
+    seen, bin = frame
+    far = bin.__class__(bin.inner_size, bin.wall_height, bin.wall_thickness, make_transform(np.eye(3), (5.0, 0, 0)))
+    millimetres = seen.camera.T_world_cam.copy()
+    millimetres[:3, 3] *= 1000.0
+    for hint in (
+        view_hint(seen, far),
+        view_hint(RGBDFrame(seen.depth, Camera(seen.camera.intrinsics, millimetres), seen.color), bin),
+    ):
+        assert hint is not None and "unit" not in hint and "T_world_bin and the camera pose" in hint

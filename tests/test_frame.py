@@ -49,6 +49,19 @@ def test_jpeg_colour_loads(files):
     assert frame.color.shape == (480, 640, 3) and frame.color[..., 0].mean() > 240
 
 
+def test_a_depth_or_grey_image_given_as_colour_is_refused_and_rgba_is_colour(files):
+    from binpick.errors import FrameError
+
+    cv2.imwrite(str(files / "grey.png"), np.full((480, 640), 128, np.uint8))
+    for name, words in (("depth.png", "a 16-bit image, not 8-bit colour"), ("grey.png", "a grey")):
+        with pytest.raises(FrameError, match=f"{name}: {words}"):
+            load_frame(files / "depth.png", files / "intrinsics.json", "mm", files / name)
+    bgra = cv2.cvtColor(cv2.imread(str(files / "color.png")), cv2.COLOR_BGR2BGRA)
+    cv2.imwrite(str(files / "color_rgba.png"), bgra)
+    frame = load_frame(files / "depth.png", files / "intrinsics.json", "mm", files / "color_rgba.png")
+    assert frame.color.shape == (480, 640, 3) and tuple(frame.color[0, 0]) == (255, 0, 0)
+
+
 def test_a_one_channel_depth_array_is_depth(files):
     np.save(files / "depth_hw1.npy", np.load(files / "depth.npy")[..., None])  # (H, W, 1)
     frame = load_frame(files / "depth_hw1.npy", files / "intrinsics.json", "m")

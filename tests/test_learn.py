@@ -15,6 +15,7 @@ import pytest
 from binpick import config
 from binpick.learn.schedule import Schedule
 from binpick.learn.windows import Augmentation, augment, split_by_scene
+from conftest import patience
 
 
 def test_schedule_methods_and_temperatures_at_given_counts():
@@ -117,6 +118,7 @@ def test_toy_learn_run_end_to_end_and_resume(tmp_path):
     )
     report = json.loads(validate.stdout)
     assert report["attempts"] == 12 and report["integrity"] == "ok"
+    assert report["config"] == json.loads((run / "config.json").read_text())  # what a resume must ask for
     # A run started before a setting was added to the library (its config.json lacks it) resumes
     # with that setting's default, with or without --config.
     stored = json.loads((run / "config.json").read_text())
@@ -346,8 +348,8 @@ def test_killing_the_writer_ends_its_collectors_and_trainer(tmp_path):
     writer = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     from binpick.data.store import AttemptStore
 
-    deadline, workers = time.time() + 300, []
-    while time.time() < deadline:  # until a retraining runs beside the two collectors
+    deadline, workers = time.time() + patience(300), []
+    while time.time() < deadline and writer.poll() is None:  # until a retraining runs beside the two collectors
         time.sleep(0.3)
         workers = [p for p in _children(writer.pid) if _alive(p)]
         if len(workers) >= 4 and (run / "attempts.sqlite").exists():  # resource tracker, 2 collectors, trainer
@@ -355,10 +357,10 @@ def test_killing_the_writer_ends_its_collectors_and_trainer(tmp_path):
     assert len(workers) >= 3, workers
     os.kill(writer.pid, signal.SIGKILL)
     writer.wait()
-    deadline = time.time() + 10
+    deadline = time.time() + patience(10)
     while time.time() < deadline and any(_alive(p) for p in workers):
         time.sleep(0.2)
-    assert not [p for p in workers if _alive(p)], "processes of the run outlived its writer by 10 s"
+    assert not [p for p in workers if _alive(p)], "processes of the run outlived their writer"
     with AttemptStore(run / "attempts.sqlite", readonly=True) as store:
         assert len(store) >= 1
 

@@ -9,6 +9,7 @@ from pathlib import Path
 
 import pytest
 
+from conftest import patience
 from test_learn import _tiny_config
 
 pytestmark = pytest.mark.slow
@@ -35,13 +36,14 @@ def _stored(run: Path) -> int:
         return len(store)
 
 
-def _wait_for(condition, seconds: float) -> bool:
-    deadline = time.time() + seconds
-    while time.time() < deadline:
+def _wait_for(condition, seconds: float, alive=lambda: True) -> bool:
+    """Whether ``condition`` came true while ``alive`` held, within ``seconds`` stretched by the load."""
+    deadline = time.time() + patience(seconds)
+    while time.time() < deadline and alive():
         if condition():
             return True
         time.sleep(0.3)
-    return False
+    return condition()
 
 
 def test_ray_collection_survives_a_crashed_actor_and_a_killed_run(tmp_path):
@@ -60,10 +62,11 @@ def test_ray_collection_survives_a_crashed_actor_and_a_killed_run(tmp_path):
     command = [sys.executable, "-m", "binpick", "learn", "--out", str(run), "--config", str(path)]
     command += ["--ray", "--workers", "2"]
     driver = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    assert _wait_for(lambda: _stored(run) >= 20 and len(_collector_processes()) == 2, 240), "no collection started"
+    running = lambda: driver.poll() is None  # noqa: E731
+    assert _wait_for(lambda: _stored(run) >= 20 and len(_collector_processes()) == 2, 240, running), "no collection"
     os.kill(_collector_processes()[0], signal.SIGKILL)  # a collector actor crashes
     crashed_at = _stored(run)
-    assert _wait_for(lambda: _stored(run) >= crashed_at + 30, 240), "collection stopped after an actor crashed"
+    assert _wait_for(lambda: _stored(run) >= crashed_at + 30, 240, running), "collection stopped after an actor crashed"
     os.kill(driver.pid, signal.SIGKILL)  # the whole run is killed
     output = driver.communicate()[0]
     assert "a collector actor died" in output

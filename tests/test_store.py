@@ -235,6 +235,9 @@ def test_a_second_learn_on_the_same_run_is_refused_and_partial_checkpoints_are_s
         assert str(os.getpid()) in holder.stderr
         with pytest.raises(UsageError, match="another binpick learn"):
             learn(tmp_path, LearnConfig(attempts=1), simulator_source(LearnConfig(attempts=1)))
+        (tmp_path / ".lock").unlink()  # deleted from under the running writer ...
+        with pytest.raises(UsageError, match="another binpick learn"), run_lock(tmp_path):  # ... lets nobody in
+            pass
     with run_lock(tmp_path):  # released with the block (and by the OS when a holder dies)
         pass
 

@@ -217,10 +217,14 @@ def read_color(path: str | os.PathLike) -> np.ndarray:
 
 def decode_color(data: bytes, name: str = "colour") -> np.ndarray:
     """(H, W, 3) uint8 RGB from the bytes of a PNG or JPEG file; ``name`` says where they came from."""
-    image = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_COLOR) if data else None
+    image = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_UNCHANGED) if data else None
     if image is None:
         raise FrameError(f"{name}: could not be read as a colour image")
-    return cv2.cvtColor(image, cv2.COLOR_BGR2RGB)
+    if image.dtype != np.uint8:  # a colour camera gives 8 bits; 16 are a depth or IR image
+        raise FrameError(f"{name}: a {8 * image.itemsize}-bit image, not 8-bit colour (is it the depth image?)")
+    if image.ndim == 2 or image.shape[2] == 1:
+        raise FrameError(f"{name}: a grey (one-channel) image, not colour; leave the colour image out instead")
+    return cv2.cvtColor(image, cv2.COLOR_BGRA2RGB if image.shape[2] == 4 else cv2.COLOR_BGR2RGB)
 
 
 def read_intrinsics(path: str | os.PathLike, image_shape: tuple[int, int] | None = None) -> Intrinsics:

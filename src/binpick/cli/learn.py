@@ -207,6 +207,7 @@ def run_validate(args: argparse.Namespace) -> int:
 
     with AttemptStore(args.store, readonly=True) as store:
         report = store.validate()
+        report["config"] = store.get_meta("config")  # the resolved settings it was collected with
         if args.export:
             report["export"] = str(store.export(args.export))
     emit(

@@ -132,7 +132,7 @@ def check_store_config(store: AttemptStore, config: LearnConfig, out: Path) -> N
             raise ConfigError(
                 f"{out / 'attempts.sqlite'}: its attempts were collected with another configuration (differs in "
                 f"{different}); use a new --out folder or the settings recorded in the store "
-                "(binpick validate --json shows them)"
+                '(binpick validate --json shows them as "config")'
             )
     resolved = config_io.to_dict(config)
     store.set_meta("config", resolved)

@@ -1,9 +1,10 @@
 """One writer per run folder: an exclusive lock held while ``binpick learn`` runs.
 
-The lock is an ``flock`` on ``RUN/.lock`` (which holds the holder's pid, for the message): the
-operating system releases it when the process ends, however it ends, so a killed run never leaves
-a stale lock, and a second ``binpick learn`` on the same folder is refused at once instead of
-interleaving its attempts with the first's.  While holding it, checkpoint folders that a killed
+The lock is an ``flock`` on the run folder itself (``RUN/.lock`` holds the holder's pid, for the
+message only): deleting ``.lock`` cannot let a second writer in, and the operating system releases
+the lock when the process ends, however it ends, so a killed run never leaves a stale lock, and a
+second ``binpick learn`` on the same folder is refused at once instead of interleaving its attempts
+with the first's.  While holding it, checkpoint folders that a killed
 retraining left half written (``checkpoints/.partial-*``) are removed: nobody else can be writing them.
 """
 
@@ -25,27 +26,30 @@ LOCK_FILE = ".lock"
 @contextmanager
 def run_lock(folder: Path, log=print):
     """Hold the run folder's lock for the ``with`` block; a ``UsageError`` when another process holds it."""
-    handle = open(Path(folder) / LOCK_FILE, "a+")
+    folder = Path(folder)
+    directory = os.open(folder, os.O_RDONLY | os.O_DIRECTORY)
     try:
-        fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        fcntl.flock(directory, fcntl.LOCK_EX | fcntl.LOCK_NB)
     except BlockingIOError:
-        handle.seek(0)
-        holder = handle.read().strip() or "?"
-        handle.close()
+        os.close(directory)
         raise UsageError(
-            f"{folder}: another binpick learn is running on this run (pid {holder}); wait for it, stop it, "
-            "or choose another --out"
+            f"{folder}: another binpick learn is running on this run (pid {_holder(folder)}); wait for it, "
+            "stop it, or choose another --out"
         ) from None
     try:
-        handle.seek(0)
-        handle.truncate()
-        handle.write(f"{os.getpid()}\n")
-        handle.flush()
-        _remove_partial_checkpoints(Path(folder), log)
+        (folder / LOCK_FILE).write_text(f"{os.getpid()}\n")
+        _remove_partial_checkpoints(folder, log)
         yield
     finally:
-        fcntl.flock(handle, fcntl.LOCK_UN)
-        handle.close()
+        fcntl.flock(directory, fcntl.LOCK_UN)
+        os.close(directory)
+
+
+def _holder(folder: Path) -> str:
+    try:
+        return (folder / LOCK_FILE).read_text().strip() or "?"
+    except OSError:
+        return "?"
 
 
 def _remove_partial_checkpoints(folder: Path, log) -> None:

@@ -24,6 +24,7 @@ IN_BIN_FRACTION = 0.01
 """Below this share of the measured points inside the bin volume, a frame is said to miss the bin."""
 _BELOW_FLOOR, _ABOVE_WALLS = 0.05, 0.30  # [m] the bin volume's extent around the floor and the walls
 _UNIT_FACTORS = (10.0, 0.1, 1000.0, 0.001, 100.0, 0.01)
+_TYPICAL_DISTANCE = (0.15, 3.0)  # [m] a bin-picking camera to its bin: depths or a pose beyond look wrong
 
 
 def view_hint(frame: RGBDFrame, bin: Bin) -> str | None:
@@ -40,20 +41,33 @@ def view_hint(frame: RGBDFrame, bin: Bin) -> str | None:
 
 
 def _unit_hint(frame: RGBDFrame, bin: Bin) -> str | None:
-    """A hint when the median depth is a power of ten off the camera's distance to the bin floor."""
+    """A hint when the median depth is a power of ten off the camera's distance to the bin floor:
+    the depth unit where the depths look wrong, the pose or bin where the distance does."""
     camera_to_bin = float(np.linalg.norm(frame.camera.T_world_cam[:3, 3] - bin.T_world_bin[:3, 3]))
     median = float(np.nanmedian(frame.depth))
     if camera_to_bin < 0.05 or median <= 0:  # no pose: the camera sits at the bin, nothing to compare
         return None
     ratio = median / camera_to_bin
-    for factor in _UNIT_FACTORS:
-        if abs(math.log10(ratio) - math.log10(factor)) < 0.2:
-            return (
-                f"the measured depths (median {median:.3g} m) are about {factor:g} times the camera's distance to "
-                f"the bin from the pose ({camera_to_bin:.3g} m): is the depth unit off by that factor "
-                "(0.1mm for mm, mm for m)?"
-            )
-    return None
+    factor = next((f for f in _UNIT_FACTORS if abs(math.log10(ratio) - math.log10(f)) < 0.2), None)
+    if factor is None:
+        return None
+    if _typical(median) and not _typical(camera_to_bin):
+        return (
+            f"the camera pose and the bin put the camera {camera_to_bin:.3g} m from the bin, while the depths "
+            f"(median {median:.3g} m) look like a camera over a bin: check the bin's T_world_bin and the camera "
+            "pose (metres, not millimetres)"
+        )
+    either = ", or the camera pose or the bin's T_world_bin" if _typical(camera_to_bin) and _typical(median) else ""
+    return (
+        f"the measured depths (median {median:.3g} m) are about {factor:g} times the camera's distance to "
+        f"the bin from the pose ({camera_to_bin:.3g} m): is the depth unit off by that factor "
+        f"(0.1mm for mm, mm for m){either}?"
+    )
+
+
+def _typical(distance: float) -> bool:
+    """Whether ``distance`` [m] is one a bin-picking camera has to its bin."""
+    return _TYPICAL_DISTANCE[0] <= distance <= _TYPICAL_DISTANCE[1]
 
 
 def _pose_hint(frame: RGBDFrame, points: np.ndarray, over_floor: np.ndarray, bin: Bin) -> str:
