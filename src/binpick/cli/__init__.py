@@ -24,6 +24,7 @@ COMMANDS = {
     "info": "info",
     "demo": "info",
     "setup": "setup",
+    "calibrate": "calibrate",
     "ortho": "frames",
     "plan": "frames",
     "serve": "serve",
