@@ -156,8 +156,10 @@ def main(argv=None) -> int:
         before, after = (json.loads(Path(p).read_text()) for p in args.compare)
         differences = _differences(before, after)
         counted = sum(len(r["attempts"]) for r in before["learn"].values())
-        print(f"{counted} attempts, {len(before['bench'])} bench rows compared field by field; "
-              f"{len(differences)} differences")
+        print(
+            f"{counted} attempts, {len(before['bench'])} bench rows compared field by field; "
+            f"{len(differences)} differences"
+        )
         print("\n".join(differences[:40]))
         return 1 if differences else 0
     with tempfile.TemporaryDirectory() as root:

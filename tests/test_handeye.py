@@ -85,7 +85,7 @@ def test_a_pose_set_that_cannot_determine_the_camera_is_refused(poses, words):
         solve_hand_eye(flange, flange, "eye-to-hand")
 
 
-def test_calibrate_writes_the_camera_and_the_base_pose_and_leaves_out_a_photo_without_the_board(photos, tmp_path, capsys):
+def test_calibrate_writes_the_camera_and_base_pose_and_leaves_out_a_photo_without_the_board(photos, tmp_path, capsys):
     from binpick import config
     from binpick.cli import main
 

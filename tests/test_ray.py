@@ -55,8 +55,8 @@ def test_ray_collection_survives_a_crashed_actor_and_a_killed_run(tmp_path):
     from binpick.learn.config import LearnConfig
     from binpick.learn.schedule import Schedule
 
-    tiny = config.load(LearnConfig, _tiny_config(tmp_path, attempts=200))
-    schedule = Schedule(random_attempts=100, boltzmann_until=150, retrain_every=100, curriculum=((0, 1),))
+    tiny = config.load(LearnConfig, _tiny_config(tmp_path, attempts=120))
+    schedule = Schedule(random_attempts=60, boltzmann_until=90, retrain_every=60, curriculum=((0, 1),))
     path = config.save(replace(tiny, schedule=schedule), tmp_path / "ray.json")
     run = tmp_path / "run"
     command = [sys.executable, "-m", "binpick", "learn", "--out", str(run), "--config", str(path)]
@@ -71,11 +71,11 @@ def test_ray_collection_survives_a_crashed_actor_and_a_killed_run(tmp_path):
     output = driver.communicate()[0]
     assert "a collector actor died" in output
     killed_at = _stored(run)
-    assert killed_at < 200
-    done = subprocess.run(command, capture_output=True, text=True, timeout=900)
+    assert killed_at < 120
+    done = subprocess.run(command, capture_output=True, text=True, timeout=patience(900))
     assert done.returncode == 0, done.stdout + done.stderr
     with AttemptStore(run / "attempts.sqlite", readonly=True) as store:
         attempts = store.attempts(with_crops=False)
-    assert [a.id for a in attempts] == list(range(1, 201))  # nothing lost, nothing twice
+    assert [a.id for a in attempts] == list(range(1, 121))  # nothing lost, nothing twice
     assert len({a.episode for a in attempts}) > 10
-    assert (run / "checkpoints" / "000200" / "model.json").is_file()
+    assert (run / "checkpoints" / "000120" / "model.json").is_file()

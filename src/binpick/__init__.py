@@ -8,7 +8,8 @@ every import in the source and checks it, circles and the size of files and func
   frames from files), :mod:`~binpick.bags` (frames from ROS bags and MCAP files),
   :mod:`binpick.workspace` (the bin, fitting it to a frame), :mod:`binpick.ortho` (orthographic
   images), :mod:`~binpick.window` (grasp windows, the rotated batch), :mod:`binpick.gripper` (the
-  gripper and its presets), :mod:`binpick.lateral` (the controller C_bc), :mod:`binpick.cell` (the
+  gripper and its presets), :mod:`binpick.handeye` (hand-eye calibration), :mod:`binpick.lateral`
+  (the controller C_bc), :mod:`binpick.cell` (the
   Cell protocol, cell ranges, cell sources, a remote cell), :mod:`binpick.view` (pictures),
   :mod:`~binpick.config` (configs as JSON), :mod:`~binpick.auth` (the HTTP endpoints' shared
   secrets), :mod:`~binpick.errors`, :mod:`~binpick.info` (versions, provenance),
