@@ -79,3 +79,36 @@ def test_ray_collection_survives_a_crashed_actor_and_a_killed_run(tmp_path):
     assert [a.id for a in attempts] == list(range(1, 121))  # nothing lost, nothing twice
     assert len({a.episode for a in attempts}) > 10
     assert (run / "checkpoints" / "000120" / "model.json").is_file()
+
+
+def test_a_trainer_that_dies_while_retraining_is_retrained_not_a_traceback(tmp_path):
+    ray = pytest.importorskip("ray")
+    from types import SimpleNamespace
+
+    from binpick.learn import ray_collect
+
+    @ray.remote(max_restarts=3, max_task_retries=0)
+    class DyingOnce:
+        """Dies in its first retraining (as a killed trainer process), then retrains."""
+
+        def retrain(self, attempts: int, threads: int) -> str:
+            marker = tmp_path / "died"
+            if not marker.exists():
+                marker.write_text("x")
+                os._exit(1)
+            return str(tmp_path / f"{attempts:06d}")
+
+    ray.init(include_dashboard=False, log_to_driver=False, configure_logging=False, num_cpus=1)
+    try:
+        rows, messages = [], []
+        run = SimpleNamespace(
+            config=SimpleNamespace(training_threads=1), log=messages.append, add_curve_row=rows.append
+        )
+        driver = ray_collect._RayRun.__new__(ray_collect._RayRun)  # the driver's training half only
+        driver.ray, driver.run, driver.trainer, driver.trainer_deaths = ray, run, DyingOnce.remote(), 0
+        driver._start_training(40)
+        driver.finish()
+    finally:
+        ray.shutdown()
+    assert rows == [tmp_path / "000040"] and driver.training is None
+    assert messages == ["the trainer actor died retraining at 40 attempts; it retrains again"]

@@ -83,6 +83,8 @@ class _RayRun:
         self.collectors = [Collector.remote() for _ in range(max(1, config.workers))]
         self.trainer = Trainer.remote()
         self.training = None
+        self.trainer_deaths = 0
+        """Deaths of the trainer actor since its last finished retraining."""
         newest = newest_checkpoint(run.out)
         self.last_trained = int(newest.name) if newest is not None else 0
         self.in_flight = {}
@@ -127,17 +129,39 @@ class _RayRun:
             finished, _ = self.ray.wait([self.training], timeout=0)
             if not finished:
                 return
-            self.run.add_curve_row(Path(self.ray.get(self.training)))
-            self.training = None
-        if done - self.last_trained >= config.schedule.retrain_every and done < config.attempts:
-            threads = config.training_threads or 1
-            self.training = self.trainer.retrain.remote(done, threads)
-            self.last_trained = done
+            self._take_training()
+        if (
+            self.training is None
+            and done - self.last_trained >= config.schedule.retrain_every
+            and done < config.attempts
+        ):
+            self._start_training(done)
+
+    def _start_training(self, attempts: int) -> None:
+        self.training = self.trainer.retrain.remote(attempts, self.run.config.training_threads or 1)
+        self.last_trained = attempts
+
+    def _take_training(self) -> None:
+        """Record the finished retraining; a trainer that died during it is restarted by Ray and
+        retrains the same attempts (after ``_RESTARTS`` deaths in a row, a UsageError)."""
+        try:
+            checkpoint = Path(self.ray.get(self.training))
+        except self.ray.exceptions.RayActorError as error:
+            self.trainer_deaths += 1
+            if self.trainer_deaths > _RESTARTS:
+                raise UsageError(
+                    f"the trainer actor died {self.trainer_deaths} times retraining at {self.last_trained} attempts "
+                    f"({type(error).__name__}); see Ray's logs (/tmp/ray/session_latest/logs); resume the run to go on"
+                ) from None
+            self.run.log(f"the trainer actor died retraining at {self.last_trained} attempts; it retrains again")
+            return self._start_training(self.last_trained)
+        self.trainer_deaths, self.training = 0, None
+        self.run.add_curve_row(checkpoint)
 
     def finish(self) -> None:
-        if self.training is not None:
-            self.run.add_curve_row(Path(self.ray.get(self.training)))
-            self.training = None
+        while self.training is not None:
+            self.ray.wait([self.training])
+            self._take_training()
 
 
 def learn_on_ray(run: Run, cells: CellSource, address: str | None) -> None:
