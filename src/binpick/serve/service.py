@@ -250,9 +250,17 @@ def _failures_since_success(history: list) -> int:
     return count
 
 
-def _decoded(image, name: str) -> bytes:
+_HEADER_CHARS = 4096
+"""Base64 characters decoded first (3 KB): a PNG's or ``.npy``'s header says its size, so that a
+small request claiming a huge image is refused before the rest is decoded (a JPEG whose size comes
+later is checked after the whole decoding, as before)."""
+
+
+def _decoded(image, name: str, chars: int | None = None) -> bytes:
+    """The bytes of a request's base64 image (the first ``chars`` characters' only, when given)."""
+    data = image.data if chars is None else image.data[: chars - chars % 4]
     try:
-        return base64.b64decode(image.data, validate=True)
+        return base64.b64decode(data, validate=True)
     except (binascii.Error, ValueError):
         raise FrameError(f"{name}: data is not base64") from None
 
@@ -266,10 +274,12 @@ def _frame(request) -> RGBDFrame:
     read from their headers and checked before anything is decoded (a small file can hold a huge
     image)."""
     intrinsics = intrinsics_from_dict(request.intrinsics, "intrinsics")
+    check_image_header(_decoded(request.depth, "depth", _HEADER_CHARS), request.depth.format, "depth", intrinsics.shape)
     depth_bytes = _decoded(request.depth, "depth")
     check_image_header(depth_bytes, request.depth.format, "depth", intrinsics.shape)
     color = None
     if request.color is not None:
+        check_image_header(_decoded(request.color, "color", _HEADER_CHARS), "png", "color")
         color_bytes = _decoded(request.color, "color")
         check_image_header(color_bytes, "png", "color")  # another resolution is resized: the cap only
         color = _DECODER.submit(decode_color, color_bytes, "color")
