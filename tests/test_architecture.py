@@ -27,10 +27,11 @@ LAYERS = {
     "bullet": {"core"},
     "planner": {"core", "model"},
     "data": {"core"},
+    "drivers": {"core", "planner"},
     "learn": {"core", "model", "planner", "data", "pretrained"},
     "eval": {"core", "model", "sim", "planner", "data", "learn", "pretrained"},
     "serve": {"core", "model", "planner", "pretrained"},
-    "cli": {"core", "pretrained", "model", "sim", "planner", "data", "learn", "eval", "serve"},
+    "cli": {"core", "pretrained", "model", "sim", "planner", "data", "learn", "eval", "serve", "drivers"},
 }
 """What each layer may import besides itself."""
 

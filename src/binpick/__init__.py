@@ -17,7 +17,8 @@ every import in the source and checks it, circles and the size of files and func
 - :mod:`binpick.pretrained` (shipped weights), then :mod:`binpick.model` (the reward network: torch
   or ONNX Runtime, never mujoco), :mod:`binpick.sim` (the MuJoCo cell, never torch) and
   :mod:`binpick.bullet` (a second simulator written by others, PyBullet, as an evaluation cell);
-- :mod:`binpick.planner` (frame -> grasps, the retry policy), :mod:`binpick.data` (the attempt store);
+- :mod:`binpick.planner` (frame -> grasps, the retry policy), :mod:`binpick.data` (the attempt store),
+  :mod:`binpick.drivers` (real robots as cells: a Franka arm over franky);
 - :mod:`binpick.learn` (the self-supervised loop; never the simulator: it is handed a cell source);
 - :mod:`binpick.eval` (scenarios, bench, compare, report, timing, demo) and :mod:`binpick.serve`
   (the planning service; never eval);
