@@ -66,6 +66,11 @@ def register(subparsers) -> None:
         "with waypoints and the gripper command (docs/conventions.md)",
     )
     plan.add_argument(
+        "--robot",
+        help="with --base-pose: reject grasps this arm cannot reach or where a link would touch the bin "
+        "(fr3; extra 'franka')",
+    )
+    plan.add_argument(
         "--ros-bag", help="also write the grasps as a ROS 2 bag (MCAP) folder: PoseArray and arrow markers"
     )
     plan.add_argument("--draw", help="write a picture (image, reward heatmap, grasps) to this PNG")
@@ -155,6 +160,8 @@ def _plan_here(args: argparse.Namespace) -> dict:
         read_transform(args.base_pose, "T_base_world", "robot base pose", "world-to-base") if args.base_pose else None
     )
     payload = {**plan_report(result, planner, args.model, base), "camera_format": camera_format}
+    if args.robot:
+        payload = _reachable(payload, args.robot, bin, base)
     if "no_candidate_over_the_bin" in result.rejections:
         from ..workspace.diagnose import view_hint
 
@@ -173,6 +180,16 @@ def _plan_here(args: argparse.Namespace) -> dict:
     return payload
 
 
+def _reachable(payload: dict, robot: str, bin, T_base_world) -> dict:
+    """The plan without the grasps ``robot`` cannot execute (counted in ``rejections``)."""
+    from ..drivers.reach import ArmReach, filter_reachable
+    from ..errors import UsageError
+
+    if T_base_world is None:
+        raise UsageError("--robot needs --base-pose: where the bin's world lies in the robot's base frame")
+    return filter_reachable(payload, ArmReach(robot, bin, T_base_world))
+
+
 def _plan_on_server(args: argparse.Namespace) -> dict:
     """The same request from the same flags, answered by ``binpick serve`` at ``--server``."""
     from ..errors import UsageError
@@ -187,6 +204,7 @@ def _plan_on_server(args: argparse.Namespace) -> dict:
         ("--backend", args.backend != "auto"),
         ("--selection", args.selection != "greedy"),
         ("--base-pose", args.base_pose),
+        ("--robot", args.robot),
     ):
         if given:
             raise UsageError(f"{flag} is chosen by the server (binpick serve); leave it out with --server")

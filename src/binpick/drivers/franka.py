@@ -51,6 +51,9 @@ class FrankaSettings:
     """The approach stops where the force along it exceeds this [N]."""
     empty_width: float = 0.003
     """A closed hand narrower than this [m] holds nothing."""
+    arm_model: bool = True
+    """Check each grasp with the arm's IK and collision model (:mod:`binpick.drivers.reach`) before
+    moving, where mink and franky-sim's FR3 model are installed; else the reach sphere only."""
     T_base_place: np.ndarray | None = None
     """(4, 4) pose of the grasp frame, in the base, to drop a held object at (None: where the retreat ends)."""
 
@@ -75,6 +78,7 @@ class FrankaCell:
         self.robot = franky.Robot(host, realtime_config=franky.RealtimeConfig.Ignore)
         self.robot.relative_dynamics_factor = self.settings.dynamics_factor
         self.hand = franky.Gripper(host)
+        self.reach = _arm_reach(bin, self.T_base_world) if self.settings.arm_model else None
 
     def reset(self, seed: int | None = None) -> None:
         """A real bin cannot be refilled by a seed: nothing to do (the number of objects is unknown)."""
@@ -94,7 +98,7 @@ class FrankaCell:
             w["name"]: np.array(w["T_base"])
             for w in robot_waypoints(command, self.T_base_world, self.bin, self.settings.waypoints)["waypoints"]
         }
-        problem = reach_problem(poses)
+        problem = reach_problem(poses) or (self.reach.problem(list(poses.values())) if self.reach else None)
         if problem:  # refused before the arm moves: franky would drive towards the pose regardless
             return GraspOutcome(0, 0.0, duration=time.perf_counter() - started, details={"error": problem})
         try:
@@ -155,3 +159,13 @@ def reach_problem(poses: dict[str, np.ndarray]) -> str | None:
         if distance > REACH:
             return f"unreachable: the {name} pose puts the flange {distance:.3f} m from the shoulder (reach {REACH} m)"
     return None
+
+
+def _arm_reach(bin: Bin, T_base_world: np.ndarray):
+    """The FR3's IK and collision check beside ``bin``, or None where mink or its model is missing."""
+    from .reach import ArmReach
+
+    try:
+        return ArmReach("fr3", bin, T_base_world)
+    except UsageError:
+        return None

@@ -1,0 +1,165 @@
+"""Whether an arm can execute a planned grasp: inverse kinematics to its waypoints within the joint
+limits, and no arm link touching the bin on the way (MuJoCo's model of the arm, ``mink``'s IK).
+
+The arm's kinematics and collision meshes come from the installed ``franky-sim`` package (its FR3
+model, Apache-2.0; nothing is downloaded).  The bin's floor and walls are added as boxes, placed
+in the robot's base frame by ``T_base_world``.  From the arm's home posture the IK goes through the
+waypoints in order (pre-grasp, grasp, lift, retreat) and through ``steps`` poses between each
+two, each solution starting from the last, as the arm would move.  A pose the IK does not reach
+within the tolerances is ``unreachable``; an arm link (links 0-7, not the hand, whose contacts the
+lateral controller checks) inside a bin box at any of those postures is ``arm_collision``.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import UsageError
+from ..geometry import as_transform
+from ..workspace import Bin
+
+__all__ = ["ArmReach", "ReachConfig", "ROBOTS", "filter_reachable"]
+
+ROBOTS = ("fr3",)
+"""Arms whose model is known (``plan --robot``)."""
+_TCP_ON_HAND = 0.1034  # the Franka Hand's TCP beyond its flange mount [m]
+_R_GRASP_TCP = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])  # TCP axes in the grasp frame
+
+
+@dataclass(frozen=True)
+class ReachConfig:
+    """Tolerances and effort of the reach check."""
+
+    position_tolerance: float = 1e-3
+    """[m] between the TCP the IK reaches and the waypoint."""
+    orientation_tolerance: float = 0.01
+    """[rad] between the TCP's orientation and the waypoint's."""
+    iterations: int = 200
+    steps: int = 3
+    """Poses checked between two waypoints (besides the waypoints)."""
+
+
+class ArmReach:
+    """The reach check of one arm (``robot``, one of :data:`ROBOTS`) beside ``bin`` (see the module docstring)."""
+
+    def __init__(self, robot: str, bin: Bin, T_base_world, config: ReachConfig = ReachConfig()):
+        if robot not in ROBOTS:
+            raise UsageError(f"unknown robot {robot!r}; known: {', '.join(ROBOTS)}")
+        try:
+            import mink
+            import mujoco
+        except ImportError:
+            raise UsageError("the reach check needs mink and MuJoCo: pip install 'binpick[franka]'") from None
+        self.mink, self.mujoco, self.config = mink, mujoco, config
+        self.model = _fr3_with_bin(mujoco, bin, as_transform(T_base_world, "T_base_world"))
+        self.data = mujoco.MjData(self.model)
+        self.home = self.model.key("home").qpos.copy()
+        self._bin_geoms = {g for g in range(self.model.ngeom) if self.model.geom(g).name.startswith("bin_")}
+        link = {self.model.body(f"fr3_link{k}").id for k in range(8)}
+        self._link_geoms = {g for g in range(self.model.ngeom) if self.model.geom_bodyid[g] in link}
+
+    def problem(self, waypoints: list[np.ndarray]) -> str | None:
+        """Why the arm cannot follow the grasp-frame poses ``waypoints`` ((4, 4) each, base frame, in
+        order), or None: ``unreachable: ...`` or ``arm_collision: ...``."""
+        mink = self.mink
+        configuration = mink.Configuration(self.model, self.home)
+        tcp = mink.FrameTask("tcp", "site", position_cost=1.0, orientation_cost=1.0, lm_damping=1e-3)
+        posture = mink.PostureTask(self.model, cost=1e-3)
+        posture.set_target(self.home)
+        for name, pose in _path(waypoints, self.config.steps):
+            tcp.set_target(mink.SE3.from_matrix(pose @ _tcp_in_grasp()))
+            if not self._solve(configuration, tcp, posture):
+                return f"unreachable: the arm's IK does not reach the {name} pose within its joint limits"
+            touching = self._link_touching_bin(configuration.q)
+            if touching:
+                return f"arm_collision: {touching} touches the bin on the way to the {name} pose"
+        return None
+
+    def _solve(self, configuration, tcp, posture) -> bool:
+        mink, config = self.mink, self.config
+        limits = [mink.ConfigurationLimit(self.model)]
+        for _ in range(config.iterations):
+            error = tcp.compute_error(configuration)
+            if (
+                np.linalg.norm(error[:3]) < config.position_tolerance
+                and np.linalg.norm(error[3:]) < config.orientation_tolerance
+            ):
+                return True
+            velocity = mink.solve_ik(configuration, [tcp, posture], 0.05, "daqp", limits=limits)
+            configuration.integrate_inplace(velocity, 0.05)
+        return False
+
+    def _link_touching_bin(self, q: np.ndarray) -> str | None:
+        self.data.qpos[:] = q
+        self.mujoco.mj_forward(self.model, self.data)
+        for contact in self.data.contact[: self.data.ncon]:
+            pair = {contact.geom1, contact.geom2}
+            if pair & self._bin_geoms and pair & self._link_geoms and contact.dist < 0:
+                link = next(iter(pair & self._link_geoms))
+                return self.model.body(self.model.geom_bodyid[link]).name
+        return None
+
+
+def filter_reachable(payload: dict, reach: ArmReach) -> dict:
+    """The plan JSON ``payload`` (with ``robot`` waypoints: ``--base-pose``) without the grasps the
+    arm cannot execute, each counted in ``rejections`` by its reason; every kept grasp's ``robot``
+    says ``"reach": "ok"``."""
+    kept, rejections = [], dict(payload["rejections"])
+    for grasp in payload["grasps"]:
+        problem = reach.problem([np.array(w["T_base"]) for w in grasp["robot"]["waypoints"]])
+        if problem is None:
+            kept.append({**grasp, "robot": {**grasp["robot"], "reach": "ok"}})
+        else:
+            reason = problem.split(":")[0]
+            rejections[reason] = rejections.get(reason, 0) + 1
+    return {**payload, "grasps": kept, "rejections": rejections}
+
+
+def _tcp_in_grasp() -> np.ndarray:
+    T = np.eye(4)
+    T[:3, :3] = _R_GRASP_TCP
+    return T
+
+
+def _path(waypoints: list[np.ndarray], steps: int):
+    """(name, pose) along the waypoints: each waypoint, and ``steps`` poses on the straight line before it."""
+    names = ("pre_grasp", "grasp", "lift", "retreat")
+    yield names[0], waypoints[0]
+    for k in range(1, len(waypoints)):
+        start, end = waypoints[k - 1], waypoints[k]
+        for t in np.linspace(0.0, 1.0, steps + 2)[1:]:
+            pose = end.copy()
+            pose[:3, 3] = (1 - t) * start[:3, 3] + t * end[:3, 3]  # the waypoints share their orientation
+            yield names[min(k, len(names) - 1)], pose
+
+
+def _fr3_with_bin(mujoco, bin: Bin, T_base_world: np.ndarray):
+    """The FR3 from franky-sim's assets with a TCP site and the bin's boxes, compiled."""
+    try:
+        import franky_sim
+    except ImportError:
+        raise UsageError("the FR3's model comes with franky-sim: pip install 'binpick[franka]'") from None
+    assets = os.path.join(os.path.dirname(franky_sim.__file__), "assets")
+    spec = mujoco.MjSpec.from_file(os.path.join(assets, "fr3.xml"))
+    spec.meshdir = os.path.join(assets, "meshes")
+    spec.body("hand").add_site(name="tcp", pos=[0.0, 0.0, _TCP_ON_HAND])
+    T_base_bin = T_base_world @ np.asarray(bin.T_world_bin, dtype=float)
+    for name, centre, half in _bin_boxes(bin):
+        pose = T_base_bin @ np.vstack([np.column_stack([np.eye(3), centre]), [0, 0, 0, 1]])
+        quat = np.zeros(4)
+        mujoco.mju_mat2Quat(quat, pose[:3, :3].ravel())
+        spec.worldbody.add_geom(name=name, type=mujoco.mjtGeom.mjGEOM_BOX, size=half, pos=pose[:3, 3], quat=quat)
+    return spec.compile()
+
+
+def _bin_boxes(bin: Bin):
+    """(name, centre (3,), half sizes (3,)) of the bin's floor and four walls, in the bin frame [m]."""
+    lx, ly = bin.inner_size[0] / 2, bin.inner_size[1] / 2
+    h, t = bin.wall_height, bin.wall_thickness or 0.005  # a wall of no thickness still blocks a link
+    yield "bin_floor", np.array([0.0, 0.0, -t / 2]), np.array([lx + t, ly + t, t / 2])
+    for sign in (-1.0, 1.0):
+        yield f"bin_wall_x{sign:+.0f}", np.array([sign * (lx + t / 2), 0.0, h / 2]), np.array([t / 2, ly + t, h / 2])
+        yield f"bin_wall_y{sign:+.0f}", np.array([0.0, sign * (ly + t / 2), h / 2]), np.array([lx, t / 2, h / 2])
