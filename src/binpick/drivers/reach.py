@@ -64,19 +64,26 @@ class ArmReach:
     def problem(self, waypoints: list[np.ndarray]) -> str | None:
         """Why the arm cannot follow the grasp-frame poses ``waypoints`` ((4, 4) each, base frame, in
         order), or None: ``unreachable: ...`` or ``arm_collision: ...``."""
+        return self.follow(waypoints)[0]
+
+    def follow(self, waypoints: list[np.ndarray], start: np.ndarray | None = None) -> tuple[str | None, list]:
+        """(the problem or None, [(waypoint name, joint positions (nq,) float64 [rad])] of the
+        postures reached along the way, from ``start`` (default: the home posture))."""
         mink = self.mink
-        configuration = mink.Configuration(self.model, self.home)
+        configuration = mink.Configuration(self.model, self.home if start is None else start)
         tcp = mink.FrameTask("tcp", "site", position_cost=1.0, orientation_cost=1.0, lm_damping=1e-3)
         posture = mink.PostureTask(self.model, cost=1e-3)
         posture.set_target(self.home)
+        postures = []
         for name, pose in _path(waypoints, self.config.steps):
             tcp.set_target(mink.SE3.from_matrix(pose @ _tcp_in_grasp()))
             if not self._solve(configuration, tcp, posture):
-                return f"unreachable: the arm's IK does not reach the {name} pose within its joint limits"
+                return f"unreachable: the arm's IK does not reach the {name} pose within its joint limits", postures
             touching = self._link_touching_bin(configuration.q)
             if touching:
-                return f"arm_collision: {touching} touches the bin on the way to the {name} pose"
-        return None
+                return f"arm_collision: {touching} touches the bin on the way to the {name} pose", postures
+            postures.append((name, configuration.q.copy()))
+        return None, postures
 
     def _solve(self, configuration, tcp, posture) -> bool:
         mink, config = self.mink, self.config
