@@ -4,8 +4,8 @@ with the FR3's IK and collision model and timed under the arm's joint limits.
     MUJOCO_GL=egl python experiments/arm_cycle.py --scenario 20-of-30 --episodes 5 --limits panda \
         --out results/arm_cycle_20-of-30.json
 
-The robot stands with its base 0.5 m behind the bin's centre, at the height of its floor
-(``T_base_world``); it drops each object at a place posture (its home posture turned 1.2 rad about
+The robot stands with its base ``--base-distance`` (0.5 m) behind the bin's centre, at the height
+of its floor (``T_base_world``); it drops each object at a place posture (its home posture turned 1.2 rad about
 the first joint).  The policy is the benchmark's (:class:`binpick.planner.policy.PlannerPolicy`,
 five grasps planned): of its ranked grasps the first the arm can follow is executed
 (:class:`ReachablePolicy`); the others are counted by reason.  Picks per hour: successes over the
@@ -34,14 +34,13 @@ from binpick.planner.policy import PlannerPolicy
 from binpick.planner.waypoints import WaypointConfig, robot_waypoints
 from binpick.pretrained import DEFAULT_MODEL
 
-T_BASE_WORLD = make_transform(np.eye(3), (0.5, 0.0, 0.0))
-
 
 class ReachablePolicy:
     """The first of the inner policy's ranked grasps that the arm can follow, timed."""
 
-    def __init__(self, inner: PlannerPolicy, reach: ArmReach, bin, limits, place: np.ndarray):
+    def __init__(self, inner: PlannerPolicy, reach: ArmReach, bin, limits, place: np.ndarray, T_base_world):
         self.inner, self.reach, self.bin, self.limits, self.place = inner, reach, bin, limits, place
+        self.T_base_world = T_base_world
         self.posture = reach.home.copy()
         self.rejections: dict[str, int] = {}
         self.phases: list[dict] = []
@@ -50,7 +49,7 @@ class ReachablePolicy:
         if self.inner(frame, history) is None:
             return None
         for grasp in self.inner.last.grasps:
-            plan = robot_waypoints(grasp, T_BASE_WORLD, self.bin, WaypointConfig())
+            plan = robot_waypoints(grasp, self.T_base_world, self.bin, WaypointConfig())
             problem, postures = self.reach.follow([np.array(w["T_base"]) for w in plan["waypoints"]], self.posture)
             if problem is None:
                 opening, speed = plan["gripper"]["opening"], plan["gripper"]["speed"]
@@ -68,20 +67,23 @@ def main() -> None:
     parser.add_argument("--episodes", type=int, default=5)
     parser.add_argument("--limits", default="panda", choices=["panda", "fr3"])
     parser.add_argument("--dynamics", type=float, default=1.0, help="share of the joint limits used")
+    parser.add_argument("--base-distance", type=float, default=0.5, help="robot base to the bin's centre [m]")
     parser.add_argument("--out")
     args = parser.parse_args()
     limits = {"panda": PANDA_LIMITS, "fr3": FR3_LIMITS}[args.limits]
     limits = type(limits)(limits.velocity, limits.acceleration, args.dynamics)
     scenario, model = SCENARIOS[args.scenario], load_reward_model(DEFAULT_MODEL)
+    T_base_world = make_transform(np.eye(3), (args.base_distance, 0.0, 0.0))
     rows, total = [], {"attempts": 0, "successes": 0, "arm_s": 0.0, "plan_s": 0.0, "overlapped_s": 0.0}
     rejections: dict[str, int] = {}
     for seed in range(args.episodes):
         cell, planning_bin = scenario_cell(scenario, seed)
         planner = Planner(model, cell.gripper, planning_bin, PlannerConfig(mode=scenario.mode, grasps=5))
-        reach = ArmReach("fr3", cell.bin, T_BASE_WORLD)
+        reach = ArmReach("fr3", cell.bin, T_base_world)
         place = reach.home.copy()
         place[0] += 1.2
-        policy = ReachablePolicy(PlannerPolicy(planner, np.random.default_rng(seed)), reach, cell.bin, limits, place)
+        inner = PlannerPolicy(planner, np.random.default_rng(seed))
+        policy = ReachablePolicy(inner, reach, cell.bin, limits, place, T_base_world)
         result = run_episode(cell, policy, scenario.n, scenario.m, seed)
         arm = [sum(p.values()) for p in policy.phases]
         plan = [ms / 1e3 for ms in policy.inner.plan_ms]

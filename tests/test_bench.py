@@ -172,3 +172,16 @@ def test_the_second_simulators_rows_go_into_the_report(tmp_path):
     text = write_report(tmp_path, log=lambda *_: None).read_text()
     assert "## A second simulator written by others: PyBullet clutter removal" in text
     assert "| `m` | model-based | pile | 80.0 ± 4.0 % | 75.0 % | 1 | 90 |" in text
+
+
+def test_the_arm_in_the_loop_rows_go_into_the_report(tmp_path):
+    from binpick.eval.report import write_report
+
+    phases = {"approach": 0.78, "lift": 0.82, "to_place": 0.7}
+    summary = {"successes": 98, "attempts": 114, "picks_per_hour_serial": 712.4, "picks_per_hour_overlapped": 741.0,
+               "median_phase_s": phases, "rejections": {"unreachable": 16}}  # fmt: skip
+    run = {"args": {"scenario": "20-of-30", "limits": "panda", "base_distance": 0.75}, "summary": summary}
+    (tmp_path / "arm_cycle_20-of-30.json").write_text(json.dumps(run))
+    text = write_report(tmp_path, log=lambda *_: None).read_text()
+    assert "## An arm in the loop: reach and picks per hour" in text
+    assert "| 20-of-30 | panda | 0.75 m | 98/114 | 712 / 741 | 0.78, 0.82, 0.70 | unreachable 16 |" in text

@@ -5,6 +5,7 @@ Everything is read from a results folder (small files, kept in the repository)::
     bench/SCENARIO.POLICY.json   binpick bench all --policy model random heuristic --out results/bench
     timing.json                  binpick timing --json > results/timing.json
     bullet/*.json                python experiments/bullet_clutter.py ... --json results/bullet/...
+    arm_cycle_*.json             python experiments/arm_cycle.py ... --out results/arm_cycle_....json
     lateral.csv                  Fig. 6 data, from a run's store: binpick report --store runs/.../attempts.sqlite
     aux_tasks.csv                Fig. 7 data, from a run's store: binpick report --aux-store runs/.../attempts.sqlite
 
@@ -254,6 +255,7 @@ def write_report(folder: str | Path, log=print) -> Path:
     for section in (
         _section_table_one,
         _section_bullet,
+        _section_arm,
         _section_table_two,
         _section_fig6,
         _section_fig7,
@@ -325,6 +327,37 @@ def _section_bullet(folder: Path) -> list[str]:
         lines.append(
             f"| `{r['model']}` | {r['lateral']} | {r['scene']} | {_percent(r['grasp_rate'], r['standard_error'])} | "
             f"{_percent(r['declutter_rate'])} | {r['double_picks']} | {r['attempts']} |"
+        )
+    return lines
+
+
+def _section_arm(folder: Path) -> list[str]:
+    """Picks per hour with the FR3's reach and a real arm's joint limits (``experiments/arm_cycle.py``)."""
+    runs = [json.loads(path.read_text()) for path in sorted(folder.glob("arm_cycle_*.json"))]
+    if not runs:
+        return []
+    lines = [
+        "",
+        "## An arm in the loop: reach and picks per hour",
+        "",
+        "`python experiments/arm_cycle.py --scenario S --episodes N --limits panda [--base-distance D] --out "
+        "results/arm_cycle_....json` (benchmark seeds from 0; of the planner's five ranked grasps the first the "
+        "FR3 can follow, by IK and its collision model, is executed; the arm's time under the joint limits is a "
+        "lower bound, so picks per hour are an upper bound).",
+        "",
+        "| scenario | limits | base to bin | grasp rate | picks/h (planning in series / overlapped) "
+        "| median approach, lift, to place [s] | rejected |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for run in runs:
+        args, summary = run["args"], run["summary"]
+        phases = summary["median_phase_s"]
+        rejected = ", ".join(f"{reason} {count}" for reason, count in sorted(summary["rejections"].items())) or "none"
+        lines.append(
+            f"| {args['scenario']} | {args['limits']} | {args.get('base_distance', 0.5):g} m | "
+            f"{summary['successes']}/{summary['attempts']} | {summary['picks_per_hour_serial']:.0f} / "
+            f"{summary['picks_per_hour_overlapped']:.0f} | {phases['approach']:.2f}, {phases['lift']:.2f}, "
+            f"{phases['to_place']:.2f} | {rejected} |"
         )
     return lines
 
