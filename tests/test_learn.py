@@ -90,6 +90,7 @@ def _learn(out, learn_config, **kwargs):
     return loop.learn(out, learn_config, simulator_source(learn_config), **kwargs)
 
 
+@pytest.mark.slow  # a learning run or many plans with the real model: tens of seconds
 def test_toy_learn_run_end_to_end_and_resume(tmp_path):
     path = _tiny_config(tmp_path, attempts=12)
     run = tmp_path / "run"
@@ -605,6 +606,7 @@ def test_a_distilled_student_rates_closer_to_its_teacher_than_before_training(tm
     assert _mse(teacher, student.eval(), crops) < 0.5 * _mse(teacher, untrained, crops)
 
 
+@pytest.mark.slow  # a learning run or many plans with the real model: tens of seconds
 def test_a_prior_term_keeps_the_rewards_the_data_says_nothing_about_near_the_prior():
     pytest.importorskip("torch")
     import copy

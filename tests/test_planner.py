@@ -102,6 +102,7 @@ def test_a_box_alone_is_grasped_with_the_jaws_beside_it_not_on_it():
             assert (np.abs(local_jaw) > half - 1e-3).any()
 
 
+@pytest.mark.slow  # a learning run or many plans with the real model: tens of seconds
 def test_a_box_too_wide_for_the_jaws_gives_no_grasp_unless_fallbacks_are_asked_for():
     # A slab filling the bin's floor but for 5 mm along each wall: a finger lands on it wherever the
     # jaws straddle a point on it (the gap by the walls is too narrow for a finger).

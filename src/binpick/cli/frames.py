@@ -60,16 +60,7 @@ def register(subparsers) -> None:
         action="store_true",
         help='when nothing passes every check, return too-shallow grasps (marked "relaxed": "too_shallow")',
     )
-    plan.add_argument(
-        "--base-pose",
-        help="T_base_world (JSON key T_base_world, or 4x4 text): each grasp also in the robot's base frame, "
-        "with waypoints and the gripper command (docs/conventions.md)",
-    )
-    plan.add_argument(
-        "--robot",
-        help="with --base-pose: reject grasps this arm cannot reach or where a link would touch the bin "
-        "(fr3; extra 'franka')",
-    )
+    _add_robot_arguments(plan)
     plan.add_argument(
         "--ros-bag", help="also write the grasps as a ROS 2 bag (MCAP) folder: PoseArray and arrow markers"
     )
@@ -133,6 +124,19 @@ def run_plan(args: argparse.Namespace) -> int:
         payload = _plan_here(args)
     emit(args, payload, _plan_summary(payload))
     return 0
+
+
+def _add_robot_arguments(plan) -> None:
+    plan.add_argument(
+        "--base-pose",
+        help="T_base_world (JSON key T_base_world, or 4x4 text): each grasp also in the robot's base frame, "
+        "with waypoints and the gripper command (docs/conventions.md)",
+    )
+    plan.add_argument(
+        "--robot",
+        help="with --base-pose: reject grasps this arm cannot reach or where a link would touch the bin "
+        "(fr3; extra 'franka')",
+    )
 
 
 def _plan_here(args: argparse.Namespace) -> dict:
