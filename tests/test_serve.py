@@ -298,3 +298,33 @@ def test_a_session_belongs_to_the_client_that_opened_it(frame_files):
     with pytest.raises(UnknownSession, match="session 'cell-1' of this client has no plan"):
         service.outcome(failed, client="10.0.0.2")  # another client cannot report into it
     assert service.outcome(failed, client="10.0.0.1")["failures_since_success"] == 2
+
+
+def test_a_request_whose_client_went_away_while_it_waited_is_not_planned(frame_files):
+    from conftest import patience
+
+    messages = []
+    service = PlanningService(ServeConfig(port=_free_port()), log=messages.append)
+    server = uvicorn.Server(
+        uvicorn.Config(create_app(service), host="127.0.0.1", port=service.config.port, log_level="error")
+    )
+    thread = threading.Thread(target=server.run, daemon=True)
+    thread.start()
+    while not server.started:
+        time.sleep(0.02)
+    body = json.dumps(request_for(frame_files)).encode()
+    head = f"POST /plan HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\nContent-Length: {len(body)}\r\n\r\n"
+    try:
+        with service._plan_lock:  # another plan holds the planner
+            with socket.create_connection(("127.0.0.1", service.config.port)) as client:
+                client.sendall(head.encode() + body)
+                time.sleep(0.5)  # the request is read and waits for its turn; then its client leaves
+            time.sleep(0.5)
+        deadline = time.time() + patience(10)
+        while time.time() < deadline and not messages:
+            time.sleep(0.05)
+        assert messages == ["a request whose client went away while it waited was not planned"]
+        assert raw_post(f"http://127.0.0.1:{service.config.port}", "/plan", body, None)[0] == 200
+    finally:
+        server.should_exit = True
+        thread.join(timeout=10)

@@ -13,20 +13,24 @@ from __future__ import annotations
 import asyncio
 import json
 import socket
+import threading
 import time
 
 from fastapi import Depends, FastAPI, Header, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
+from starlette.concurrency import run_in_threadpool
 
 from .. import __version__
 from ..auth import is_loopback, token_matches
 from ..errors import BinpickError, UsageError
 from .schema import ErrorResponse, OutcomeRequest, OutcomeResponse, PlanRequest, PlanResponse
-from .service import Overloaded, PlanningService, ServeConfig, UnknownSession
+from .service import Abandoned, Overloaded, PlanningService, ServeConfig, UnknownSession
 
 __all__ = ["create_app", "run_server"]
 
+_DISCONNECT_POLL_S = 0.1
+"""How often a request waiting for its turn looks whether its client is still there [s]."""
 _DRAIN_FACTOR = 4
 """An oversized body is read (and dropped) up to this many times the limit before the 413."""
 _ERRORS = {status: {"model": ErrorResponse} for status in (400, 401, 404, 408, 413, 422, 503)}
@@ -49,14 +53,25 @@ def create_app(service: PlanningService) -> FastAPI:
         return service.info()
 
     @app.post("/plan", response_model=PlanResponse, dependencies=[Depends(authorized)], responses=_ERRORS)
-    def plan(request: PlanRequest, http: Request) -> dict:
-        return service.plan(request, _client(http))
+    async def plan(request: PlanRequest, http: Request) -> dict:
+        gone = threading.Event()  # set when the client disconnects: a waiting request is then not planned
+        watcher = asyncio.create_task(_watch_disconnect(http, gone))
+        try:
+            return await run_in_threadpool(service.plan, request, _client(http), gone.is_set)
+        finally:
+            watcher.cancel()
 
     @app.post("/outcome", response_model=OutcomeResponse, dependencies=[Depends(authorized)], responses=_ERRORS)
     def outcome(request: OutcomeRequest, http: Request) -> dict:
         return service.outcome(request, _client(http))
 
     return app
+
+
+async def _watch_disconnect(http: Request, gone: threading.Event) -> None:
+    while not await http.is_disconnected():
+        await asyncio.sleep(_DISCONNECT_POLL_S)
+    gone.set()
 
 
 def _client(http: Request) -> str:
@@ -79,7 +94,7 @@ class _Unauthorized(BinpickError):
 
 
 def _add_error_handlers(app: FastAPI) -> None:
-    statuses = ((_Unauthorized, 401), (UnknownSession, 404), (Overloaded, 503), (BinpickError, 400))
+    statuses = ((_Unauthorized, 401), (UnknownSession, 404), (Overloaded, 503), (Abandoned, 499), (BinpickError, 400))
 
     async def user_error(request: Request, error: BinpickError) -> JSONResponse:
         status = next(code for kind, code in statuses if isinstance(error, kind))

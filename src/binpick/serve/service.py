@@ -36,7 +36,7 @@ from ..planner import Planner, PlannerConfig, plan_report
 from ..pretrained import DEFAULT_MODEL
 from ..workspace import Bin
 
-__all__ = ["ServeConfig", "PlanningService", "Overloaded", "UnknownSession", "TOKEN_VARIABLE"]
+__all__ = ["ServeConfig", "PlanningService", "Overloaded", "UnknownSession", "Abandoned", "TOKEN_VARIABLE"]
 
 TOKEN_VARIABLE = "BINPICK_TOKEN"
 """The service's token when ``--token-file`` is not given: this variable, or a file named by ``BINPICK_TOKEN_FILE``."""
@@ -88,6 +88,10 @@ class ServeConfig:
 
 class Overloaded(BinpickError):
     """More requests are waiting than ``ServeConfig.max_queue`` allows (HTTP 503)."""
+
+
+class Abandoned(BinpickError):
+    """The client went away while its request waited for its turn (nobody reads the answer: 499)."""
 
 
 class UnknownSession(BinpickError):
@@ -143,13 +147,14 @@ class PlanningService:
             "model_card": config_io.to_dict(self.model.card),
         }
 
-    def plan(self, request, client: str = "") -> dict:
+    def plan(self, request, client: str = "", abandoned=lambda: False) -> dict:
         """The plan JSON (as ``binpick plan --json``) for a :class:`~binpick.serve.schema.PlanRequest`.
 
         Admission comes first: with ``max_queue`` requests waiting, the answer is 503 before the
         images are decoded; a bin over ``max_bin_m2`` is refused before it is planned; a request
         that waits for the planner longer than ``max_wait_s`` is answered 503 (its client has
-        likely given up)."""
+        likely given up); one whose client went away while it waited (``abandoned()`` true when its
+        turn comes) is not planned (:class:`Abandoned`)."""
         with self._queued():
             frame = _frame(request)
             gripper = _gripper(request.gripper)
@@ -160,6 +165,9 @@ class PlanningService:
             )
             planner = self._planner(gripper, bin, settings)
             with self._turn():
+                if abandoned():
+                    self.log("a request whose client went away while it waited was not planned")
+                    raise Abandoned("the client went away before its turn to plan")
                 if request.session is None:
                     result = planner.plan(frame)
                 else:
