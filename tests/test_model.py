@@ -319,3 +319,14 @@ def test_cards_with_lateral_variants_check_their_channels_and_keep_old_bindings(
     tilted_first = (LateralVariant("b+", b_offset=0.2),) + LEARNED_VARIANTS[1:]
     with pytest.raises(ConfigError, match="first lateral variant"):
         ModelCard(architecture("fast", primitives=12), primitive_widths=widths, lateral_variants=tilted_first)
+
+
+def test_a_model_loads_with_one_thread_for_one_core_per_cell():
+    pytest.importorskip("onnxruntime")
+    from binpick.errors import UsageError
+    from binpick.model.backend import load_reward_model
+
+    model = load_reward_model("sim-6dof-v8", "onnx", threads=1)
+    assert model.backend.sessions.workers == 1 and model.split.sessions.workers == 1
+    with pytest.raises(UsageError, match="--threads must be at least 1"):
+        load_reward_model("sim-6dof-v8", "onnx", threads=0)

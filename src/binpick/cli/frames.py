@@ -38,6 +38,7 @@ def register(subparsers) -> None:
         help=f"checkpoint folder, a shipped model (default: {DEFAULT_MODEL}), or 'heuristic' (model-free baseline)",
     )
     plan.add_argument("--backend", default="auto", choices=BACKENDS)
+    plan.add_argument("--threads", type=int, help="ONNX Runtime's threads (default: every core; 1: one core per cell)")
     plan.add_argument("--mode", default=ControllerMode.SIX_DOF.value, choices=[m.value for m in ControllerMode])
     plan.add_argument("--selection", default="greedy", choices=METHODS)
     plan.add_argument("--grasps", type=int, default=5, help="how many ranked grasps to return (default 5)")
@@ -146,7 +147,7 @@ def _plan_here(args: argparse.Namespace) -> dict:
 
     frame, bin, camera_format = load_frame_and_bin(args)
     gripper = load_gripper(args.gripper)
-    model = load_reward_model(args.model, args.backend, gripper)
+    model = load_reward_model(args.model, args.backend, gripper, args.threads)
     planner = Planner(
         model,
         gripper,
@@ -206,6 +207,7 @@ def _plan_on_server(args: argparse.Namespace) -> dict:
         ("--view", args.view),
         ("--model", args.model != DEFAULT_MODEL),
         ("--backend", args.backend != "auto"),
+        ("--threads", args.threads),
         ("--selection", args.selection != "greedy"),
         ("--base-pose", args.base_pose),
         ("--robot", args.robot),

@@ -24,6 +24,7 @@ def register(subparsers) -> None:
         help=f"checkpoint folder, shipped model (default {DEFAULT_MODEL}) or heuristic",
     )
     serve.add_argument("--backend", default="auto", choices=BACKENDS)
+    serve.add_argument("--threads", type=int, help="ONNX Runtime's threads (default: every core; 1: one core per cell)")
     serve.add_argument(
         "--token-file",
         help="require 'Authorization: Bearer TOKEN' on every request but /health, TOKEN from this file's first "
@@ -54,6 +55,7 @@ def run(args: argparse.Namespace) -> int:
         args.max_queue,
         args.max_request_mb,
         max_bin_m2=args.max_bin_m2,
+        threads=args.threads,
     )
     run_server(config, log=progress(args))
     return 0

@@ -411,9 +411,10 @@ def _compare_with_torch(network, card: ModelCard, path: Path, split_path: Path |
         raise ModelError(f"{split_path}: the split network's outputs differ from the whole network's")
 
 
-def load_reward_model(name: str | os.PathLike, backend: str = "auto", gripper=None):
+def load_reward_model(name: str | os.PathLike, backend: str = "auto", gripper=None, threads: int | None = None):
     """A reward model from a checkpoint folder, a shipped model's name, or ``heuristic`` (the
-    model-free baseline for ``gripper``, a :class:`binpick.gripper.Gripper`; default: the default one)."""
+    model-free baseline for ``gripper``, a :class:`binpick.gripper.Gripper`; default: the default one);
+    ``threads``: ONNX Runtime's workers (default: every core; 1: one core per cell)."""
     import importlib.util
 
     if str(name) == "heuristic":
@@ -429,4 +430,6 @@ def load_reward_model(name: str | os.PathLike, backend: str = "auto", gripper=No
     folder = model_folder(name)
     if importlib.util.find_spec("onnxruntime") is None and importlib.util.find_spec("torch") is None:
         raise UsageError("running a trained model needs ONNX Runtime or torch: pip install 'binpick[onnx]'")
-    return load_model(folder, backend)
+    if threads is not None and threads < 1:
+        raise UsageError(f"--threads must be at least 1, got {threads}")
+    return load_model(folder, backend, threads=threads)

@@ -67,6 +67,8 @@ class ServeConfig:
     bin took over a minute)."""
     max_wait_s: float = 60.0
     """A request that waits longer for its turn to plan is answered 503."""
+    threads: int | None = None
+    """ONNX Runtime's threads for the model (None: every core; 1: one core, e.g. a service per cell)."""
     read_timeout_s: float = 30.0
     """A request body that stops arriving for this long is answered 408 and its connection closed."""
 
@@ -115,7 +117,7 @@ class PlanningService:
 
         self.config = config
         self.log = log
-        self.model = load_reward_model(config.model, config.backend)
+        self.model = load_reward_model(config.model, config.backend, threads=config.threads)
         self._planners: OrderedDict[str, Planner] = OrderedDict()
         self._sessions: OrderedDict[tuple[str, str], _Session] = OrderedDict()
         """By (client address, session name)."""
