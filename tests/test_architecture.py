@@ -29,7 +29,7 @@ LAYERS = {
     "data": {"core"},
     "drivers": {"core", "planner"},
     "learn": {"core", "model", "planner", "data", "pretrained"},
-    "eval": {"core", "model", "sim", "planner", "data", "learn", "pretrained"},
+    "eval": {"core", "model", "sim", "planner", "data", "learn", "pretrained", "drivers"},
     "serve": {"core", "model", "planner", "pretrained"},
     "cli": {"core", "pretrained", "model", "sim", "planner", "data", "learn", "eval", "serve", "drivers"},
 }

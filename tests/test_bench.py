@@ -185,3 +185,23 @@ def test_the_arm_in_the_loop_rows_go_into_the_report(tmp_path):
     text = write_report(tmp_path, log=lambda *_: None).read_text()
     assert "## An arm in the loop: reach and picks per hour" in text
     assert "| 20-of-30 | panda | 0.75 m | 98/114 | 712 / 741 | 0.78, 0.82, 0.70 | unreachable 16 |" in text
+
+
+@pytest.mark.slow
+def test_bench_with_an_arm_executes_only_what_it_reaches_and_times_the_picks(tmp_path):
+    pytest.importorskip("mujoco")
+    pytest.importorskip("mink")
+    pytest.importorskip("franky_sim")
+    near, far = tmp_path / "near.json", tmp_path / "far.json"
+    for path, x in ((near, 0.5), (far, 1.6)):  # the bin's centre 0.5 m, then 1.6 m (out of reach) from the base
+        path.write_text(json.dumps({"T_base_world": [[1, 0, 0, x], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]}))
+    done = _bench("1-of-1", "--attempts", "2", "--robot", "fr3", "--base-pose", str(near), "--json", "-")
+    assert done.returncode == 0, done.stderr
+    arm = json.loads(done.stdout)["arm"]
+    assert arm["robot"] == "fr3" and arm["picks_per_hour_serial"] > 0 and arm["arm_s"] > 0
+    assert set(arm["median_phase_s"]) == {"to_pre_grasp", "approach", "close", "lift", "retreat", "to_place", "open"}
+    done = _bench("1-of-1", "--attempts", "2", "--robot", "fr3", "--base-pose", str(far), "--json", "-")
+    result = json.loads(done.stdout)
+    assert result["attempts"] == 0 and result["arm"]["rejections"]["unreachable"] >= 5  # nothing executed
+    missing = _bench("1-of-1", "--robot", "fr3")
+    assert missing.returncode == 2 and "--robot needs --base-pose" in missing.stderr

@@ -61,6 +61,11 @@ def _register_bench(subparsers) -> None:
         choices=LATERAL_POLICIES,
         help="b and c from the controller (default) or from a learned-lateral model's variants",
     )
+    bench.add_argument(
+        "--robot", help="an arm (fr3, extra 'franka'): execute the first of five grasps it can reach, time each pick"
+    )
+    bench.add_argument("--base-pose", help="with --robot: T_base_world (JSON key T_base_world, or 4x4 text)")
+    bench.add_argument("--arm-limits", default="panda", choices=["panda", "fr3"], help="joint limits timing the picks")
     bench.add_argument("--out", help="also write one JSON per scenario and policy into this folder")
     bench.add_argument("--json", nargs="?", const="-", help="write the JSON result to this file, or '-' for stdout")
     bench.set_defaults(handler=run_bench)
@@ -93,6 +98,18 @@ def _register_compare(subparsers) -> None:
     compare.set_defaults(handler=run_compare)
 
 
+def _base_pose(args: argparse.Namespace):
+    """``--base-pose`` as a nested (4, 4) list, or None."""
+    from ..errors import UsageError
+    from ..frame import read_transform
+
+    if args.robot and not args.base_pose:
+        raise UsageError("--robot needs --base-pose: where the cell's world lies in the robot's base frame")
+    if not args.base_pose:
+        return None
+    return read_transform(args.base_pose, "T_base_world", "robot base pose", "world-to-base").tolist()
+
+
 def run_bench(args: argparse.Namespace) -> int:
     from ..errors import UsageError
     from ..eval.bench import BenchConfig
@@ -119,6 +136,9 @@ def run_bench(args: argparse.Namespace) -> int:
                 args.backend,
                 args.rotations,
                 args.lateral,
+                args.robot,
+                _base_pose(args),
+                args.arm_limits,
             )
             result = bench(settings, log, gripper, bin)
             results.append(result)
@@ -129,6 +149,13 @@ def run_bench(args: argparse.Namespace) -> int:
                 f"declutter {100 * result['declutter_rate']:.1f} %, double picks {result['double_picks']}; "
                 f"{result['seconds']:.0f} s)"
             )
+            if "arm" in result:
+                arm = result["arm"]
+                log(
+                    f"  arm {arm['robot']} ({arm['limits']} limits): {arm['picks_per_hour_serial']:.0f} picks/h "
+                    f"({arm['picks_per_hour_overlapped']:.0f} planning during the place move), "
+                    f"rejected {arm['rejections']}"
+                )
             if result["not_dropped"] or result["lost_dropping"] or result["lost_picking"]:
                 log(
                     f"  objects: {result['not_dropped']} did not fit the bin (not dropped), {result['lost_dropping']} "

@@ -55,6 +55,13 @@ class BenchConfig:
     """Rotations the network is shown (None: the model's own)."""
     lateral_policy: str = "model-based"
     """How b and c are chosen (:attr:`binpick.planner.PlannerConfig.lateral_policy`)."""
+    robot: str | None = None
+    """An arm (``fr3``) whose reach picks which of five planned grasps is executed and whose joint
+    limits time each pick (:mod:`binpick.drivers.arm_policy`); None: the floating gripper only."""
+    T_base_world: tuple | None = None
+    """(4, 4) nested: where the cell's world lies in the arm's base frame (with ``robot``)."""
+    arm_limits: str = "panda"
+    """Joint limits that time the picks: ``panda`` or ``fr3`` (:mod:`binpick.drivers.cycle`)."""
 
     def __post_init__(self) -> None:
         if self.scenario not in SCENARIOS:
@@ -65,6 +72,12 @@ class BenchConfig:
             raise ConfigError("attempts must be at least 1")
         if not 0 <= self.seed < BENCHMARK_SEED_LIMIT:
             raise ConfigError(f"benchmark seeds must lie in [0, {BENCHMARK_SEED_LIMIT}) (training seeds are above)")
+        if self.robot is not None and self.T_base_world is None:
+            raise ConfigError("a robot needs T_base_world: where the cell's world lies in its base frame")
+        if self.arm_limits not in ("panda", "fr3"):
+            raise ConfigError(f"arm_limits must be panda or fr3, got {self.arm_limits!r}")
+        if self.T_base_world is not None:
+            object.__setattr__(self, "T_base_world", tuple(tuple(float(v) for v in row) for row in self.T_base_world))
 
 
 def _standard_error(successes: int, attempts: int) -> float:
@@ -92,9 +105,12 @@ def _reward_model(config: BenchConfig, scenario: Scenario, gripper):
     return model, name
 
 
-def _run_episodes(config: BenchConfig, scenario: Scenario, cells: ScenarioCells, log) -> tuple[list[dict], list[float]]:
+def _run_episodes(
+    config: BenchConfig, scenario: Scenario, cells: ScenarioCells, log, arms=None
+) -> tuple[list[dict], list[float]]:
     """Episodes on consecutive benchmark seeds until ``config.attempts`` attempts were made: (one row
-    per episode, every plan's time [ms]).  ``cells(seed)`` gives the (cell, planner) of a seed."""
+    per episode, every plan's time [ms]).  ``cells(seed)`` gives the (cell, planner) of a seed;
+    ``arms`` (:class:`_Arms`) wraps each episode's policy in the arm's."""
     from ..planner.policy import PlannerPolicy
     from .episode import run_episode
 
@@ -106,6 +122,8 @@ def _run_episodes(config: BenchConfig, scenario: Scenario, cells: ScenarioCells,
             raise UsageError("ran out of benchmark seeds")
         cell, planner = cells(seed)
         policy = PlannerPolicy(planner, np.random.default_rng(seed), selection)
+        if arms is not None:
+            policy = arms.policy(cell, policy)
         result = run_episode(
             cell, policy, scenario.n, scenario.m, seed, max_consecutive_failures=scenario.max_consecutive_failures
         )
@@ -151,7 +169,8 @@ def run_bench(config: BenchConfig, log=print, gripper=None, bin=None) -> dict:
 
     scenario = SCENARIOS[config.scenario]
     objects = config.objects or scenario.objects
-    planner_config = PlannerConfig(mode=scenario.mode, grasps=1, lateral_policy=config.lateral_policy)
+    grasps = 5 if config.robot else 1  # with an arm: the first of five that it can reach
+    planner_config = PlannerConfig(mode=scenario.mode, grasps=grasps, lateral_policy=config.lateral_policy)
 
     names = {}
 
@@ -165,7 +184,8 @@ def run_bench(config: BenchConfig, log=print, gripper=None, bin=None) -> dict:
     model_name = names["model"]
     started = time.perf_counter()
     log(f"{scenario.name}: {scenario.description}; policy {config.policy} ({model_name}), objects '{objects}'")
-    episodes, plan_ms = _run_episodes(config, scenario, cells, log)
+    arms = _Arms(config) if config.robot else None
+    episodes, plan_ms = _run_episodes(config, scenario, cells, log, arms)
     successes, attempts = sum(e["successes"] for e in episodes), sum(e["attempts"] for e in episodes)
     objects_total = sum(e["objects"] for e in episodes)
     card = getattr(model, "card", None)
@@ -183,6 +203,7 @@ def run_bench(config: BenchConfig, log=print, gripper=None, bin=None) -> dict:
         "lost_objects": sum(e["lost"] for e in episodes),
         **_object_counts(episodes, attempts),
         "plan_ms_median": float(np.median(plan_ms)) if plan_ms else math.nan,
+        **({"arm": arms.summary(successes)} if arms else {}),
         "seconds": time.perf_counter() - started,
         "paper": {"grasp_rate": scenario.paper_rate, "attempts": scenario.paper_attempts},
         "episodes": episodes,
@@ -199,3 +220,29 @@ def run_bench(config: BenchConfig, log=print, gripper=None, bin=None) -> dict:
             "packages": package_versions(),
         },
     }
+
+
+class _Arms:
+    """The arm of ``config.robot``: a reach model per cell, and the episodes' arm policies."""
+
+    def __init__(self, config: BenchConfig):
+        from ..drivers.cycle import FR3_LIMITS, PANDA_LIMITS
+
+        self.config, self.limits = config, {"panda": PANDA_LIMITS, "fr3": FR3_LIMITS}[config.arm_limits]
+        self.T_base_world = np.array(config.T_base_world)
+        self._reach: dict[int, object] = {}
+        self.policies: list = []
+
+    def policy(self, cell, inner):
+        from ..drivers.arm_policy import ArmPolicy
+        from ..drivers.reach import ArmReach
+
+        if id(cell) not in self._reach:
+            self._reach[id(cell)] = ArmReach(self.config.robot, cell.bin, self.T_base_world)
+        self.policies.append(ArmPolicy(inner, self._reach[id(cell)], self.T_base_world, cell.bin, self.limits))
+        return self.policies[-1]
+
+    def summary(self, successes: int) -> dict:
+        from ..drivers.arm_policy import arm_summary
+
+        return {"robot": self.config.robot, "limits": self.config.arm_limits, **arm_summary(self.policies, successes)}
