@@ -14,7 +14,8 @@ SOURCE = Path(__file__).resolve().parents[1] / "src"
 
 CORE = {
     "binpick", "binpick.auth", "binpick.bags", "binpick.camera", "binpick.cell", "binpick.config", "binpick.errors",
-    "binpick.frame", "binpick.geometry", "binpick.gripper", "binpick.handeye", "binpick.info", "binpick.lateral",
+    "binpick.jit", "binpick.frame", "binpick.geometry", "binpick.gripper", "binpick.handeye", "binpick.info",
+    "binpick.lateral",
     "binpick.lazy_exports", "binpick.ortho", "binpick.synthetic", "binpick.view", "binpick.window", "binpick.workspace",
 }  # fmt: skip
 """The core (NumPy, numba, OpenCV): top-level modules and packages, each with its sub-modules."""

@@ -110,6 +110,29 @@ def _base_pose(args: argparse.Namespace):
     return read_transform(args.base_pose, "T_base_world", "robot base pose", "world-to-base").tolist()
 
 
+def _log_result(log, name: str, policy: str, result: dict) -> None:
+    """The people's lines of one bench result."""
+    log(
+        f"{name} [{policy}]: grasp rate {100 * result['grasp_rate']:.1f} "
+        f"+- {100 * result['standard_error']:.1f} % "
+        f"({result['successes']}/{result['attempts']}, {result['episodes_run']} episodes, "
+        f"declutter {100 * result['declutter_rate']:.1f} %, double picks {result['double_picks']}; "
+        f"{result['seconds']:.0f} s)"
+    )
+    if "arm" in result:
+        arm = result["arm"]
+        log(
+            f"  arm {arm['robot']} ({arm['limits']} limits): {arm['picks_per_hour_serial']:.0f} picks/h "
+            f"({arm['picks_per_hour_overlapped']:.0f} planning during the place move), "
+            f"rejected {arm['rejections']}"
+        )
+    if result["not_dropped"] or result["lost_dropping"] or result["lost_picking"]:
+        log(
+            f"  objects: {result['not_dropped']} did not fit the bin (not dropped), {result['lost_dropping']} "
+            f"fell out while dropping, {result['lost_picking']} while picking"
+        )
+
+
 def run_bench(args: argparse.Namespace) -> int:
     from ..errors import UsageError
     from ..eval.bench import BenchConfig
@@ -142,25 +165,7 @@ def run_bench(args: argparse.Namespace) -> int:
             )
             result = bench(settings, log, gripper, bin)
             results.append(result)
-            log(
-                f"{name} [{policy}]: grasp rate {100 * result['grasp_rate']:.1f} "
-                f"+- {100 * result['standard_error']:.1f} % "
-                f"({result['successes']}/{result['attempts']}, {result['episodes_run']} episodes, "
-                f"declutter {100 * result['declutter_rate']:.1f} %, double picks {result['double_picks']}; "
-                f"{result['seconds']:.0f} s)"
-            )
-            if "arm" in result:
-                arm = result["arm"]
-                log(
-                    f"  arm {arm['robot']} ({arm['limits']} limits): {arm['picks_per_hour_serial']:.0f} picks/h "
-                    f"({arm['picks_per_hour_overlapped']:.0f} planning during the place move), "
-                    f"rejected {arm['rejections']}"
-                )
-            if result["not_dropped"] or result["lost_dropping"] or result["lost_picking"]:
-                log(
-                    f"  objects: {result['not_dropped']} did not fit the bin (not dropped), {result['lost_dropping']} "
-                    f"fell out while dropping, {result['lost_picking']} while picking"
-                )
+            _log_result(log, name, policy, result)
             if args.out:
                 folder = Path(args.out)
                 folder.mkdir(parents=True, exist_ok=True)

@@ -180,7 +180,7 @@ def run_bench(config: BenchConfig, log=print, gripper=None, bin=None) -> dict:
 
     cells = ScenarioCells(scenario, planner_for, objects, gripper, bin)
     cell, planner = cells(config.seed)
-    sim_config, model = cell.config, planner.model
+    sim_config = cell.config
     model_name = names["model"]
     started = time.perf_counter()
     log(f"{scenario.name}: {scenario.description}; policy {config.policy} ({model_name}), objects '{objects}'")
@@ -188,7 +188,6 @@ def run_bench(config: BenchConfig, log=print, gripper=None, bin=None) -> dict:
     episodes, plan_ms = _run_episodes(config, scenario, cells, log, arms)
     successes, attempts = sum(e["successes"] for e in episodes), sum(e["attempts"] for e in episodes)
     objects_total = sum(e["objects"] for e in episodes)
-    card = getattr(model, "card", None)
     return {
         "scenario": scenario.name,
         "description": scenario.description,
@@ -207,18 +206,24 @@ def run_bench(config: BenchConfig, log=print, gripper=None, bin=None) -> dict:
         "seconds": time.perf_counter() - started,
         "paper": {"grasp_rate": scenario.paper_rate, "attempts": scenario.paper_attempts},
         "episodes": episodes,
-        "config": {
-            "bench": config_io.to_dict(config),
-            "scenario": config_io.to_dict(scenario),
-            "planner": config_io.to_dict(planner.config),
-            "sim": config_io.to_dict(sim_config),
-            "held_out_cells": {name: config_io.to_dict(held_out_cell(name)) for name in scenario.cells},
-            "model_card": config_io.to_dict(card) if card is not None and config.policy == "model" else None,
-            "binpick": __version__,
-            "provenance": provenance(),
-            "python": platform.python_version(),
-            "packages": package_versions(),
-        },
+        "config": _resolved(config, scenario, planner, sim_config),
+    }
+
+
+def _resolved(config: BenchConfig, scenario: Scenario, planner, sim_config) -> dict:
+    """Everything that produced a bench result: the settings, the cells, the model card, the code."""
+    card = getattr(planner.model, "card", None)
+    return {
+        "bench": config_io.to_dict(config),
+        "scenario": config_io.to_dict(scenario),
+        "planner": config_io.to_dict(planner.config),
+        "sim": config_io.to_dict(sim_config),
+        "held_out_cells": {name: config_io.to_dict(held_out_cell(name)) for name in scenario.cells},
+        "model_card": config_io.to_dict(card) if card is not None and config.policy == "model" else None,
+        "binpick": __version__,
+        "provenance": provenance(),
+        "python": platform.python_version(),
+        "packages": package_versions(),
     }
 
 

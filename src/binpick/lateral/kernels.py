@@ -14,10 +14,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-try:  # numba is a core dependency (see binpick.ortho)
-    import numba
-except ImportError:  # pragma: no cover
-    numba = None
+from ..jit import numba  # a core dependency; None where it is broken: the NumPy paths run
 
 __all__ = [
     "first_contact_angle",

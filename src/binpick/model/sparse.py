@@ -23,11 +23,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-try:  # numba is a core dependency; without it the gathers run as (slow) Python
-    import numba
-except ImportError:  # pragma: no cover
-    numba = None
-
+from ..jit import numba  # a core dependency; None where it is broken: the NumPy paths run
 from .architecture import NetworkConfig
 
 __all__ = [

@@ -11,12 +11,8 @@ import numpy as np
 from ..camera import Camera
 from ..errors import FrameError
 from ..geometry import invert_transform
+from ..jit import numba  # a core dependency; None where it is broken: the NumPy paths run
 from .image import OrthoImage, OrthoSpec
-
-try:  # numba is a core dependency; the NumPy path keeps the library usable if its JIT is broken.
-    import numba
-except ImportError:  # pragma: no cover - exercised only where numba is missing
-    numba = None
 
 __all__ = ["render_points", "render_depth", "zbuffer_reference"]
 
