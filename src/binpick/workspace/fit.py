@@ -45,9 +45,6 @@ _CELL = 0.005  # [m] height map resolution
 _MAX_TILT = np.deg2rad(60.0)  # the floor's normal lies within this of the view axis
 _MAX_RIM = 0.40  # [m] the highest wall looked for
 _WALLED = 0.3  # a floor region is enclosed by walls when this share of the cells round it is raised
-_RIM_MIN = 0.03  # [m] walls at least this high give the floor's normal from their tops
-_RIM_BAND = 0.015  # [m] points this close to the rim height are its tops
-_RIM_MAX_TURN = 5.0  # [deg] a rim turned further from the floor is no plane parallel to it
 
 
 @dataclass(frozen=True)
@@ -126,11 +123,10 @@ def fit_workspace(
     on_floor = on_floor.ravel()[cell_of_point] & (np.abs(points @ normal + offset) < _FLOOR_BAND)
     normal, offset = _refit(points[on_floor], normal, offset, inlier=_FLOOR_BAND)
     normal, offset = _refit(points[on_floor], normal, offset)  # then the floor itself, not what lies flat on it
-    grid, look, floor, (rectangle, walls, rim) = _fitted_on(points, normal, offset, table)
-    tilted = _rim_plane(points, normal, offset, rectangle, rim) if walls else None
-    if tilted is not None:  # a floor hidden under objects: the walls' tops give its normal
-        normal, offset = tilted
-        grid, look, floor, (rectangle, walls, rim) = _fitted_on(points, normal, offset, table)
+    grid, _ = _grid_for(points, normal, offset)
+    look = _look(normal, offset)
+    floor = _bin_floor(grid, look)
+    rectangle, walls, rim = _bin_rectangle(grid, floor, table)
     if walls:  # the floor's edge in a wall's shadow falls short of the wall: the tops say where it stands
         rectangle = to_wall_faces(grid.height, grid.origin, _CELL, rectangle, rim)
     elif inner_size is None:  # a table: what enters the view from its edge is no part of the workspace
@@ -145,42 +141,6 @@ def fit_workspace(
         quality = measure_quality(*figures, rectangle, rim if walls else 0.0, normal, look, share, rms)
     T_world_cam, bin = _placed(rectangle, normal, offset, rim if walls else 0.0)
     return WorkspaceFit(T_world_cam, bin, rms, share, walls, quality)
-
-
-def _fitted_on(points: np.ndarray, normal: np.ndarray, offset: float, table: bool):
-    """(height grid, where the camera looks, the floor's cells, (rectangle, walls, rim)) on a plane."""
-    grid, _ = _grid_for(points, normal, offset)
-    look = _look(normal, offset)
-    floor = _bin_floor(grid, look)
-    return grid, look, floor, _bin_rectangle(grid, floor, table)
-
-
-def _rim_plane(points: np.ndarray, normal: np.ndarray, offset: float, rectangle, rim: float):
-    """(normal, offset) of the plane parallel to the walls' tops through the floor at the bin's
-    centre, or None: walls under ``_RIM_MIN`` [m], a side without its top, or a rim more than
-    ``_RIM_MAX_TURN`` from the floor.  The tops: points within ``_RIM_BAND`` of the rim height from
-    1 cm inside to 6 cm outside the inner floor's rectangle (plane coordinates, metres)."""
-    if rim < _RIM_MIN:
-        return None
-    (cu, cv), (side_a, side_b), angle = rectangle
-    theta = np.deg2rad(angle)
-    uv = points @ _plane_axes(normal)[:, :2] - np.array([cu, cv])
-    s, t = uv @ np.array([np.cos(theta), np.sin(theta)]), uv @ np.array([-np.sin(theta), np.cos(theta)])
-    near_top = np.abs(points @ normal + offset - rim) < _RIM_BAND
-    sides = [(np.abs(s) - side_a / 2, s), (np.abs(t) - side_b / 2, t)]
-    in_band = [(beyond > -0.01) & (beyond < 0.06) & near_top for beyond, _ in sides]
-    per_side = [int((band & (sign > 0)).sum()) for band, (_, sign) in zip(in_band, sides)]
-    per_side += [int((band & (sign < 0)).sum()) for band, (_, sign) in zip(in_band, sides)]
-    if min(per_side) < 50:
-        return None
-    tops = points[in_band[0] | in_band[1]]
-    turned, _ = _refit(tops, normal, float(-(tops @ normal).mean()), inlier=_RIM_BAND)
-    turned, _ = _refit(tops, turned, float(-(tops @ turned).mean()), inlier=_INLIER)
-    if np.degrees(np.arccos(min(1.0, abs(float(turned @ normal))))) > _RIM_MAX_TURN:
-        return None
-    turned = turned if turned @ normal > 0 else -turned
-    centre = _plane_axes(normal)[:, :2] @ np.array([cu, cv]) - offset * normal  # the floor at the bin's centre
-    return turned, float(-turned @ centre)
 
 
 def _placed(rectangle, normal: np.ndarray, offset: float, rim: float) -> tuple[np.ndarray, Bin]:
