@@ -328,3 +328,12 @@ def test_a_request_whose_client_went_away_while_it_waited_is_not_planned(frame_f
     finally:
         server.should_exit = True
         thread.join(timeout=10)
+
+
+def test_serve_takes_its_token_from_a_file_and_refuses_a_missing_or_short_one(tmp_path, capsys, monkeypatch):
+    monkeypatch.delenv("BINPICK_TOKEN", raising=False)
+    (tmp_path / "short").write_text("abc\n")
+    for path, words in ((tmp_path / "absent", "token file"), (tmp_path / "short", "has 3 characters")):
+        code = main(["serve", "--port", str(_free_port()), "--token-file", str(path), "--host", "0.0.0.0"])
+        message = capsys.readouterr().err.strip()
+        assert code == 2 and words in message and "\n" not in message
