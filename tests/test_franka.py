@@ -67,3 +67,50 @@ def test_the_episode_loop_plans_on_the_cell_s_frame_and_the_arm_executes(franka_
     result = run_episode(cell, policy, n=1, m=1, seed=0, max_attempts=2, on_attempt=lambda _, o: outcomes.append(o))
     assert result.attempts == 2 and result.successes == 0  # nothing in franky-sim's world to hold
     assert all("T_base_tcp_at_grasp" in outcome.details for outcome in outcomes)  # each executed on the arm
+
+
+CAMERA = """
+import numpy as np
+from binpick.camera import Camera, D435_640x480, look_at
+from binpick.synthetic import SyntheticScene
+
+def camera():
+    scene = SyntheticScene.random(np.random.default_rng(1), 8)
+    frame = scene.render(Camera(D435_640x480, look_at((0.0, 0.0, 0.45), (0.0, 0.0, 0.0))))
+    return lambda: frame
+"""
+
+
+def test_binpick_learn_drives_the_arm_through_the_cell_the_environment_names(franka_host, tmp_path):
+    import json
+    import os
+    import subprocess
+    import sys
+
+    from binpick import config
+    from binpick.data.store import AttemptStore
+    from test_learn import _tiny_config
+
+    (tmp_path / "franka_camera.py").write_text(CAMERA)
+    config.save(Bin(), tmp_path / "bin.json")
+    (tmp_path / "base.json").write_text(json.dumps({"T_base_world": T_BASE_WORLD.tolist()}))
+    env = {
+        **os.environ,
+        "PYTHONPATH": os.pathsep.join([str(tmp_path), os.environ.get("PYTHONPATH", "")]),
+        "BINPICK_FRANKA_HOST": franka_host,
+        "BINPICK_CAMERA": "franka_camera:camera",
+        "BINPICK_BIN": str(tmp_path / "bin.json"),
+        "BINPICK_BASE_POSE": str(tmp_path / "base.json"),
+    }
+    run = tmp_path / "run"
+    command = [sys.executable, "-m", "binpick", "learn", "--out", str(run), "--config", str(_tiny_config(tmp_path, 2))]
+    command += ["--cell", "binpick.drivers.franka:from_env", "--json"]
+    done = subprocess.run(command, capture_output=True, text=True, timeout=600, env=env)
+    assert done.returncode == 0, done.stderr
+    with AttemptStore(run / "attempts.sqlite", readonly=True) as store:
+        attempts = store.attempts(with_crops=False)
+    assert len(attempts) == 2 and all(a.reward == 0 for a in attempts)  # executed by the arm; nothing there
+    del env["BINPICK_CAMERA"]
+    missing = subprocess.run([*command[:5], str(tmp_path / "other"), *command[6:]], capture_output=True, text=True,
+                             timeout=120, env=env)  # fmt: skip
+    assert missing.returncode == 2 and "needs BINPICK_CAMERA" in missing.stderr

@@ -27,7 +27,7 @@ from ..gripper.presets import gripper_preset
 from ..planner.waypoints import WaypointConfig, robot_waypoints
 from ..workspace import Bin
 
-__all__ = ["FrankaCell", "FrankaSettings", "R_GRASP_FLANGE_TCP", "reach_problem"]
+__all__ = ["FrankaCell", "FrankaSettings", "R_GRASP_FLANGE_TCP", "reach_problem", "from_env"]
 
 SHOULDER = np.array([0.0, 0.0, 0.333])
 """The arm's second joint axis above its base [m] (FR3 and Panda)."""
@@ -169,3 +169,23 @@ def _arm_reach(bin: Bin, T_base_world: np.ndarray):
         return ArmReach("fr3", bin, T_base_world)
     except UsageError:
         return None
+
+
+def from_env() -> FrankaCell:
+    """The Franka cell the environment names, for ``binpick learn --cell binpick.drivers.franka:from_env``:
+    ``$BINPICK_FRANKA_HOST`` (the robot's address), ``$BINPICK_CAMERA`` (``module:function`` returning
+    the camera: a callable that gives the current :class:`~binpick.frame.RGBDFrame`),
+    ``$BINPICK_BIN`` (``bin.json``) and ``$BINPICK_BASE_POSE`` (``base_pose.json``, ``T_base_world``)."""
+    import os
+
+    from .. import config as config_io
+    from ..cell.source import cell_factory
+    from ..frame import read_transform
+
+    names = ("BINPICK_FRANKA_HOST", "BINPICK_CAMERA", "BINPICK_BIN", "BINPICK_BASE_POSE")
+    missing = [name for name in names if not os.environ.get(name)]
+    if missing:
+        raise UsageError(f"a Franka cell from the environment needs {', '.join(missing)} (binpick.drivers.franka)")
+    host, camera, bin_file, base_file = (os.environ[name] for name in names)
+    base = read_transform(base_file, "T_base_world", "robot base pose", "world-to-base")
+    return FrankaCell(host, cell_factory(camera)(), config_io.load(Bin, bin_file), base)
