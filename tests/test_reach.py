@@ -74,3 +74,13 @@ def test_plan_with_a_robot_keeps_the_grasps_it_reaches_and_counts_the_others(fra
             assert payload["grasps"] == [] and payload["rejections"]["unreachable"] >= 1
     code = main(argv[:-1])  # --robot without --base-pose
     assert code == 2 and "--robot needs --base-pose" in capsys.readouterr().err
+
+
+def test_a_camera_where_the_arm_must_pass_is_an_obstacle_and_one_above_is_not():
+    grasp = make_transform(np.eye(3), (0.0, 0.0, 0.02))
+    waypoints = robot_waypoints(GraspCommand(grasp, 0.05), NEAR, Bin())["waypoints"]
+    poses = [np.array(w["T_base"]) for w in waypoints]
+    for height, blocked in ((0.35, True), (0.9, False)):  # the hand passes through 0.35 m over the floor
+        camera = make_transform(rot_x(np.pi), (0.0, 0.0, height))  # looking down at the bin
+        problem = ArmReach("fr3", Bin(), NEAR, T_world_cam=camera).problem(poses)
+        assert (problem is not None and "touches the camera" in problem) if blocked else problem is None

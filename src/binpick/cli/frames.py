@@ -166,7 +166,7 @@ def _plan_here(args: argparse.Namespace) -> dict:
     )
     payload = {**plan_report(result, planner, args.model, base), "camera_format": camera_format}
     if args.robot:
-        payload = _reachable(payload, args.robot, bin, base)
+        payload = _reachable(payload, args.robot, bin, base, frame.camera.T_world_cam)
     if "no_candidate_over_the_bin" in result.rejections:
         from ..workspace.diagnose import view_hint
 
@@ -185,14 +185,14 @@ def _plan_here(args: argparse.Namespace) -> dict:
     return payload
 
 
-def _reachable(payload: dict, robot: str, bin, T_base_world) -> dict:
-    """The plan without the grasps ``robot`` cannot execute (counted in ``rejections``)."""
+def _reachable(payload: dict, robot: str, bin, T_base_world, T_world_cam) -> dict:
+    """The plan without the grasps ``robot`` cannot execute beside the bin and the camera (in ``rejections``)."""
     from ..drivers.reach import ArmReach, filter_reachable
     from ..errors import UsageError
 
     if T_base_world is None:
         raise UsageError("--robot needs --base-pose: where the bin's world lies in the robot's base frame")
-    return filter_reachable(payload, ArmReach(robot, bin, T_base_world))
+    return filter_reachable(payload, ArmReach(robot, bin, T_base_world, T_world_cam=T_world_cam))
 
 
 def _plan_on_server(args: argparse.Namespace) -> dict:

@@ -7,7 +7,8 @@ in the robot's base frame by ``T_base_world``.  From the arm's home posture the 
 waypoints in order (pre-grasp, grasp, lift, retreat) and through ``steps`` poses between each
 two, each solution starting from the last, as the arm would move.  A pose the IK does not reach
 within the tolerances is ``unreachable``; an arm link (links 0-7, not the hand, whose contacts the
-lateral controller checks) inside a bin box at any of those postures is ``arm_collision``.
+lateral controller checks) inside a bin box, or inside the camera's box (:data:`CAMERA_BOX`, where
+its pose is given), at any of those postures is ``arm_collision``.
 """
 
 from __future__ import annotations
@@ -21,7 +22,10 @@ from ..errors import UsageError
 from ..geometry import as_transform
 from ..workspace import Bin
 
-__all__ = ["ArmReach", "ReachConfig", "ROBOTS", "filter_reachable"]
+__all__ = ["ArmReach", "ReachConfig", "ROBOTS", "filter_reachable", "CAMERA_BOX"]
+
+CAMERA_BOX = (0.14, 0.05, 0.06)
+"""(x, y, z) [m] of the box around the camera, in its frame (a depth camera and its clamp)."""
 
 ROBOTS = ("fr3",)
 """Arms whose model is known (``plan --robot``)."""
@@ -45,7 +49,7 @@ class ReachConfig:
 class ArmReach:
     """The reach check of one arm (``robot``, one of :data:`ROBOTS`) beside ``bin`` (see the module docstring)."""
 
-    def __init__(self, robot: str, bin: Bin, T_base_world, config: ReachConfig = ReachConfig()):
+    def __init__(self, robot: str, bin: Bin, T_base_world, config: ReachConfig = ReachConfig(), T_world_cam=None):
         if robot not in ROBOTS:
             raise UsageError(f"unknown robot {robot!r}; known: {', '.join(ROBOTS)}")
         try:
@@ -54,10 +58,12 @@ class ArmReach:
         except ImportError:
             raise UsageError("the reach check needs mink and MuJoCo: pip install 'binpick[franka]'") from None
         self.mink, self.mujoco, self.config = mink, mujoco, config
-        self.model = _fr3_with_bin(mujoco, bin, as_transform(T_base_world, "T_base_world"))
+        camera = None if T_world_cam is None else as_transform(T_world_cam, "T_world_cam")
+        self.model = _fr3_with_bin(mujoco, bin, as_transform(T_base_world, "T_base_world"), camera)
         self.data = mujoco.MjData(self.model)
         self.home = self.model.key("home").qpos.copy()
-        self._bin_geoms = {g for g in range(self.model.ngeom) if self.model.geom(g).name.startswith("bin_")}
+        names = [self.model.geom(g).name for g in range(self.model.ngeom)]
+        self._bin_geoms = {g for g, name in enumerate(names) if name.startswith(("bin_", "camera"))}
         link = {self.model.body(f"fr3_link{k}").id for k in range(8)}
         self._link_geoms = {g for g in range(self.model.ngeom) if self.model.geom_bodyid[g] in link}
 
@@ -81,7 +87,7 @@ class ArmReach:
                 return f"unreachable: the arm's IK does not reach the {name} pose within its joint limits", postures
             touching = self._link_touching_bin(configuration.q)
             if touching:
-                return f"arm_collision: {touching} touches the bin on the way to the {name} pose", postures
+                return f"arm_collision: {touching} on the way to the {name} pose", postures
             postures.append((name, configuration.q.copy()))
         return None, postures
 
@@ -106,7 +112,8 @@ class ArmReach:
             pair = {contact.geom1, contact.geom2}
             if pair & self._bin_geoms and pair & self._link_geoms and contact.dist < 0:
                 link = next(iter(pair & self._link_geoms))
-                return self.model.body(self.model.geom_bodyid[link]).name
+                what = "camera" if self.model.geom(next(iter(pair & self._bin_geoms))).name == "camera" else "bin"
+                return f"{self.model.body(self.model.geom_bodyid[link]).name} touches the {what}"
         return None
 
 
@@ -143,8 +150,9 @@ def _path(waypoints: list[np.ndarray], steps: int):
             yield names[min(k, len(names) - 1)], pose
 
 
-def _fr3_with_bin(mujoco, bin: Bin, T_base_world: np.ndarray):
-    """The FR3 from franky-sim's assets with a TCP site and the bin's boxes, compiled."""
+def _fr3_with_bin(mujoco, bin: Bin, T_base_world: np.ndarray, T_world_cam: np.ndarray | None = None):
+    """The FR3 from franky-sim's assets with a TCP site, the bin's boxes and (given its pose) the
+    camera's body (:data:`CAMERA_BOX`), compiled."""
     try:
         import franky_sim
     except ImportError:
@@ -154,8 +162,11 @@ def _fr3_with_bin(mujoco, bin: Bin, T_base_world: np.ndarray):
     spec.meshdir = os.path.join(assets, "meshes")
     spec.body("hand").add_site(name="tcp", pos=[0.0, 0.0, _TCP_ON_HAND])
     T_base_bin = T_base_world @ np.asarray(bin.T_world_bin, dtype=float)
-    for name, centre, half in _bin_boxes(bin):
-        pose = T_base_bin @ np.vstack([np.column_stack([np.eye(3), centre]), [0, 0, 0, 1]])
+    boxes = [(name, T_base_bin, centre, half) for name, centre, half in _bin_boxes(bin)]
+    if T_world_cam is not None:
+        boxes.append(("camera", T_base_world @ T_world_cam, np.zeros(3), np.array(CAMERA_BOX) / 2))
+    for name, T_base_frame, centre, half in boxes:
+        pose = T_base_frame @ np.vstack([np.column_stack([np.eye(3), centre]), [0, 0, 0, 1]])
         quat = np.zeros(4)
         mujoco.mju_mat2Quat(quat, pose[:3, :3].ravel())
         spec.worldbody.add_geom(name=name, type=mujoco.mjtGeom.mjGEOM_BOX, size=half, pos=pose[:3, 3], quat=quat)
