@@ -26,18 +26,12 @@ from ..gripper import Gripper
 from ..gripper.presets import gripper_preset
 from ..planner.waypoints import WaypointConfig, robot_waypoints
 from ..workspace import Bin
+from .fr3 import FLANGE_TO_TCP, R_GRASP_TCP, REACH, SHOULDER
 
 __all__ = ["FrankaCell", "FrankaSettings", "R_GRASP_FLANGE_TCP", "reach_problem", "from_env"]
 
-SHOULDER = np.array([0.0, 0.0, 0.333])
-"""The arm's second joint axis above its base [m] (FR3 and Panda)."""
-REACH = 0.855
-"""The flange's largest distance from the shoulder [m] (the FR3's and Panda's datasheet reach)."""
-FLANGE_TO_TCP = 0.1034
-"""The Franka Hand's TCP beyond the flange, along the approach [m]."""
-
-R_GRASP_FLANGE_TCP = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
-"""The Franka TCP's axes in the grasp frame: z along the approach (-z_grasp), y along the jaws (x_grasp)."""
+R_GRASP_FLANGE_TCP = R_GRASP_TCP
+"""The Franka TCP's axes in the grasp frame (:data:`binpick.drivers.fr3.R_GRASP_TCP`)."""
 
 
 @dataclass(frozen=True)

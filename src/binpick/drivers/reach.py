@@ -21,6 +21,7 @@ import numpy as np
 from ..errors import UsageError
 from ..geometry import as_transform
 from ..workspace import Bin
+from .fr3 import FLANGE_TO_TCP, R_GRASP_TCP
 
 __all__ = ["ArmReach", "ReachConfig", "ROBOTS", "filter_reachable", "CAMERA_BOX"]
 
@@ -29,8 +30,6 @@ CAMERA_BOX = (0.14, 0.05, 0.06)
 
 ROBOTS = ("fr3",)
 """Arms whose model is known (``plan --robot``)."""
-_TCP_ON_HAND = 0.1034  # the Franka Hand's TCP beyond its flange mount [m]
-_R_GRASP_TCP = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])  # TCP axes in the grasp frame
 
 
 @dataclass(frozen=True)
@@ -134,7 +133,7 @@ def filter_reachable(payload: dict, reach: ArmReach) -> dict:
 
 def _tcp_in_grasp() -> np.ndarray:
     T = np.eye(4)
-    T[:3, :3] = _R_GRASP_TCP
+    T[:3, :3] = R_GRASP_TCP
     return T
 
 
@@ -160,7 +159,7 @@ def _fr3_with_bin(mujoco, bin: Bin, T_base_world: np.ndarray, T_world_cam: np.nd
     assets = os.path.join(os.path.dirname(franky_sim.__file__), "assets")
     spec = mujoco.MjSpec.from_file(os.path.join(assets, "fr3.xml"))
     spec.meshdir = os.path.join(assets, "meshes")
-    spec.body("hand").add_site(name="tcp", pos=[0.0, 0.0, _TCP_ON_HAND])
+    spec.body("hand").add_site(name="tcp", pos=[0.0, 0.0, FLANGE_TO_TCP])
     T_base_bin = T_base_world @ np.asarray(bin.T_world_bin, dtype=float)
     boxes = [(name, T_base_bin, centre, half) for name, centre, half in _bin_boxes(bin)]
     if T_world_cam is not None:
