@@ -2,14 +2,12 @@
 
 import json
 
-import cv2
 import numpy as np
 import pytest
 
 pytest.importorskip("mink")
 pytest.importorskip("franky_sim")
 
-from binpick import config  # noqa: E402
 from binpick.cell import GraspCommand  # noqa: E402
 from binpick.drivers.reach import ArmReach  # noqa: E402
 from binpick.geometry import make_transform, rot_x, rot_z  # noqa: E402
@@ -36,22 +34,6 @@ def _problem(bin: Bin, grasp: np.ndarray, T_base_world=NEAR) -> str | None:
 def test_a_grasp_is_reachable_out_of_reach_or_blocked_by_the_bin(bin, grasp, reason):
     problem = _problem(bin, grasp)
     assert problem == reason if reason is None else problem.startswith(reason)
-
-
-@pytest.fixture()
-def frame_files(tmp_path):
-    from binpick.camera import Camera, D435_640x480, look_at
-    from binpick.synthetic import SyntheticScene
-
-    scene = SyntheticScene.random(np.random.default_rng(5), 8)
-    camera = Camera(D435_640x480, look_at((0.0, -0.1, 0.5), (0.0, 0.0, 0.0)))
-    frame = scene.render(camera)
-    cv2.imwrite(str(tmp_path / "depth.png"), np.nan_to_num(frame.depth * 1000.0, nan=0.0).round().astype(np.uint16))
-    cv2.imwrite(str(tmp_path / "color.png"), cv2.cvtColor(frame.color, cv2.COLOR_RGB2BGR))
-    config.save(camera.intrinsics, tmp_path / "intrinsics.json")
-    (tmp_path / "pose.json").write_text(json.dumps({"T_world_cam": camera.T_world_cam.tolist()}))
-    config.save(scene.bin, tmp_path / "bin.json")
-    return tmp_path
 
 
 def test_plan_with_a_robot_keeps_the_grasps_it_reaches_and_counts_the_others(frame_files, capsys):

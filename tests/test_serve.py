@@ -9,38 +9,19 @@ import threading
 import time
 import urllib.request
 
-import cv2
 import numpy as np
 import pytest
 
 pytest.importorskip("fastapi")
 uvicorn = pytest.importorskip("uvicorn")
 
-from binpick import config  # noqa: E402
-from binpick.camera import Camera, D435_640x480, look_at  # noqa: E402
 from binpick.cli import main  # noqa: E402
 from binpick.errors import ServiceError  # noqa: E402
 from binpick.serve.app import create_app  # noqa: E402
 from binpick.serve.client import PlanClient, plan_request  # noqa: E402
 from binpick.serve.service import PlanningService, ServeConfig  # noqa: E402
-from binpick.synthetic import SyntheticScene  # noqa: E402
 
 TOKEN = "s3cret"
-
-
-@pytest.fixture(scope="module")
-def frame_files(tmp_path_factory):
-    """A synthetic bin on disk as ``binpick plan`` reads it."""
-    folder = tmp_path_factory.mktemp("frame")
-    scene = SyntheticScene.random(np.random.default_rng(5), 8)
-    camera = Camera(D435_640x480, look_at((0.0, -0.1, 0.5), (0.0, 0.0, 0.0)))
-    frame = scene.render(camera)
-    cv2.imwrite(str(folder / "depth.png"), np.nan_to_num(frame.depth * 1000.0, nan=0.0).round().astype(np.uint16))
-    cv2.imwrite(str(folder / "color.png"), cv2.cvtColor(frame.color, cv2.COLOR_RGB2BGR))
-    config.save(camera.intrinsics, folder / "intrinsics.json")
-    (folder / "pose.json").write_text(json.dumps({"T_world_cam": camera.T_world_cam.tolist()}))
-    config.save(scene.bin, folder / "bin.json")
-    return folder
 
 
 def _free_port() -> int:
