@@ -23,7 +23,7 @@ Wall thickness cannot be seen from above reliably; the bin gets the default thic
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import cv2
 import numpy as np
@@ -31,9 +31,10 @@ import numpy as np
 from ..errors import FrameError
 from ..frame import RGBDFrame
 from ..geometry import invert_transform, make_transform
+from .basin import grown, largest_basin
 from .bin import Bin
 from .faces import to_wall_faces, without_edge_intruders
-from .quality import FitQuality, measure_quality
+from .quality import FitQuality, doubts, measure_quality
 
 __all__ = ["WorkspaceFit", "fit_workspace", "fit_floor_plane"]
 
@@ -111,12 +112,28 @@ def fit_workspace(
 
     ``region`` (H, W) bool: only these pixels are looked at (a region of interest, a mask); ``table``:
     no walls are looked for; ``inner_size`` (W, H) [m]: the bin's known inner size (the fit finds its
-    centre, yaw and wall height)."""
+    centre, yaw and wall height).  A table fit that holds a basin (:mod:`binpick.workspace.basin`,
+    a bin standing on the fitted plane) is fitted again on the basin and its walls; that fit is
+    taken when it finds walls and no doubt, else the table fit is returned with the basin's area
+    in its quality (a doubt)."""
+    rng = rng or np.random.default_rng(0)
+    fit, basin_pixels = _fit_region(frame, rng, region, table, inner_size)
+    if basin_pixels is None:
+        return fit
+    inside = _fit_region(frame, rng, basin_pixels, False, inner_size)[0]
+    if inside.walls and not doubts(inside.quality, True, size_known=inner_size is not None):
+        return inside
+    return fit
+
+
+def _fit_region(frame: RGBDFrame, rng, region, table: bool, inner_size):
+    """(the fit on ``region``'s pixels, the (H, W) pixels of a basin in a table fit or None)."""
     depth = frame.depth if region is None else np.where(region, frame.depth, np.nan).astype(np.float32)
-    points = frame.camera.depth_to_points(depth, frame="cam")[0].astype(np.float64)
+    points, pixel_index = frame.camera.depth_to_points(depth, frame="cam")
+    points = points.astype(np.float64)
     if len(points) < 1000:
         raise FrameError(f"only {len(points)} pixels have depth: too few to find the floor")
-    normal, offset = fit_floor_plane(points, rng or np.random.default_rng(0))
+    normal, offset = fit_floor_plane(points, rng)
     # The farthest big plane may be the table the bin stands on: refit to the floor enclosed by walls.
     grid, cell_of_point = _grid_for(points, normal, offset)
     on_floor = _bin_floor(grid, _look(normal, offset))
@@ -139,8 +156,16 @@ def fit_workspace(
     if inner_size is not None:
         rectangle = _sized(rectangle, inner_size, quality.rim_coverage)
         quality = measure_quality(*figures, rectangle, rim if walls else 0.0, normal, look, share, rms)
+    basin, basin_pixels = (None, 0.0), None
+    if not walls and not table:
+        basin = largest_basin(grid.height, _CELL)
+    if basin[0] is not None:
+        quality = replace(quality, basin_m2=basin[1])
+        basin_pixels = np.zeros(frame.depth.size, bool)
+        basin_pixels[pixel_index[grown(basin[0], _CELL).ravel()[grid.cell_of_point]]] = True
+        basin_pixels = basin_pixels.reshape(frame.depth.shape)
     T_world_cam, bin = _placed(rectangle, normal, offset, rim if walls else 0.0)
-    return WorkspaceFit(T_world_cam, bin, rms, share, walls, quality)
+    return WorkspaceFit(T_world_cam, bin, rms, share, walls, quality), basin_pixels
 
 
 def _placed(rectangle, normal: np.ndarray, offset: float, rim: float) -> tuple[np.ndarray, Bin]:

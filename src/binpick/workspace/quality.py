@@ -77,6 +77,7 @@ class FitQuality:
     floor_beyond: tuple[float, float, float, float]
     out_of_view: float
     look_offset: float
+    basin_m2: float = 0.0
 
     def to_dict(self) -> dict:
         return {
@@ -88,6 +89,7 @@ class FitQuality:
             "floor_beyond": [round(side, 3) for side in self.floor_beyond],
             "out_of_view": round(self.out_of_view, 4),
             "look_offset": round(self.look_offset, 4),
+            "basin_m2": round(self.basin_m2, 4),
         }
 
 
@@ -199,6 +201,11 @@ def doubts(
         found.append(
             f"the camera looks {100 * quality.look_offset:.0f} cm beside the fitted {'bin' if walls else 'table'}: "
             "something else was fitted; pass --roi X0,Y0,X1,Y1 or --mask PNG around the bin"
+        )
+    if not walls and quality.basin_m2 > 0:
+        found.append(
+            f"an area of {quality.basin_m2:.2f} m2 walled all round lies on the fitted table: a bin standing on it? "
+            "pass --roi X0,Y0,X1,Y1 or --mask PNG around the bin, or --table if it is none"
         )
     if walls and not size_known and quality.out_of_view > limits.max_out_of_view:
         found.append(
