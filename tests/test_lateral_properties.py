@@ -8,8 +8,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from binpick import jit
 from binpick.gripper import Gripper
-from binpick.lateral import LateralConfig, LateralController, kernels
+from binpick.lateral import LateralConfig, LateralController, kernels, vectorised
 from binpick.ortho import OrthoImage, OrthoSpec
 
 P = 320.0  # px/m
@@ -80,6 +81,8 @@ COMPILED = (
     "_point_contact",
     "_contact",
     "_contacts",
+    "_section_tops",
+    "_section_angles",
     "_section_limits",
     "_centre_and_pads",
     "_slope_across",
@@ -87,6 +90,13 @@ COMPILED = (
     "_window_statistics",
 )
 """The compiled kernels; each has a pure-Python definition ``NAME_py``."""
+NUMPY_VERSIONS = {
+    "_centre_and_pads": vectorised.centre_and_pads,
+    "_slope_across": vectorised.slope_across,
+    "_strip_slopes": vectorised.strip_slopes,
+    "_section_tops": vectorised.section_tops,
+}
+"""The kernels with a vectorised NumPy version (:mod:`binpick.lateral.vectorised`)."""
 
 
 def kernel_outputs(seed: int) -> list:
@@ -120,7 +130,7 @@ def kernel_outputs(seed: int) -> list:
     return [np.asarray(statistics), contacts, np.asarray(limits)]
 
 
-@pytest.mark.skipif(not kernels.JIT_AVAILABLE, reason="numba is not installed: only the Python kernels exist")
+@pytest.mark.skipif(not jit.available(), reason="numba is not installed: only the Python kernels exist")
 @pytest.mark.parametrize("seed", range(6))
 def test_python_kernels_equal_the_compiled_ones(seed, monkeypatch):
     compiled = kernel_outputs(seed)  # first, so that numba compiles against the compiled globals
@@ -129,4 +139,8 @@ def test_python_kernels_equal_the_compiled_ones(seed, monkeypatch):
     python = kernel_outputs(seed)
     for ours, theirs in zip(python, compiled, strict=True):
         np.testing.assert_allclose(ours, theirs, rtol=1e-12, atol=0)  # libm and LLVM may differ in the last bit
+    for name, numpy_version in NUMPY_VERSIONS.items():  # what binpick plan runs: bit-identical to the loops
+        monkeypatch.setattr(kernels, name, numpy_version)
+    for ours, theirs in zip(kernel_outputs(seed), python, strict=True):
+        np.testing.assert_array_equal(ours, theirs)
     assert np.isfinite(compiled[1]).any() and np.isfinite(compiled[2]).all()  # the draws reach real contacts

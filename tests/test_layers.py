@@ -1,6 +1,8 @@
 """The layering contract at run time: the core never needs the simulator or torch (the package map in
 ``binpick/__init__.py``; tests/test_architecture.py checks the imports in the source)."""
 
+import json
+import os
 import subprocess
 import sys
 import textwrap
@@ -131,7 +133,10 @@ def test_importing_the_package_and_the_cli_leaves_numba_and_opencv_to_planning()
         assert not any(name.split(".")[0] in ("numba", "cv2") for name in sys.modules), "imported too early"
         assert {"Pose", "OrthoSpec"} <= set(dir(binpick)) and "LateralController" in dir(binpick.lateral)
         assert binpick.lateral.LateralController.__module__ == "binpick.lateral.controller"
-        assert binpick.render_points is binpick.ortho.render_points and "numba" in sys.modules
+        assert binpick.render_points is binpick.ortho.render_points and "numba" not in sys.modules
+        import numpy as np
+        binpick.render_points(np.zeros((1, 3)), binpick.OrthoSpec.for_bin(binpick.Bin()))
+        assert "numba" in sys.modules  # the first kernel called starts it
         try:
             binpick.no_such_name
         except AttributeError as error:
@@ -161,3 +166,24 @@ def test_info_names_the_version_and_the_commit_of_this_checkout():
     else:
         assert re.fullmatch(r"[0-9a-f]{40}", source["commit"]) and source["commit"] == here.stdout.strip()
         assert isinstance(source["dirty"], bool)
+
+
+def test_one_plan_without_numba_gives_the_compiled_plans_grasps(frame_files):
+    """``binpick plan`` interprets the kernels and never starts numba (binpick.jit: its start costs
+    more than one plan); compiled in another process, the grasps are the same to the last bit."""
+    names = {"depth": "depth.png", "color": "color.png", "intrinsics": "intrinsics.json", "pose": "pose.json"}
+    options = ["--depth-unit", "mm", "--bin", str(frame_files / "bin.json")]
+    options += [item for key, name in names.items() for item in (f"--{key}", str(frame_files / name))]
+    code = f"""
+        from binpick.cli import main
+        main(["plan", "--json", *{options!r}])
+        assert "numba" not in sys.modules
+    """
+    interpreted = _run_with_blocked([], code)
+    compiled = subprocess.run(
+        [sys.executable, "-m", "binpick", "plan", "--json", *options],
+        capture_output=True, text=True, timeout=300, env={**os.environ, "BINPICK_JIT": "compile"},
+    )  # fmt: skip
+    assert interpreted.returncode == 0 and compiled.returncode == 0, interpreted.stderr + compiled.stderr
+    grasps = [json.loads(result.stdout)["grasps"] for result in (interpreted, compiled)]
+    assert grasps[0] == grasps[1] and len(grasps[0]) > 0

@@ -3,9 +3,10 @@ import math
 import numpy as np
 import pytest
 
+from binpick import jit
 from binpick.camera import Camera, D435_640x480, look_at
 from binpick.geometry import Pose, invert_transform, make_transform, rot_x
-from binpick.ortho import OrthoSpec, plane_pose_from_points, render_depth, render_points, zbuffer_reference
+from binpick.ortho import OrthoSpec, plane_pose_from_points, render, render_depth, render_points, zbuffer_reference
 from binpick.synthetic import Box, SyntheticScene
 from binpick.workspace import Bin
 
@@ -80,6 +81,36 @@ def test_compiled_kernel_matches_numpy_reference_on_random_clouds(seed):
     colored = render_points(points, spec, colors)
     known = winner >= 0
     np.testing.assert_array_equal(colored.color[known], colors[winner[known]])
+
+
+@pytest.mark.skipif(not jit.available(), reason="numba is not installed: only the NumPy versions run")
+def test_numpy_versions_of_the_kernels_equal_the_compiled_ones_to_the_bit():
+    """What runs where numba does not (binpick.jit): every cell's height and winning pixel the same,
+    on a tilted view with invalid pixels and on a float32 cloud with exact ties."""
+    scene = SyntheticScene.random(np.random.default_rng(3), 10)
+    camera = Camera(D435_640x480, look_at((0.0, -0.25, 0.45), (0.0, 0.0, 0.0)))
+    depth = scene.render(camera).depth
+    depth[::7, ::5] = np.nan
+    depth[1::9, ::3] = 0.0
+    spec = OrthoSpec.for_bin(scene.bin, 320.0)
+    intr, low_high = camera.intrinsics, spec.height_range
+    projection = render._projection(invert_transform(spec.T_world_plane) @ camera.T_world_cam, spec)
+    depth_args = (depth, intr.fx, intr.fy, intr.cx, intr.cy, projection, *spec.shape, *low_high)
+    points = np.random.default_rng(1).uniform([-0.2, -0.15, -0.05], [0.25, 0.15, 0.25], (20_000, 3))
+    points = np.concatenate([points, points[:5000]]).astype(np.float32)  # exact ties: the first wins
+    points_args = (points, render._projection(invert_transform(spec.T_world_plane), spec), *spec.shape, *low_high)
+    for compiled, numpy_version, args in (
+        (render._zbuffer_depth.dispatcher(), render._zbuffer_depth_numpy, depth_args),
+        (render._zbuffer_points.dispatcher(), render._zbuffer_points_numpy, points_args),
+    ):
+        outputs = []
+        for run in (compiled, numpy_version):
+            best, winner = render._buffers(spec)
+            run(*args, best, winner)
+            outputs.append((best, winner))
+        np.testing.assert_array_equal(outputs[0][0], outputs[1][0])
+        np.testing.assert_array_equal(outputs[0][1], outputs[1][1])
+        assert (outputs[0][1] >= 0).sum() > 1000
 
 
 def test_depth_path_matches_points_path_for_a_tilted_camera():

@@ -68,16 +68,17 @@ def test_gather_indices_read_exactly_what_each_kernel_reads():
     rows, cols = np.divmod(first, trunk_width)
     assert sorted(zip(rows.tolist(), cols.tolist())) == [(1 + 2 * i, 3 + 2 * j) for i in range(3) for j in range(3)]
     assert last.tolist() == [0]
-    # The compiled gather and its Python source (the fallback without numba) agree.
+    # The compiled gather, its Python source and its NumPy version (where numba does not run) agree.
     computed = np.random.default_rng(7).random((6, 7)) < 0.4
     position = np.arange(10 * 11, dtype=np.int64).reshape(10, 11)
     results = []
-    for gather in (sparse._gather_layer, sparse._gather_layer_py):
+    for gather in (sparse._gather_layer, sparse._gather_layer_py, sparse._gather_layer_numpy):
         indices, rows = np.empty(int(computed.sum()) * 9, np.int64), np.empty(computed.shape, np.int64)
         gather(computed, position, 3, 2, indices, rows)
         results.append((indices, rows))
-    np.testing.assert_array_equal(results[0][0], results[1][0])
-    np.testing.assert_array_equal(results[0][1], results[1][1])
+    for other in results[1:]:
+        np.testing.assert_array_equal(results[0][0], other[0])
+        np.testing.assert_array_equal(results[0][1], other[1])
 
 
 def test_onnx_split_file_is_written_checked_and_loaded_with_the_model(tmp_path):

@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
+import os
 import time
 from pathlib import Path
 
@@ -141,6 +143,7 @@ def _add_robot_arguments(plan) -> None:
 
 
 def _plan_here(args: argparse.Namespace) -> dict:
+    from .. import jit
     from ..frame import read_transform
     from ..planner import Planner, PlannerConfig, plan_report
     from ..view.draw import plan_picture, write_png
@@ -160,7 +163,8 @@ def _plan_here(args: argparse.Namespace) -> dict:
             lateral_policy=args.lateral,
         ),
     )
-    result = planner.plan(frame)
+    with jit.interpreted() if os.environ.get("BINPICK_JIT", "auto") != "compile" else contextlib.nullcontext():
+        result = planner.plan(frame)  # one plan: its kernels interpreted unless numba runs already
     base = (
         read_transform(args.base_pose, "T_base_world", "robot base pose", "world-to-base") if args.base_pose else None
     )

@@ -1,8 +1,9 @@
-"""The controller's inner loops, compiled with numba, and their pure-Python originals.
+"""The controller's inner loops, kernels of :mod:`binpick.jit`, and their pure-Python originals.
 
-Each ``*_py`` function is the readable definition; numba compiles it unchanged (``cache=True``, so
-the compilation is paid once per install, not per process).  The tests run both versions on the
-same inputs (``tests/test_lateral.py``), so the fallback used where numba is missing stays right.
+Each ``*_py`` function is the readable definition; numba compiles it unchanged on first use
+(``cache=True``, so the compilation is paid once per install, not per process), or it runs as it is
+where numba is missing or a process plans once.  The tests run both versions on the same inputs
+(``tests/test_lateral_properties.py``), so the interpreted kernels stay right.
 Array conventions: section patches and gradient windows are float64, NaN for unknown heights;
 lengths in metres, angles in radians (see ``docs/controller.md`` for the geometry).
 """
@@ -14,7 +15,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ..jit import numba  # a core dependency; None where it is broken: the NumPy paths run
+from .. import jit
+from .vectorised import centre_and_pads, section_tops, slope_across, strip_slopes
 
 __all__ = [
     "first_contact_angle",
@@ -23,11 +25,7 @@ __all__ = [
     "median_slopes",
     "rectangle_corners",
     "section_limits",
-    "JIT_AVAILABLE",
 ]
-
-JIT_AVAILABLE = numba is not None
-"""Whether the kernels below are compiled (else the pure-Python versions run)."""
 
 
 def _point_contact_py(r_x: float, r_z: float, near: float, far: float, half: float) -> float:
@@ -60,6 +58,52 @@ def _contacts_py(x_near, x_far, r_z, near, far, half, out):
         out[i] = _contact(x_near[i], x_far[i], r_z[i], near, far, half)
 
 
+def _section_tops_py(
+    patch, spacing, z, lean, pads, palm_axis_half, pad_centre, pad_half, finger_axis_half, palm, finger
+):
+    """Per column of a section ``patch``: the highest known cell under the palm into ``palm`` and
+    under the finger (its pads when ``pads``) into ``finger`` [m] (-inf where none)."""
+    cells, columns = patch.shape
+    axis_half = (cells - 1) // 2
+    for j in range(columns):
+        palm[j] = -math.inf
+        finger[j] = -math.inf
+        for i in range(cells):
+            h = patch[i, j]
+            if not (h == h):  # NaN: unknown, no constraint
+                continue
+            offset = abs((i - axis_half) * spacing - max(h - z, 0.0) * lean)
+            if offset <= palm_axis_half and h > palm[j]:
+                palm[j] = h
+            in_finger = abs(offset - pad_centre) <= pad_half if pads else offset <= finger_axis_half
+            if in_finger and h > finger[j]:
+                finger[j] = h
+
+
+def _section_angles_py(palm, finger, spacing, z, enclosed, finger_length, considered_height, finger_half, palm_half):
+    """(alpha_min on the + side, on the - side) of a section from its columns' tops (see
+    :func:`_section_tops_py`)."""
+    columns = palm.shape[0]
+    column_half = (columns - 1) // 2
+    plus = -math.inf
+    minus = -math.inf
+    for j in range(columns):
+        centre = (j - column_half) * spacing
+        far_edge = abs(centre) + 0.5 * spacing
+        alpha = -math.inf
+        if finger[j] > -math.inf and far_edge > enclosed:
+            near_edge = max(abs(centre) - 0.5 * spacing, enclosed)
+            alpha = _contact(near_edge, far_edge, finger[j] - z, 0.0, finger_length, finger_half)
+        if palm[j] > -math.inf:
+            near_edge = max(abs(centre) - 0.5 * spacing, 0.0)
+            alpha = max(alpha, _contact(near_edge, far_edge, palm[j] - z, finger_length, considered_height, palm_half))
+        if centre >= 0.0 and alpha > plus:  # the centre column belongs to both sides
+            plus = alpha
+        if centre <= 0.0 and alpha > minus:
+            minus = alpha
+    return plus, minus
+
+
 def _section_limits_py(
     patch,
     spacing,
@@ -77,53 +121,19 @@ def _section_limits_py(
     palm_half,
 ):
     """(alpha_min on the + side, on the - side) of one section; see LateralController._interval."""
-    cells, columns = patch.shape
-    axis_half = (cells - 1) // 2
-    column_half = (columns - 1) // 2
-    plus = -math.inf
-    minus = -math.inf
-    for j in range(columns):
-        palm_top = -math.inf
-        finger_top = -math.inf
-        for i in range(cells):
-            h = patch[i, j]
-            if not (h == h):  # NaN: unknown, no constraint
-                continue
-            offset = abs((i - axis_half) * spacing - max(h - z, 0.0) * lean)
-            if offset <= palm_axis_half and h > palm_top:
-                palm_top = h
-            in_finger = abs(offset - pad_centre) <= pad_half if pads else offset <= finger_axis_half
-            if in_finger and h > finger_top:
-                finger_top = h
-        centre = (j - column_half) * spacing
-        far_edge = abs(centre) + 0.5 * spacing
-        alpha = -math.inf
-        if finger_top > -math.inf and far_edge > enclosed:
-            near_edge = max(abs(centre) - 0.5 * spacing, enclosed)
-            alpha = _contact(near_edge, far_edge, finger_top - z, 0.0, finger_length, finger_half)
-        if palm_top > -math.inf:
-            near_edge = max(abs(centre) - 0.5 * spacing, 0.0)
-            alpha = max(alpha, _contact(near_edge, far_edge, palm_top - z, finger_length, considered_height, palm_half))
-        if centre >= 0.0 and alpha > plus:  # the centre column belongs to both sides
-            plus = alpha
-        if centre <= 0.0 and alpha > minus:
-            minus = alpha
-    return plus, minus
+    palm = np.empty(patch.shape[1])
+    finger = np.empty(patch.shape[1])
+    _section_tops(patch, spacing, z, lean, pads, palm_axis_half, pad_centre, pad_half, finger_axis_half, palm, finger)
+    return _section_angles(palm, finger, spacing, z, enclosed, finger_length, considered_height, finger_half, palm_half)
 
 
-if numba is not None:
-    _JIT = dict(cache=True, nogil=True, fastmath=False)
-    _point_contact = numba.njit(**_JIT)(_point_contact_py)
-    _contact = numba.njit(**_JIT)(_contact_py)
-    _contacts = numba.njit(**_JIT)(_contacts_py)
-    _section_limits = numba.njit(**_JIT)(_section_limits_py)
-else:  # pragma: no cover
-    _point_contact, _contact, _contacts, _section_limits = (
-        _point_contact_py,
-        _contact_py,
-        _contacts_py,
-        _section_limits_py,
-    )
+_JIT = dict(cache=True, nogil=True, fastmath=False)
+_point_contact = jit.kernel(_point_contact_py, **_JIT)
+_contact = jit.kernel(_contact_py, **_JIT)
+_contacts = jit.kernel(_contacts_py, **_JIT)
+_section_tops = jit.kernel(_section_tops_py, section_tops, **_JIT)
+_section_angles = jit.kernel(_section_angles_py, **_JIT)
+_section_limits = jit.kernel(_section_limits_py, **_JIT)
 
 
 def first_contact_angle(x_near, x_far, r_z, near: float, far: float, half: float) -> np.ndarray:
@@ -253,14 +263,10 @@ def _window_statistics_py(
     return known, surface, pad_top, pad_top_below_rim, slope_y, left_max, right_min, slope_x
 
 
-if numba is not None:
-    _centre_and_pads = numba.njit(**_JIT)(_centre_and_pads_py)
-    _slope_across = numba.njit(**_JIT)(_slope_across_py)
-    _strip_slopes = numba.njit(**_JIT)(_strip_slopes_py)
-    _window_statistics = numba.njit(**_JIT)(_window_statistics_py)
-else:  # pragma: no cover
-    _centre_and_pads, _slope_across, _strip_slopes = _centre_and_pads_py, _slope_across_py, _strip_slopes_py
-    _window_statistics = _window_statistics_py
+_centre_and_pads = jit.kernel(_centre_and_pads_py, centre_and_pads, **_JIT)
+_slope_across = jit.kernel(_slope_across_py, slope_across, **_JIT)
+_strip_slopes = jit.kernel(_strip_slopes_py, strip_slopes, **_JIT)
+_window_statistics = jit.kernel(_window_statistics_py, **_JIT)
 
 
 def median_slopes(

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from ..jit import numba  # a core dependency; None where it is broken: the NumPy paths run
+from ..jit import kernel
 from .architecture import NetworkConfig
 
 __all__ = [
@@ -101,10 +101,18 @@ def _gather_layer_py(computed, position, kernel, dilation, indices, computed_pos
                 count += 1
 
 
-if numba is not None:
-    _gather_layer = numba.njit(cache=True, nogil=True, boundscheck=False)(_gather_layer_py)
-else:  # pragma: no cover - numba is a core dependency; this path is slow but correct
-    _gather_layer = _gather_layer_py
+def _gather_layer_numpy(computed, position, kernel, dilation, indices, computed_position):
+    """:func:`_gather_layer_py` vectorised (integers: the same values)."""
+    i, j = np.nonzero(computed)  # row-major, as the loops count
+    computed_position[:] = -1
+    computed_position[i, j] = np.arange(len(i))
+    taps = np.arange(kernel) * dilation
+    rows = i[:, None, None] + taps[None, :, None]
+    cols = j[:, None, None] + taps[None, None, :]
+    indices[: len(i) * kernel * kernel] = position[rows, cols].reshape(-1)
+
+
+_gather_layer = kernel(_gather_layer_py, _gather_layer_numpy, cache=True, nogil=True, boundscheck=False)
 
 
 def gather_indices(wanted: np.ndarray, layers: tuple[HeadLayer, ...]) -> list[np.ndarray]:

@@ -1,7 +1,9 @@
-"""Rendering orthographic images: a z-buffer over a point cloud or a depth image (numba kernels).
+"""Rendering orthographic images: a z-buffer over a point cloud or a depth image (kernels of
+:mod:`binpick.jit`: compiled loops, or their vectorised NumPy versions with the same arithmetic).
 
-Each cell keeps the point nearest the orthographic viewer, i.e. the highest one above the plane;
-:func:`zbuffer_reference` is the plain NumPy oracle the kernels are tested against.
+Each cell keeps the point nearest the orthographic viewer, i.e. the highest one above the plane
+(the first in pixel order among equal heights); :func:`zbuffer_reference` is the plain NumPy oracle
+the kernels are tested against.
 """
 
 from __future__ import annotations
@@ -11,7 +13,7 @@ import numpy as np
 from ..camera import Camera
 from ..errors import FrameError
 from ..geometry import invert_transform
-from ..jit import numba  # a core dependency; None where it is broken: the NumPy paths run
+from ..jit import kernel
 from .image import OrthoImage, OrthoSpec
 
 __all__ = ["render_points", "render_depth", "zbuffer_reference"]
@@ -75,14 +77,54 @@ def _zbuffer_depth_py(depth, fx, fy, cx, cy, projection, rows, cols, low, high, 
                     winner[cell] = base + u
 
 
-if numba is not None:
-    # fastmath must stay off: it may assume no NaN and drop the tests that reject invalid depth.
-    _JIT = dict(cache=True, nogil=True, fastmath=False, boundscheck=False)
-    _zbuffer_points = numba.njit(**_JIT)(_zbuffer_points_py)
-    _zbuffer_depth = numba.njit(**_JIT)(_zbuffer_depth_py)
-else:  # pragma: no cover
-    _zbuffer_points = _zbuffer_points_py
-    _zbuffer_depth = _zbuffer_depth_py
+def _keep_highest(cell, height, index, best, winner) -> None:
+    """Per cell of ``cell`` (n,) int64, the highest of ``height`` (n,) float64 where it beats ``best``,
+    the first ``index`` among equal heights: the loops' rule, vectorised (``best``/``winner`` in place)."""
+    order = np.lexsort((index, -height, cell))  # by cell, then highest first, then first index
+    cell, height, index = cell[order], height[order], index[order]
+    first = np.ones(len(cell), bool)
+    first[1:] = cell[1:] != cell[:-1]
+    cell, height, index = cell[first], height[first], index[first]
+    better = height > best[cell]
+    best[cell[better]] = height[better]
+    winner[cell[better]] = index[better]
+
+
+def _inside(height, col, row, rows, cols, low, high) -> np.ndarray:
+    with np.errstate(invalid="ignore"):  # NaN fails every test, as in the loops
+        return (height >= low) & (height <= high) & (col >= 0.0) & (col < cols) & (row >= 0.0) & (row < rows)
+
+
+def _zbuffer_points_numpy(points, projection, rows, cols, low, high, best, winner):
+    """:func:`_zbuffer_points_py` vectorised: the same float64 operations in the same order."""
+    m, (x, y, z) = projection, np.asarray(points, dtype=np.float64).T
+    height = m[2, 0] * x + m[2, 1] * y + m[2, 2] * z + m[2, 3]
+    col = m[0, 0] * x + m[0, 1] * y + m[0, 2] * z + m[0, 3]
+    row = m[1, 0] * x + m[1, 1] * y + m[1, 2] * z + m[1, 3]
+    index = np.flatnonzero(_inside(height, col, row, rows, cols, low, high))
+    cell = row[index].astype(np.int64) * cols + col[index].astype(np.int64)
+    _keep_highest(cell, height[index], index, best, winner)
+
+
+def _zbuffer_depth_numpy(depth, fx, fy, cx, cy, projection, rows, cols, low, high, best, winner):
+    """:func:`_zbuffer_depth_py` vectorised: the same float64 operations in the same order."""
+    m, (image_rows, image_cols) = projection, depth.shape
+    d = depth.astype(np.float64)
+    ray_y = ((np.arange(image_rows) - cy) * (1.0 / fy))[:, None]
+    ray_x = ((np.arange(image_cols) - cx) * (1.0 / fx))[None, :]
+    height = (m[2, 0] * ray_x + (m[2, 1] * ray_y + m[2, 2])) * d + m[2, 3]
+    col = (m[0, 0] * ray_x + (m[0, 1] * ray_y + m[0, 2])) * d + m[0, 3]
+    row = (m[1, 0] * ray_x + (m[1, 1] * ray_y + m[1, 2])) * d + m[1, 3]
+    valid = _inside(height, col, row, rows, cols, low, high) & (d > 0.0)
+    index = np.flatnonzero(valid)
+    height, col, row = height.ravel()[index], col.ravel()[index], row.ravel()[index]
+    _keep_highest(row.astype(np.int64) * cols + col.astype(np.int64), height, index, best, winner)
+
+
+# fastmath must stay off: it may assume no NaN and drop the tests that reject invalid depth.
+_JIT = dict(cache=True, nogil=True, fastmath=False, boundscheck=False)
+_zbuffer_points = kernel(_zbuffer_points_py, _zbuffer_points_numpy, **_JIT)
+_zbuffer_depth = kernel(_zbuffer_depth_py, _zbuffer_depth_numpy, **_JIT)
 
 
 def _buffers(spec: OrthoSpec) -> tuple[np.ndarray, np.ndarray]:
