@@ -1,13 +1,17 @@
 """Decompression bombs against ``binpick serve``: memory stays bounded, bombs are refused at once,
 an honest plan in between is served in its normal time.
 
-Run:  python benchmarks/bench_admission.py [--bombs 4] [--rounds 3] [--json out.json]
+Run:  python benchmarks/bench_admission.py [--bombs 4] [--rounds 3] [--attacker process|thread]
+      [--json out.json]
 
 Starts ``binpick serve`` on a free port; in each round it sends one honest plan alone, then
 ``--bombs`` concurrent bombs (each a ~1 MB request: a valid 20,000 x 20,000 16-bit PNG of zeros,
 or a ``.npy`` claiming 15,000 x 15,000 float32, made without holding either whole) with one honest
-plan beside them.  It reports the bombs' statuses and slowest answer, the honest plan's median
-round trip alone and beside the bombs, and the server's peak resident memory (sampled every 10 ms).
+plan beside them.  The bombs come from another process, as an attacker's do (``--attacker
+thread``: from threads of this one, whose work then shares the honest client's interpreter lock);
+on a one-machine test the attacker's work shares the server's cores.  It reports the bombs'
+statuses and slowest answer, the honest plan's median round trip alone and beside the bombs, and
+the server's peak resident memory (sampled every 10 ms).
 """
 
 from __future__ import annotations
@@ -15,6 +19,7 @@ from __future__ import annotations
 import argparse
 import base64
 import json
+import multiprocessing
 import socket
 import struct
 import tempfile
@@ -54,8 +59,9 @@ def npy_of_zeros(side: int) -> bytes:
     return b"\x93NUMPY\x01\x00" + struct.pack("<H", len(header)) + header + b"\x00" * 1024
 
 
-def post(url: str, body: dict) -> tuple[int, float]:
-    data = json.dumps(body).encode()
+def post(url: str, body: dict | bytes) -> tuple[int, float]:
+    """(HTTP status, round trip [s]) of one plan request; ``body`` a request, or its JSON already encoded."""
+    data = body if isinstance(body, bytes) else json.dumps(body).encode()
     request = urllib.request.Request(
         url + "/plan", data=data, method="POST", headers={"Content-Type": "application/json"}
     )
@@ -81,6 +87,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--bombs", type=int, default=4)
     parser.add_argument("--rounds", type=int, default=3)
+    parser.add_argument("--attacker", default="process", choices=["process", "thread"])
     parser.add_argument("--json")
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as folder, socket.socket() as probe:
@@ -101,25 +108,50 @@ def main() -> None:
         Path(args.json).write_text(json.dumps(report, indent=2) + "\n")
 
 
+def fire(url: str, bodies: list[bytes]) -> list[tuple[int, float]]:
+    """Post every body at once (a thread each); their (status, seconds)."""
+    answers = []
+    threads = [threading.Thread(target=lambda b=body: answers.append(post(url, b))) for body in bodies]
+    for thread in threads:
+        thread.start()
+    for thread in threads:
+        thread.join()
+    return answers
+
+
+def attacker(url: str, bodies: list[bytes], jobs, answers) -> None:
+    """Another process: on each job, fire the bombs; None ends it."""
+    while jobs.get() is not None:
+        answers.put(fire(url, bodies))
+
+
 def run_rounds(url: str, pid: int, honest: dict, args) -> dict:
     post(url, honest)  # warm the planner for this request's settings
-    alone = []
     png = {**honest, "depth": {"format": "png", "data": base64.b64encode(png_of_zeros(20000, 20000)).decode()}}
     npy = {**honest, "depth": {"format": "npy", "data": base64.b64encode(npy_of_zeros(15000)).decode()}}
-    bombs, beside, stop, peaks = [], [], threading.Event(), []
+    # Encoded once here: an attacker's JSON encoding is not work of the machine under test.
+    bodies = [json.dumps(png if k % 2 == 0 else npy).encode() for k in range(args.bombs)]
+    alone, beside, bombs, stop, peaks = [], [], [], threading.Event(), []
     sampler = threading.Thread(target=peak_rss, args=(pid, stop, peaks))
     sampler.start()
+    jobs, answers = multiprocessing.Queue(), multiprocessing.Queue()
+    other = multiprocessing.Process(target=attacker, args=(url, bodies, jobs, answers), daemon=True)
+    if args.attacker == "process":
+        other.start()
     for _ in range(args.rounds):  # alone and beside the bombs in turn: a load that drifts hits both alike
         alone.append(post(url, honest)[1])
-        threads = [
-            threading.Thread(target=lambda b=(png if k % 2 == 0 else npy): bombs.append(post(url, b)))
-            for k in range(args.bombs)
-        ]
-        threads.append(threading.Thread(target=lambda: beside.append(post(url, honest)[1])))
-        for thread in threads:
-            thread.start()
-        for thread in threads:
-            thread.join()
+        if args.attacker == "process":
+            jobs.put(1)
+            beside.append(post(url, honest)[1])
+            bombs += answers.get()
+        else:
+            sender = threading.Thread(target=lambda answered=bombs: answered.extend(fire(url, bodies)))
+            sender.start()
+            beside.append(post(url, honest)[1])
+            sender.join()
+    if args.attacker == "process":
+        jobs.put(None)
+        other.join()
     stop.set()
     sampler.join()
     return {

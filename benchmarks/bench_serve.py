@@ -1,13 +1,16 @@
 """The planning service on localhost: round trip against the warm plan, and a bounded load test.
 
-Run:  python benchmarks/bench_serve.py [--frame small|large] [--sequential 50] [--clients 4]
-      [--requests 250] [--http auto h11] [--json out.json]
+Run:  python benchmarks/bench_serve.py [--frame small|large|real] [--sequential 50] [--clients 4]
+      [--requests 250] [--http auto h11] [--cells 2 --threads 1] [--json out.json]
 
 Starts ``binpick serve`` in a subprocess on a free port, sends one synthetic frame of
-:data:`binpick.eval.timing.FRAMES` (written to files as a camera would give them) and reports:
+:data:`binpick.eval.timing.FRAMES` (written to files as a camera would give them; ``real``: a
+RealSense SR300 tote frame of ``../shared/realdata/arc`` with its hand-fitted bin) and reports:
 the median round trip of ``--sequential`` requests one after another, beside the median plan time
 the server itself measured for them (``timing_ms.overall``: the warm plan), and then ``--clients``
-concurrent clients sending ``--requests`` each (p50, p99, errors, throughput).
+concurrent clients sending ``--requests`` each (p50, p99, errors, throughput).  With ``--cells N``,
+then N servers with ``--threads`` each (one per cell of a machine that serves several), one client
+per server, all at once: each cell's p50 and the requests per second of all of them together.
 """
 
 from __future__ import annotations
@@ -33,6 +36,7 @@ from binpick import config  # noqa: E402
 from binpick.camera import Camera, D435_640x480, look_at  # noqa: E402
 from binpick.errors import ServiceError  # noqa: E402
 from binpick.eval.timing import FRAMES  # noqa: E402
+from binpick.info import machine  # noqa: E402
 from binpick.serve.client import PlanClient, plan_request  # noqa: E402
 from binpick.synthetic import SyntheticScene  # noqa: E402
 
@@ -61,10 +65,29 @@ def write_frame(folder: Path, name: str, depth_format: str = "png") -> dict:
     )
 
 
-def start_server(port: int, http: str = "auto") -> subprocess.Popen:
+REAL = Path(__file__).resolve().parents[1] / ".." / "shared" / "realdata" / "arc" / "parallel-jaw-grasping_"
+REAL_BIN = Path(__file__).resolve().parents[1] / "tests" / "data" / "arc_camera0_bin.json"
+
+
+def real_request() -> dict:
+    """The plan request of the real frame (input-0 of camera 0, depth in 0.1 mm)."""
+    files = {name: Path(f"{REAL}{name}") for name in ("input-0.depth.png", "input-0.color.png")}
+    return plan_request(
+        files["input-0.depth.png"],
+        "0.1mm",
+        Path(f"{REAL}camera-0.intrinsics.txt"),
+        color=files["input-0.color.png"],
+        pose=Path(f"{REAL}camera-0.pose.txt"),
+        bin=REAL_BIN,
+        grasps=1,
+    )
+
+
+def start_server(port: int, http: str = "auto", threads: int | None = None) -> subprocess.Popen:
     """``binpick serve`` on ``port``; with another ``http`` than ``auto``, the same server with that
     HTTP protocol of uvicorn (``h11``: the pure-Python one, what uvicorn uses without httptools)."""
     command = [sys.executable, "-m", "binpick", "serve", "--port", str(port), "--max-queue", "16"]
+    command += ["--threads", str(threads)] if threads else []
     if http != "auto":
         code = (
             "from binpick.serve.app import run_server; from binpick.serve.service import ServeConfig; "
@@ -130,7 +153,7 @@ def load(url: str, request: dict, clients: int, requests: int) -> dict:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--frame", default="large", choices=list(FRAMES))
+    parser.add_argument("--frame", default="large", choices=[*FRAMES, "real"])
     parser.add_argument("--depth-format", default="png", choices=["png", "npy"])
     parser.add_argument("--sequential", type=int, default=50)
     parser.add_argument("--clients", type=int, default=4)
@@ -142,10 +165,12 @@ def main() -> None:
         choices=["auto", "h11", "httptools"],
         help="uvicorn HTTP protocols to compare, one server each in turn (the load test runs on the first)",
     )
+    parser.add_argument("--cells", type=int, default=0, help="then this many servers at once, a client each")
+    parser.add_argument("--threads", type=int, default=1, help="ONNX Runtime threads of each of --cells' servers")
     parser.add_argument("--json", help="also write the report to this file")
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as scratch:
-        request = write_frame(Path(scratch), args.frame, args.depth_format)
+        request = real_request() if args.frame == "real" else write_frame(Path(scratch), args.frame, args.depth_format)
     report = {"frame": args.frame, "depth_format": args.depth_format, "by_http": {}}
     for index, http in enumerate(args.http):
         with _server(http) as url:
@@ -161,17 +186,46 @@ def main() -> None:
                     f"{report['load']['errors']} errors, p50 {report['load']['p50_ms']:.0f} ms, p99 "
                     f"{report['load']['p99_ms']:.0f} ms, {report['load']['requests_per_s']:.1f} requests/s"
                 )
+    if args.cells:
+        report["cells"] = together = cells(request, args.cells, args.threads, args.requests)
+        p50s = ", ".join(f"{row['p50_ms']:.0f}" for row in together["each"])
+        print(
+            f"{args.cells} servers x --threads {args.threads}, a client each: p50 {p50s} ms, "
+            f"{together['requests_per_s']:.1f} requests/s together"
+        )
+    report["machine"] = machine()
     if args.json:
         Path(args.json).write_text(json.dumps(report, indent=2) + "\n")
 
 
+def cells(request: dict, count: int, threads: int, requests: int) -> dict:
+    """``count`` servers with ``threads`` each, one client per server, all at once (see the module docstring)."""
+    with contextlib.ExitStack() as stack:
+        urls = [stack.enter_context(_server("auto", threads)) for _ in range(count)]
+        for url in urls:
+            sequential(PlanClient(url), request, 3)  # warm each before the clock starts
+        rows = [None] * count
+        started = time.perf_counter()
+        workers = [
+            threading.Thread(target=lambda k=k: rows.__setitem__(k, load(urls[k], request, 1, requests)))
+            for k in range(count)
+        ]
+        for worker in workers:
+            worker.start()
+        for worker in workers:
+            worker.join()
+        seconds = time.perf_counter() - started
+    ok = sum(row["ok"] for row in rows)
+    return {"servers": count, "threads_each": threads, "each": rows, "requests_per_s": ok / seconds}
+
+
 @contextlib.contextmanager
-def _server(http: str):
+def _server(http: str, threads: int | None = None):
     """A server on a free port (see :func:`start_server`) for the ``with`` block; yields its URL."""
     with socket.socket() as probe:
         probe.bind(("127.0.0.1", 0))
         port = probe.getsockname()[1]
-    server = start_server(port, http)
+    server = start_server(port, http, threads)
     try:
         yield f"http://127.0.0.1:{port}"
     finally:

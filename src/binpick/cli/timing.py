@@ -17,6 +17,9 @@ def register(subparsers) -> None:
     timing.add_argument("--backend", default="auto", choices=BACKENDS)
     timing.add_argument("--model", help="a trained checkpoint folder or shipped model for the default configuration")
     timing.add_argument(
+        "--threads", type=int, help="ONNX Runtime's threads (default: every core; 1: one core per cell)"
+    )
+    timing.add_argument(
         "--synthetic",
         nargs="*",
         default=["small", "large"],
@@ -47,7 +50,15 @@ def run(args: argparse.Namespace) -> int:
             load_bin(args.bin),
             load_gripper(args.gripper),
         )
-    report = run_timing(args.repeats, args.backend, folder, log=progress(args), frames=args.synthetic, own_frame=own)
+    report = run_timing(
+        args.repeats,
+        args.backend,
+        folder,
+        log=progress(args),
+        frames=args.synthetic,
+        own_frame=own,
+        threads=args.threads,
+    )
     cpu = report["machine"]
     emit(
         args, report, f"medians over {args.repeats} plans per configuration (ms) on {cpu['cpu']}, {cpu['cores']} cores"

@@ -88,17 +88,20 @@ def run_timing(
     log=print,
     frames=tuple(FRAMES),
     own_frame: tuple | None = None,
+    threads: int | None = None,
 ) -> dict:
     """Timing of every configuration on every frame, 6-DoF and planar; see the module docstring.
 
     ``own_frame``: (name, description, :class:`~binpick.frame.RGBDFrame`, bin, gripper) of a user's
-    frame, timed with the shipped configurations beside the synthetic ``frames``."""
+    frame, timed with the shipped configurations beside the synthetic ``frames``; ``threads``: ONNX
+    Runtime's (None: every core; 1: one core, as for one cell of several on a machine)."""
     from ..info import machine, provenance
     from ..model.backend import load_model
     from ..pretrained import DEFAULT_MODEL, model_path
 
-    shipped = load_model(model_folder or model_path(DEFAULT_MODEL), backend)
+    shipped = load_model(model_folder or model_path(DEFAULT_MODEL), backend, threads=threads)
     report = {"frames": {}, "repeats": repeats, "model": str(model_folder or DEFAULT_MODEL), "configurations": {}}
+    report["threads"] = threads
     report |= {"binpick": provenance(), "machine": machine()}
     with tempfile.TemporaryDirectory() as scratch:
         models = _configurations(shipped, Gripper(), Path(scratch), backend, log)

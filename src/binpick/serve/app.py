@@ -2,9 +2,11 @@
 
 Routes: ``GET /health`` (open), ``GET /info``, ``POST /plan``, ``POST /outcome``; ``/docs`` and
 ``/openapi.json`` describe them.  Every error the user can cause is a 4xx with one line in
-``detail`` (the CLI's message): 400 bad input, 401 token, 404 unknown session, 408 a body that
-stopped arriving, 413 body too large, 422 a malformed request; 503 when the planner is busy with
-``max_queue`` waiting requests or a request waited ``max_wait_s`` for its turn.
+``detail`` (the CLI's message): 400 bad input (an image claiming more pixels than any sensor is
+refused from the body's first bytes, before it is parsed or its token looked at), 401 token, 404
+unknown session, 408 a body that stopped arriving, 413 body too large, 422 a malformed request; 503
+when the planner is busy with ``max_queue`` waiting requests or a request waited ``max_wait_s`` for
+its turn.
 Anything else is a 500 and is logged with its traceback; the server keeps serving.
 """
 
@@ -16,14 +18,17 @@ import socket
 import threading
 import time
 
+import pydantic_core
 from fastapi import Depends, FastAPI, Header, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
+from fastapi.routing import APIRoute
 from starlette.concurrency import run_in_threadpool
 
 from .. import __version__
 from ..auth import is_loopback, token_matches
 from ..errors import BinpickError, UsageError
+from .admission import PREFIX_BYTES, oversized_image
 from .schema import ErrorResponse, OutcomeRequest, OutcomeResponse, PlanRequest, PlanResponse
 from .service import Abandoned, Overloaded, PlanningService, ServeConfig, UnknownSession
 
@@ -40,6 +45,7 @@ def create_app(service: PlanningService) -> FastAPI:
     """The application around a (warm) service."""
     config = service.config
     app = FastAPI(title="binpick planning service", version=__version__, description=__doc__)
+    app.router.route_class = _RustJsonRoute
     app.add_middleware(_BodyLimit, max_bytes=int(config.max_request_mb * 1e6), read_timeout_s=config.read_timeout_s)
     authorized = _token_check(config.token)
     _add_error_handlers(app)
@@ -113,12 +119,40 @@ def _one_line(text: str) -> str:
     return " ".join(part.strip() for part in text.splitlines() if part.strip())
 
 
-class _BodyLimit:
-    """ASGI middleware: a request body over ``max_bytes`` is answered 413 before it is parsed.
+class _RustJsonRequest(Request):
+    """A request whose JSON body is parsed by pydantic's Rust parser: a 1 MB body in 0.85 ms on the
+    event loop instead of the standard library's 2 ms (work every other request waits behind)."""
 
-    The body is read here and handed on whole.  An oversized one is still read to its end (up to
+    async def json(self):
+        if not hasattr(self, "_json"):
+            body = await self.body()
+            try:
+                self._json = pydantic_core.from_json(body)
+            except ValueError as error:  # FastAPI answers a JSONDecodeError with its 422
+                raise json.JSONDecodeError(str(error), body.decode("utf-8", "replace"), 0) from None
+        return self._json
+
+
+class _RustJsonRoute(APIRoute):
+    """The routes of the service, handed :class:`_RustJsonRequest`."""
+
+    def get_route_handler(self):
+        handler = super().get_route_handler()
+
+        async def with_rust_json(request: Request):
+            return await handler(_RustJsonRequest(request.scope, request.receive))
+
+        return with_rust_json
+
+
+class _BodyLimit:
+    """ASGI middleware: a request body over ``max_bytes`` is answered 413 before it is parsed, and
+    one whose first bytes hold an image header claiming more pixels than any sensor 400
+    (:mod:`binpick.serve.admission`).
+
+    The body is read here and handed on whole.  A refused one is still read to its end (up to
     ``_DRAIN_FACTOR`` times the limit, then the connection is dropped), so that the client reads
-    the 413 instead of a reset connection.
+    the answer instead of a reset connection.
     """
 
     def __init__(self, app, max_bytes: int, read_timeout_s: float = 30.0):
@@ -128,11 +162,13 @@ class _BodyLimit:
         if scope["type"] != "http":
             return await self.app(scope, receive, send)
         try:
-            body = await self._read(receive)
+            body, refusal = await self._read(receive)
         except TimeoutError:
             return await self._refuse(send, 408, f"the request body stopped arriving for {self.read_timeout_s:g} s")
         if body is None:
             return await self._refuse(send, 413, f"request body over {self.max_bytes / 1e6:g} MB: send a smaller image")
+        if refusal is not None:
+            return await self._refuse(send, 400, refusal)
         handed = False
 
         async def replay():
@@ -144,19 +180,23 @@ class _BodyLimit:
 
         await self.app(scope, replay, send)
 
-    async def _read(self, receive) -> bytes | None:
-        """The whole body, or None when it is over the limit (or the client went away)."""
-        chunks, size, more = [], 0, True
+    async def _read(self, receive) -> tuple[bytes | None, str | None]:
+        """(the whole body, or None when it is over the limit or the client went away; why its
+        first bytes refuse it, or None)."""
+        chunks, size, more, refusal, looked = [], 0, True, None, False
         while more and size <= _DRAIN_FACTOR * self.max_bytes:
             message = await asyncio.wait_for(receive(), self.read_timeout_s)
             if message["type"] != "http.request":
-                return None
+                return None, None
             chunk = message.get("body", b"")
             size += len(chunk)
-            if size <= self.max_bytes:
+            if size <= self.max_bytes and refusal is None:
                 chunks.append(chunk)
             more = message.get("more_body", False)
-        return b"".join(chunks) if size <= self.max_bytes else None
+            if not looked and (size >= PREFIX_BYTES or not more):
+                looked, refusal = True, oversized_image(b"".join(chunks))
+                chunks = [] if refusal is not None else [b"".join(chunks)]
+        return (b"".join(chunks) if size <= self.max_bytes else None), refusal
 
     async def _refuse(self, send, status: int, detail: str) -> None:
         body = json.dumps({"detail": detail}).encode()
