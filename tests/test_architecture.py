@@ -16,7 +16,8 @@ CORE = {
     "binpick", "binpick.auth", "binpick.bags", "binpick.camera", "binpick.cell", "binpick.config", "binpick.errors",
     "binpick.jit", "binpick.frame", "binpick.geometry", "binpick.gripper", "binpick.handeye", "binpick.info",
     "binpick.lateral",
-    "binpick.lazy_exports", "binpick.ortho", "binpick.synthetic", "binpick.view", "binpick.window", "binpick.workspace",
+    "binpick.lazy_exports", "binpick.ortho", "binpick.stats", "binpick.synthetic", "binpick.view", "binpick.window",
+    "binpick.workspace",
 }  # fmt: skip
 """The core (NumPy, numba, OpenCV): top-level modules and packages, each with its sub-modules."""
 

@@ -30,6 +30,7 @@ import numpy as np
 from .. import config as config_io
 from ..errors import ConfigError
 from ..info import provenance
+from ..stats import sign_test
 from .scenarios import DEVELOPMENT_SEEDS, SCENARIOS, ScenarioCells
 
 __all__ = ["CompareConfig", "run_compare", "planner_variant", "sign_test", "summarize", "MeanOfModels"]
@@ -124,15 +125,6 @@ def planner_variant(text: str, default_model: str, gripper, bin):
             lateral_margin=margin,
         )
         return variant_label(text), Planner(model, gripper, bin, planner_config)
-
-
-def sign_test(wins: int, losses: int) -> float:
-    """Two-sided p-value of ``wins`` against ``losses`` under a fair coin (exact binomial)."""
-    n = wins + losses
-    if n == 0:
-        return 1.0
-    tail = sum(math.comb(n, k) for k in range(0, min(wins, losses) + 1)) / 2.0**n
-    return min(1.0, 2.0 * tail)
 
 
 def _paired_episode(cell, variants, scenario, seed: int, remember: int, rows: list[dict]):

@@ -35,6 +35,7 @@ from .config import LearnConfig
 from .retrain import retrain
 from .run import Run, check_resume, check_store_config, retrain_if_due
 from .run_lock import run_lock
+from .ship import ship
 from .start import start_from
 
 __all__ = ["learn"]
@@ -78,7 +79,9 @@ def _learn_locked(out: Path, config: LearnConfig, cells: CellSource, log, progre
         if len(run.store) and (newest is None or int(newest.name) < len(run.store)):
             run.add_curve_row(retrain(out, config, len(run.store), log=log))  # the final model sees every attempt
         newest = newest_checkpoint(out)
-        return {**run.store.summary(), "run": str(out), "newest_checkpoint": str(newest) if newest else None}
+        shipped = ship(out, config, log)  # a run begun from a model hands on no checkpoint worse than it
+        summary = {**run.store.summary(), "run": str(out), "newest_checkpoint": str(newest) if newest else None}
+        return summary | ({"shipped": shipped["shipped"]} if shipped else {})
     finally:
         run.store.close()
 

@@ -1,0 +1,120 @@
+"""What a run that began from a model ships: an adapted checkpoint only where it is no worse than its start.
+
+A checkpoint trained on the first k attempts has not seen the attempts stored after it: the
+attempts up to the next checkpoint are *fresh* to it and to the run's start model alike.  Both
+predict those attempts' rewards (the executed primitive's, as training does), so the two are
+compared paired, on the same attempts: each one's binary cross-entropy, ranking AUC, and the
+share of attempts on which the checkpoint's loss is the lower (with a two-sided sign test).  The
+run ships the newest checkpoint judged on at least :data:`MIN_FRESH` fresh attempts whose
+cross-entropy there is not above the start's; where none is, the start model.  The newest
+checkpoint has no fresh attempts yet and is not judged (a longer run judges it).
+
+This measures predictions on the attempts the run itself chose, not grasp rate in the cell: a
+paired benchmark (``binpick compare``) is the figure to report; this is the check a run makes on
+its own data so that it never hands on a model that predicts its cell worse than it began.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..data.store import AttemptStore
+from ..model.checkpoint import load_checkpoint
+from ..stats import sign_test
+from .checkpoints import start_checkpoint
+from .config import LearnConfig
+from .train import executed_rewards, ranking_auc
+from .windows import windows_from_attempts
+
+__all__ = ["MIN_FRESH", "FreshCheck", "fresh_checks", "ship"]
+
+MIN_FRESH = 50
+"""Fresh attempts a checkpoint needs before it is judged."""
+
+
+@dataclass(frozen=True)
+class FreshCheck:
+    """One checkpoint against the start model on the attempts fresh to both."""
+
+    checkpoint: str
+    fresh_attempts: tuple[int, int]
+    """(first, last) attempt ids."""
+    bce: float
+    start_bce: float
+    auc: float
+    start_auc: float
+    lower_loss_share: float
+    """Share of the fresh attempts on which the checkpoint's loss is below the start's."""
+    sign_test_p: float
+
+    @property
+    def no_worse(self) -> bool:
+        return self.bce <= self.start_bce
+
+
+def fresh_checks(run: Path, config: LearnConfig, min_fresh: int = MIN_FRESH) -> list[FreshCheck]:
+    """Every retrained checkpoint of ``run`` with at least ``min_fresh`` fresh attempts, oldest first."""
+    start = start_checkpoint(run)
+    if start is None:
+        return []
+    prior, card = load_checkpoint(start)
+    folders = sorted(p for p in (run / "checkpoints").glob("[0-9]" * 6) if (p / "model.json").is_file())
+    trained = [p for p in folders if p != start]
+    checks = []
+    with AttemptStore(run / "attempts.sqlite", readonly=True) as store:
+        ends = [int(p.name) for p in trained[1:]] + [len(store)]
+        for folder, end in zip(trained, ends, strict=True):
+            if end - int(folder.name) < min_fresh:
+                continue
+            attempts = store.attempts(start=int(folder.name), end=end)
+            windows = windows_from_attempts(attempts, card.window_size, config.inputs, card.lateral_variants)
+            checks.append(_paired(folder, load_checkpoint(folder)[0], prior, windows, (int(folder.name) + 1, end)))
+    return checks
+
+
+def _paired(folder: Path, network, prior, windows, span: tuple[int, int]) -> FreshCheck:
+    reward = windows.reward.astype(np.float64)
+    ours, theirs = (np.clip(executed_rewards(n, windows).astype(np.float64), 1e-7, 1 - 1e-7) for n in (network, prior))
+    loss = [-(reward * np.log(p) + (1 - reward) * np.log(1 - p)) for p in (ours, theirs)]
+    lower, higher = int((loss[0] < loss[1]).sum()), int((loss[0] > loss[1]).sum())
+    return FreshCheck(
+        folder.name,
+        span,
+        float(loss[0].mean()),
+        float(loss[1].mean()),
+        ranking_auc(ours, reward),
+        ranking_auc(theirs, reward),
+        lower / max(len(reward), 1),
+        sign_test(lower, higher),
+    )
+
+
+def ship(run: Path, config: LearnConfig, log=print, min_fresh: int = MIN_FRESH) -> dict | None:
+    """Judge ``run``'s checkpoints (:func:`fresh_checks`), write ``run/shipped.json`` (the folder
+    to use and every check) and return it; None for a run that did not begin from a model."""
+    if start_checkpoint(run) is None:
+        return None
+    checks = fresh_checks(run, config, min_fresh)
+    good = [check for check in checks if check.no_worse]
+    chosen = run / "checkpoints" / good[-1].checkpoint if good else start_checkpoint(run)
+    report = {"shipped": str(chosen), "adapted": bool(good), "min_fresh": min_fresh}
+    report["checks"] = [_row(check) for check in checks]
+    (run / "shipped.json").write_text(json.dumps(report, indent=2) + "\n")
+    for check in checks:
+        log(
+            f"checkpoint {check.checkpoint} on attempts {check.fresh_attempts[0]}-{check.fresh_attempts[1]}: "
+            f"BCE {check.bce:.4f} against the start's {check.start_bce:.4f} (AUC {check.auc:.3f} / "
+            f"{check.start_auc:.3f}, lower loss on {100 * check.lower_loss_share:.0f} %, p {check.sign_test_p:.3g})"
+        )
+    log(f"shipped: {chosen}" + ("" if good else " (the start: no adapted checkpoint was judged no worse)"))
+    return report
+
+
+def _row(check: FreshCheck) -> dict:
+    row = asdict(check) | {"no_worse": check.no_worse}
+    return {key: (None if isinstance(value, float) and math.isnan(value) else value) for key, value in row.items()}
