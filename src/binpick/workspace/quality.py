@@ -63,6 +63,9 @@ class SetupLimits:
     """Share of the fitted inner floor that may lie beyond what the camera saw."""
     max_look_offset: float = 0.05
     """How far [m] outside the fitted floor the camera's axis may meet it."""
+    min_floor_fraction: float = 0.002
+    """Share of the measured points that must lie on a walled bin's floor plane: with fewer (a bin
+    full to the brim) the plane and the floor's extent are guesses."""
 
 
 @dataclass(frozen=True)
@@ -184,6 +187,12 @@ def doubts(
             f"the fitted floor is tilted {quality.tilt_deg:.1f} deg from the camera's axis (limit "
             f"{limits.max_tilt_deg:.0f}): a wall may have been taken for it; pass --mask or --roi to show the "
             "floor, or --max-tilt if the camera is that oblique"
+        )
+    if walls and quality.floor_fraction < limits.min_floor_fraction:
+        found.append(
+            f"only {100 * quality.floor_fraction:.2f} % of the points lie on the fitted floor (at least "
+            f"{100 * limits.min_floor_fraction:.1f} %): its plane and extent are guesses; take the frame of an emptier "
+            "bin, or pass --mask or --roi around the floor that shows"
         )
     if quality.below_floor > limits.max_below_floor:
         found.append(
