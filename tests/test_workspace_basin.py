@@ -1,5 +1,5 @@
 """A bin standing on the fitted plane: the basin its walls enclose, the doubt that refuses a table
-fit holding one, and the truth set's bins on the ground fitted or refused, never a table."""
+fit holding one, a floor hardly seen, and the truth set's bins on the ground fitted or refused, never a table."""
 
 import importlib.util
 from pathlib import Path
@@ -74,3 +74,11 @@ def test_the_truth_sets_bins_on_the_ground_are_fitted_or_refused_never_a_table(s
     spec.loader.exec_module(truth)
     row = truth.one_cell(seed)
     assert row["verdict"] in ("right", "right (warned)", "refused") and row["wall_height"] > 0.1
+
+
+def test_a_walled_fit_whose_floor_is_hardly_seen_is_refused_a_table_is_not():
+    full = FitQuality(5.0, 0.0004, 0.002, 0.0, (1.0,) * 4, (0.0,) * 4, 0.0, 0.0)
+    found = doubts(full, walls=True)
+    assert len(found) == 1 and "0.04 % of the points lie on the fitted floor" in found[0] and "--mask" in found[0]
+    assert doubts(full, walls=False) == []  # a table: the floor-fraction rule is for walled bins
+    assert doubts(FitQuality(5.0, 0.01, 0.002, 0.0, (1.0,) * 4, (0.0,) * 4, 0.0, 0.0), walls=True) == []
