@@ -470,7 +470,8 @@ def test_a_learned_lateral_run_starts_from_a_model_based_run_and_records_its_var
     report = ship(tmp_path / "from-model", replace(from_model, attempts=12), log=lines.append, min_fresh=5)
     (check,) = report["checks"]
     assert check["checkpoint"] == "000006" and list(check["fresh_attempts"]) == [7, 12]
-    assert check["no_worse"] == (check["bce"] <= check["start_bce"]) and 0 <= check["lower_loss_share"] <= 1
+    ranks_as_well = check["auc"] is not None and check["start_auc"] is not None and check["auc"] >= check["start_auc"]
+    assert check["no_worse"] == ranks_as_well and 0 <= check["lower_loss_share"] <= 1
     assert report["shipped"].endswith("000006" if check["no_worse"] else "000000")
     assert json.loads((tmp_path / "from-model" / "shipped.json").read_text())["checks"][0]["checkpoint"] == "000006"
 

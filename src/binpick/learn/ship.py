@@ -1,17 +1,19 @@
-"""What a run that began from a model ships: an adapted checkpoint only where it is no worse than its start.
+"""What a run that began from a model ships: an adapted checkpoint only where it ranks no worse than its start.
 
 A checkpoint trained on the first k attempts has not seen the attempts stored after it: the
 attempts up to the next checkpoint are *fresh* to it and to the run's start model alike.  Both
-predict those attempts' rewards (the executed primitive's, as training does), so the two are
-compared paired, on the same attempts: each one's binary cross-entropy, ranking AUC, and the
-share of attempts on which the checkpoint's loss is the lower (with a two-sided sign test).  The
-run ships the newest checkpoint judged on at least :data:`MIN_FRESH` fresh attempts whose
-cross-entropy there is not above the start's; where none is, the start model.  The newest
-checkpoint has no fresh attempts yet and is not judged (a longer run judges it).
+rate those attempts (the executed primitive's reward, as training does), so the two are compared
+paired, on the same attempts: each one's ranking AUC (how well it puts successes above failures:
+the planner executes the best-rated grasp, so ranking is what matters), binary cross-entropy, and
+the share of attempts on which the checkpoint's loss is the lower (with a two-sided sign test).
+The run ships the newest checkpoint judged on at least :data:`MIN_FRESH` fresh attempts whose AUC
+there is not below the start's; where none is, the start model.  The newest checkpoint has no
+fresh attempts yet and is not judged (a longer run judges it).
 
-This measures predictions on the attempts the run itself chose, not grasp rate in the cell: a
-paired benchmark (``binpick compare``) is the figure to report; this is the check a run makes on
-its own data so that it never hands on a model that predicts its cell worse than it began.
+This measures ratings of the attempts the run itself chose, not grasp rate in the cell: a paired
+benchmark (``binpick compare``) is the figure to report.  It is a weak check: on a few hundred
+attempts an AUC has a standard error of about 0.03 (docs/experiments.md, "Adapting in a held-out
+cell", where a cross-entropy rule shipped a checkpoint the benchmark found worse).
 """
 
 from __future__ import annotations
@@ -54,7 +56,8 @@ class FreshCheck:
 
     @property
     def no_worse(self) -> bool:
-        return self.bce <= self.start_bce
+        """It ranks the fresh attempts at least as well as the start (False where an AUC is undefined)."""
+        return bool(self.auc >= self.start_auc)
 
 
 def fresh_checks(run: Path, config: LearnConfig, min_fresh: int = MIN_FRESH) -> list[FreshCheck]:
@@ -108,10 +111,10 @@ def ship(run: Path, config: LearnConfig, log=print, min_fresh: int = MIN_FRESH) 
     for check in checks:
         log(
             f"checkpoint {check.checkpoint} on attempts {check.fresh_attempts[0]}-{check.fresh_attempts[1]}: "
-            f"BCE {check.bce:.4f} against the start's {check.start_bce:.4f} (AUC {check.auc:.3f} / "
-            f"{check.start_auc:.3f}, lower loss on {100 * check.lower_loss_share:.0f} %, p {check.sign_test_p:.3g})"
+            f"AUC {check.auc:.3f} against the start's {check.start_auc:.3f} (BCE {check.bce:.4f} / "
+            f"{check.start_bce:.4f}, lower loss on {100 * check.lower_loss_share:.0f} %, p {check.sign_test_p:.3g})"
         )
-    log(f"shipped: {chosen}" + ("" if good else " (the start: no adapted checkpoint was judged no worse)"))
+    log(f"shipped: {chosen}" + ("" if good else " (the start: no adapted checkpoint ranked as well)"))
     return report
 
 
