@@ -7,7 +7,8 @@ Starts ``binpick serve`` in a subprocess on a free port, sends one synthetic fra
 :data:`binpick.eval.timing.FRAMES` (written to files as a camera would give them; ``real``: a
 RealSense SR300 tote frame of ``../shared/realdata/arc`` with its hand-fitted bin) and reports:
 the median round trip of ``--sequential`` requests one after another, beside the median plan time
-the server itself measured for them (``timing_ms.overall``: the warm plan), and then ``--clients``
+the server itself measured for them (``timing_ms.overall``: the warm plan; for the real frame also
+as an upload, ``POST /plan/upload``: the images as files, no base64), and then ``--clients``
 concurrent clients sending ``--requests`` each (p50, p99, errors, throughput).  With ``--cells N``,
 then N servers with ``--threads`` each (one per cell of a machine that serves several), one client
 per server, all at once: each cell's p50 and the requests per second of all of them together.
@@ -37,7 +38,7 @@ from binpick.camera import Camera, D435_640x480, look_at  # noqa: E402
 from binpick.errors import ServiceError  # noqa: E402
 from binpick.eval.timing import FRAMES  # noqa: E402
 from binpick.info import machine  # noqa: E402
-from binpick.serve.client import PlanClient, plan_request  # noqa: E402
+from binpick.serve.client import PlanClient, plan_request, upload_request  # noqa: E402
 from binpick.synthetic import SyntheticScene  # noqa: E402
 
 
@@ -69,10 +70,12 @@ REAL = Path(__file__).resolve().parents[1] / ".." / "shared" / "realdata" / "arc
 REAL_BIN = Path(__file__).resolve().parents[1] / "tests" / "data" / "arc_camera0_bin.json"
 
 
-def real_request() -> dict:
-    """The plan request of the real frame (input-0 of camera 0, depth in 0.1 mm)."""
+def real_request(upload: bool = False):
+    """The plan request of the real frame (input-0 of camera 0, depth in 0.1 mm); ``upload``: the
+    (request, files) of ``POST /plan/upload`` instead."""
     files = {name: Path(f"{REAL}{name}") for name in ("input-0.depth.png", "input-0.color.png")}
-    return plan_request(
+    make = upload_request if upload else plan_request
+    return make(
         files["input-0.depth.png"],
         "0.1mm",
         Path(f"{REAL}camera-0.intrinsics.txt"),
@@ -107,11 +110,12 @@ def start_server(port: int, http: str = "auto", threads: int | None = None) -> s
     raise SystemExit("binpick serve did not come up in 60 s")
 
 
-def sequential(client: PlanClient, request: dict, count: int) -> dict:
+def sequential(client: PlanClient, request, count: int) -> dict:
+    """Round trips of ``count`` plans one after another; ``request`` a body, or (request, files) for an upload."""
     trips, plans = [], []
     for _ in range(count):
         started = time.perf_counter()
-        answer = client.plan(request)
+        answer = client.plan_upload(*request) if isinstance(request, tuple) else client.plan(request)
         trips.append(1e3 * (time.perf_counter() - started))
         plans.append(answer["timing_ms"]["overall"])
     trip, plan = float(np.median(trips)), float(np.median(plans))
@@ -179,6 +183,9 @@ def main() -> None:
                 f"{args.frame}, http {http}: round trip {trip['round_trip_ms_median']:.1f} ms median, warm plan "
                 f"{trip['plan_ms_median']:.1f} ms: {trip['overhead_ms']:.1f} ms over it"
             )
+            if index == 0 and args.frame == "real":  # the same frame as files of a multipart body
+                report["upload"] = up = sequential(PlanClient(url), real_request(upload=True), args.sequential)
+                print(f"real, upload: round trip {up['round_trip_ms_median']:.1f} ms, {up['overhead_ms']:.1f} ms over")
             if index == 0:
                 report["sequential"], report["load"] = trip, load(url, request, args.clients, args.requests)
                 print(

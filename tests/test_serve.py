@@ -318,3 +318,24 @@ def test_serve_takes_its_token_from_a_file_and_refuses_a_missing_or_short_one(tm
         code = main(["serve", "--port", str(_free_port()), "--token-file", str(path), "--host", "0.0.0.0"])
         message = capsys.readouterr().err.strip()
         assert code == 2 and words in message and "\n" not in message
+
+
+def test_an_upload_plans_what_the_json_request_plans_and_is_checked_the_same(server, frame_files):
+    from binpick.serve.client import upload_request
+
+    client = PlanClient(server, TOKEN)
+    options = dict(color=frame_files / "color.png", pose=frame_files / "pose.json", bin=frame_files / "bin.json")
+    request, files = upload_request(frame_files / "depth.png", "mm", frame_files / "intrinsics.json", **options)
+    assert request["depth"] == {"format": "png", "data": ""} and set(files) == {"depth", "color"}
+    uploaded, sent = client.plan_upload(request, files), client.plan(request_for(frame_files))
+    assert [g["T_world_grasp"] for g in uploaded["grasps"]] == [g["T_world_grasp"] for g in sent["grasps"]]
+    assert uploaded["grasps"], "the synthetic bin has graspable objects"
+    huge = base64.b64decode(_png_header(20000, 20000))
+    with pytest.raises(ServiceError, match="400: depth: 20000x20000 pixels is more than any depth sensor"):
+        client.plan_upload(request, {**files, "depth": huge})
+    with pytest.raises(ServiceError, match="422: malformed request: depth_unit"):
+        client.plan_upload({k: v for k, v in request.items() if k != "depth_unit"}, files)
+    with pytest.raises(ServiceError, match="400: depth: sent both as a file and as base64"):
+        client.plan_upload({**request, "depth": {"format": "png", "data": "AAAA"}}, files)
+    with pytest.raises(ServiceError, match="401"):
+        PlanClient(server).plan_upload(request, files)

@@ -1,6 +1,7 @@
 """The HTTP face of the planning service (FastAPI): routes, authentication, limits, error mapping.
 
-Routes: ``GET /health`` (open), ``GET /info``, ``POST /plan``, ``POST /outcome``; ``/docs`` and
+Routes: ``GET /health`` (open), ``GET /info``, ``POST /plan``, ``POST /plan/upload`` (the same with
+the images as files of a multipart body, no base64), ``POST /outcome``; ``/docs`` and
 ``/openapi.json`` describe them.  Every error the user can cause is a 4xx with one line in
 ``detail`` (the CLI's message): 400 bad input (an image claiming more pixels than any sensor is
 refused from the body's first bytes, before it is parsed or its token looked at), 401 token, 404
@@ -17,12 +18,14 @@ import json
 import socket
 import threading
 import time
+from typing import Annotated
 
 import pydantic_core
-from fastapi import Depends, FastAPI, Header, Request
+from fastapi import Depends, FastAPI, File, Form, Header, Request, UploadFile
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
 from fastapi.routing import APIRoute
+from pydantic import ValidationError
 from starlette.concurrency import run_in_threadpool
 
 from .. import __version__
@@ -67,11 +70,38 @@ def create_app(service: PlanningService) -> FastAPI:
         finally:
             watcher.cancel()
 
+    @app.post("/plan/upload", response_model=PlanResponse, dependencies=[Depends(authorized)], responses=_ERRORS)
+    async def plan_upload(
+        http: Request,
+        request: Annotated[str, Form(description="a PlanRequest's JSON whose images' data are empty strings")],
+        depth: Annotated[UploadFile, File(description="the depth image's file (its format as in the request)")],
+        color: Annotated[
+            UploadFile | None, File(description="the colour image's file, if the request names one")
+        ] = None,
+    ) -> dict:
+        """``/plan`` with the images as files of a multipart body: no base64 to encode or decode."""
+        parsed = _upload_request(request)
+        files = {"depth": await depth.read(), "color": await color.read() if color is not None else None}
+        gone = threading.Event()
+        watcher = asyncio.create_task(_watch_disconnect(http, gone))
+        try:
+            return await run_in_threadpool(service.plan, parsed, _client(http), gone.is_set, files)
+        finally:
+            watcher.cancel()
+
     @app.post("/outcome", response_model=OutcomeResponse, dependencies=[Depends(authorized)], responses=_ERRORS)
     def outcome(request: OutcomeRequest, http: Request) -> dict:
         return service.outcome(request, _client(http))
 
     return app
+
+
+def _upload_request(text: str) -> PlanRequest:
+    """The ``request`` part of an upload, validated as ``/plan``'s body is (a 422 naming the field)."""
+    try:
+        return PlanRequest.model_validate_json(text)
+    except ValidationError as error:
+        raise RequestValidationError([{**e, "loc": ("body", *e["loc"])} for e in error.errors()]) from None
 
 
 async def _watch_disconnect(http: Request, gone: threading.Event) -> None:

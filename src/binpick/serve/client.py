@@ -16,6 +16,7 @@ import json
 import os
 import urllib.error
 import urllib.request
+import uuid
 from pathlib import Path
 
 from .. import config as config_io
@@ -24,7 +25,7 @@ from ..errors import ServiceError
 from ..frame import DEPTH_FORMATS, read_depth, read_pose
 from ..gripper.presets import is_preset_name
 
-__all__ = ["PlanClient", "plan_request"]
+__all__ = ["PlanClient", "plan_request", "upload_request"]
 
 
 class PlanClient:
@@ -47,14 +48,23 @@ class PlanClient:
         """The plan for a frame on disk, given as ``binpick plan`` takes it (see :func:`plan_request`)."""
         return self.plan(plan_request(depth, depth_unit, intrinsics, **options))
 
+    def plan_upload(self, request: dict, files: dict[str, bytes]) -> dict:
+        """The plan for a request whose images' data are empty and whose image files' bytes are in
+        ``files`` (``depth``, ``color``): ``POST /plan/upload``, a multipart body without base64
+        (see :func:`upload_request`)."""
+        body, content_type = _multipart({"request": json.dumps(request)}, files)
+        return self._call("POST", "/plan/upload", raw=body, content_type=content_type)
+
     def outcome(self, session: str, success: bool, rank: int = 0) -> dict:
         """Report how grasp ``rank`` of the session's last plan went."""
         return self._call("POST", "/outcome", {"session": session, "rank": rank, "success": bool(success)})
 
-    def _call(self, method: str, route: str, body: dict | None = None) -> dict:
-        data = json.dumps(body).encode() if body is not None else None
+    def _call(
+        self, method: str, route: str, body: dict | None = None, raw: bytes | None = None, content_type=None
+    ) -> dict:
+        data = json.dumps(body).encode() if body is not None else raw
         request = urllib.request.Request(self.url + route, data=data, method=method)
-        request.add_header("Content-Type", "application/json")
+        request.add_header("Content-Type", content_type or "application/json")
         if self.token:
             request.add_header("Authorization", f"Bearer {self.token}")
         try:
@@ -76,11 +86,42 @@ def _detail(error: urllib.error.HTTPError) -> str:
         return str(error.reason)
 
 
-def _encoded(path: str | os.PathLike) -> dict:
+def _multipart(fields: dict[str, str], files: dict[str, bytes]) -> tuple[bytes, str]:
+    """(a multipart/form-data body of text ``fields`` and ``files``, its content type)."""
+    boundary = uuid.uuid4().hex
+    parts = [
+        f'--{boundary}\r\nContent-Disposition: form-data; name="{name}"\r\n\r\n{value}\r\n'.encode()
+        for name, value in fields.items()
+    ]
+    for name, data in files.items():
+        head = f'--{boundary}\r\nContent-Disposition: form-data; name="{name}"; filename="{name}"\r\n'
+        parts.append(f"{head}Content-Type: application/octet-stream\r\n\r\n".encode() + data + b"\r\n")
+    parts.append(f"--{boundary}--\r\n".encode())
+    return b"".join(parts), f"multipart/form-data; boundary={boundary}"
+
+
+def _read(path: str | os.PathLike) -> tuple[str, bytes]:
+    """(format, bytes) of an image file."""
     path = Path(path)
     if not path.is_file():
         raise ServiceError(f"{path}: no such file (check the path)")
-    return {"format": path.suffix.lower().lstrip("."), "data": base64.b64encode(path.read_bytes()).decode()}
+    return path.suffix.lower().lstrip("."), path.read_bytes()
+
+
+def _encoded(path: str | os.PathLike) -> dict:
+    kind, data = _read(path)
+    return {"format": kind, "data": base64.b64encode(data).decode()}
+
+
+def upload_request(depth, depth_unit, intrinsics, color=None, **options) -> tuple[dict, dict[str, bytes]]:
+    """(the request, the image files' bytes) of ``POST /plan/upload`` for a frame on disk (arguments
+    as :func:`plan_request`): the images' ``data`` empty, their bytes sent as they are."""
+    request = plan_request(depth, depth_unit, intrinsics, **options, embed=False)
+    files = {"depth": _read(depth)[1]}
+    if color is not None:
+        kind, files["color"] = _read(color)
+        request["color"] = {"format": kind, "data": ""}
+    return request, files
 
 
 def plan_request(
@@ -96,10 +137,11 @@ def plan_request(
     session=None,
     fallback=False,
     lateral="model-based",
+    embed=True,
 ) -> dict:
     """A ``POST /plan`` body from files: depth (``.png``/``.npy``/...), intrinsics (JSON or 3 x 3
     text), colour, pose (JSON or 4 x 4 text), bin (JSON) and gripper (JSON or a preset's name), read
-    as ``binpick plan`` reads them."""
+    as ``binpick plan`` reads them (``embed`` False: the depth's data left empty, for an upload)."""
     depth_path = Path(depth)
     if depth_path.suffix.lower() not in DEPTH_FORMATS:
         raise ServiceError(f"{depth_path}: unsupported depth file type (use {', '.join(DEPTH_FORMATS)})")
@@ -108,7 +150,7 @@ def plan_request(
     if depth_unit is None:
         raise ServiceError(f"{depth_path}: no depth unit: give one, or a depth_unit key in the camera JSON")
     request = {
-        "depth": _encoded(depth_path),
+        "depth": _encoded(depth_path) if embed else {"format": depth_path.suffix.lower().lstrip("."), "data": ""},
         "depth_unit": depth_unit,
         "mode": mode,
         "grasps": grasps,

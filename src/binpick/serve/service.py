@@ -149,8 +149,10 @@ class PlanningService:
             "model_card": config_io.to_dict(self.model.card),
         }
 
-    def plan(self, request, client: str = "", abandoned=lambda: False) -> dict:
-        """The plan JSON (as ``binpick plan --json``) for a :class:`~binpick.serve.schema.PlanRequest`.
+    def plan(self, request, client: str = "", abandoned=lambda: False, files: dict | None = None) -> dict:
+        """The plan JSON (as ``binpick plan --json``) for a :class:`~binpick.serve.schema.PlanRequest`;
+        ``files``: the images' bytes by name (``depth``, ``color``) where they came as files of an
+        upload instead of base64 in the request.
 
         Admission comes first: with ``max_queue`` requests waiting, the answer is 503 before the
         images are decoded; a bin over ``max_bin_m2`` is refused before it is planned; a request
@@ -158,7 +160,7 @@ class PlanningService:
         likely given up); one whose client went away while it waited (``abandoned()`` true when its
         turn comes) is not planned (:class:`Abandoned`)."""
         with self._queued():
-            frame = _frame(request)
+            frame = _frame(request, files or {})
             gripper = _gripper(request.gripper)
             bin = config_io.from_dict(Bin, request.bin, "bin") if request.bin else Bin()
             self._check_area(bin)
@@ -279,24 +281,36 @@ _DECODER = ThreadPoolExecutor(max_workers=2, thread_name_prefix="binpick-decode"
 """Decodes a request's colour image while its depth image is decoded (OpenCV releases the GIL)."""
 
 
-def _frame(request) -> RGBDFrame:
+def _frame(request, files: dict) -> RGBDFrame:
     """The request's RGBD frame, checked as ``binpick plan`` checks files; the images' sizes are
     read from their headers and checked before anything is decoded (a small file can hold a huge
-    image)."""
+    image).  ``files``: images that came as bytes (an upload), by name."""
     intrinsics = intrinsics_from_dict(request.intrinsics, "intrinsics")
-    check_image_header(_decoded(request.depth, "depth", _HEADER_CHARS), request.depth.format, "depth", intrinsics.shape)
-    depth_bytes = _decoded(request.depth, "depth")
-    check_image_header(depth_bytes, request.depth.format, "depth", intrinsics.shape)
+    depth_bytes = _image_bytes(request.depth, "depth", files.get("depth"), intrinsics.shape)
     color = None
     if request.color is not None:
-        check_image_header(_decoded(request.color, "color", _HEADER_CHARS), "png", "color")
-        color_bytes = _decoded(request.color, "color")
-        check_image_header(color_bytes, "png", "color")  # another resolution is resized: the cap only
+        color_bytes = _image_bytes(request.color, "color", files.get("color"))  # another size is resized
         color = _DECODER.submit(decode_color, color_bytes, "color")
+    elif files.get("color") is not None:
+        raise FrameError("color: a file was sent but the request names no color image (give its format)")
     raw = decode_depth(depth_bytes, request.depth.format, "depth")
     pose = pose_from_matrix(request.pose, "pose") if request.pose is not None else None
     color = color.result() if color is not None else None
     return assemble_frame(raw, intrinsics, request.depth_unit, pose, color, "depth", "color")
+
+
+def _image_bytes(image, name: str, sent: bytes | None, expected: tuple[int, int] | None = None) -> bytes:
+    """An image's file bytes: the uploaded ones, or its base64 decoded (its header checked on the
+    first characters before the rest is decoded)."""
+    if sent is not None:
+        if image.data:
+            raise FrameError(f"{name}: sent both as a file and as base64 data; leave its data empty")
+        check_image_header(sent, image.format, name, expected)
+        return sent
+    check_image_header(_decoded(image, name, _HEADER_CHARS), image.format, name, expected)
+    data = _decoded(image, name)
+    check_image_header(data, image.format, name, expected)
+    return data
 
 
 def _gripper(fields_or_preset) -> Gripper:
