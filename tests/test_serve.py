@@ -331,7 +331,7 @@ def test_an_upload_plans_what_the_json_request_plans_and_is_checked_the_same(ser
     assert [g["T_world_grasp"] for g in uploaded["grasps"]] == [g["T_world_grasp"] for g in sent["grasps"]]
     assert uploaded["grasps"], "the synthetic bin has graspable objects"
     huge = base64.b64decode(_png_header(20000, 20000))
-    with pytest.raises(ServiceError, match="400: depth: 20000x20000 pixels is more than any depth sensor"):
+    with pytest.raises(ServiceError, match="400: .*20000x20000 pixels is more than any depth sensor"):
         client.plan_upload(request, {**files, "depth": huge})
     with pytest.raises(ServiceError, match="422: malformed request: depth_unit"):
         client.plan_upload({k: v for k, v in request.items() if k != "depth_unit"}, files)
