@@ -4,6 +4,7 @@ built-in synthetic frames and, given the frame options of ``binpick plan``, on t
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 from .inputs import BACKENDS, add_frame_arguments, load_bin, load_frame_of, load_gripper
 from .output import emit, progress
@@ -45,7 +46,7 @@ def run(args: argparse.Namespace) -> int:
         height, width = frame.depth.shape
         own = (
             name,
-            f"your frame: {width}x{height} ({camera_format})",
+            f"your frame: {width}x{height} ({camera_format}), {Path(args.depth or args.bag).name}",
             frame,
             load_bin(args.bin),
             load_gripper(args.gripper),

@@ -363,14 +363,17 @@ def _section_arm(folder: Path) -> list[str]:
 
 
 def _section_table_two(folder: Path) -> list[str]:
-    lines = ["", "## Table II: planning time", "", "`binpick timing --json > results/timing.json`", ""]
+    command = "`binpick timing --json [--depth F --intrinsics F --bin F] > results/timing.json` (your frame)"
+    lines = ["", "## Table II: planning time", "", command, ""]
     timing_path = folder / "timing.json"
     if not timing_path.is_file():
         return lines + ["Not measured yet: run the command above."]
     timing = json.loads(timing_path.read_text())
     frames = timing.get("frames") or {"": timing.get("frame", "")}  # before 0.2.0: one frame
     described = "; ".join(f"{name}: {text}" if name else text for name, text in frames.items())
-    lines += [f"Median (interquartile range) over {timing['repeats']} plans of each frame ({described}).", ""]
+    cpu = timing.get("machine") or {}
+    where = f", on {cpu['cpu']} ({cpu['cores']} cores)" if "cpu" in cpu else ""
+    lines += [f"Median (interquartile range) over {timing['repeats']} plans of each frame ({described}){where}.", ""]
     return lines + _table_two(timing)
 
 
