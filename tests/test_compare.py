@@ -70,3 +70,7 @@ def test_compare_runs_every_variant_on_the_drivers_scenes(tmp_path):
     assert len(touched) >= len(rows) and all(set(kinds) <= set(COLLISION_KINDS) for kinds in touched)
     assert result["config"]["planners"]["upright"]["lateral"]["b_gain"] == 0
     assert result["summary"]["variants"][0]["variant"] == "base"
+
+
+def test_the_sign_test_holds_for_thousands_of_differing_cases():
+    assert sign_test(1100, 1100) == 1.0 and sign_test(1300, 900) < 1e-15 and sign_test(3000, 0) == 0.0

@@ -462,17 +462,19 @@ def test_a_learned_lateral_run_starts_from_a_model_based_run_and_records_its_var
     assert len(new) == 6 and all(a.controller["lateral_variant"] == "model" for a in new)
     assert {a.method for a in new} == {"boltzmann"}  # planned with the model it started from, not at random
     shipped = json.loads((tmp_path / "from-model" / "shipped.json").read_text())
-    assert shipped["shipped"].endswith("000000") and not shipped["adapted"] and shipped["checks"] == []  # unjudged
+    assert shipped["shipped"].endswith("000000") and not shipped["adapted"] and shipped["checks"] == []  # < 50 fresh
 
     from binpick.learn.ship import ship
 
     _learn(tmp_path / "from-model", replace(from_model, attempts=12), log=lines.append)  # 000006 meets 6 new attempts
     report = ship(tmp_path / "from-model", replace(from_model, attempts=12), log=lines.append, min_fresh=5)
-    (check,) = report["checks"]
-    assert check["checkpoint"] == "000006" and list(check["fresh_attempts"]) == [7, 12]
+    judged = {check["checkpoint"]: check for check in report["checks"]}
+    check = judged["000006"]  # and 000012 where its validation scenes hold 5 attempts
+    assert check["after"] == 6 and check["fresh"] >= 6
     ranks_as_well = check["auc"] is not None and check["start_auc"] is not None and check["auc"] >= check["start_auc"]
     assert check["no_worse"] == ranks_as_well and 0 <= check["lower_loss_share"] <= 1
-    assert report["shipped"].endswith("000006" if check["no_worse"] else "000000")
+    good = [name for name, c in sorted(judged.items()) if c["no_worse"]]
+    assert report["shipped"].endswith(good[-1] if good else "000000")
     assert json.loads((tmp_path / "from-model" / "shipped.json").read_text())["checks"][0]["checkpoint"] == "000006"
 
 

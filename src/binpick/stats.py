@@ -12,5 +12,5 @@ def sign_test(wins: int, losses: int) -> float:
     n = wins + losses
     if n == 0:
         return 1.0
-    tail = sum(math.comb(n, k) for k in range(0, min(wins, losses) + 1)) / 2.0**n
+    tail = sum(math.comb(n, k) for k in range(0, min(wins, losses) + 1)) / (1 << n)  # exact for any n
     return min(1.0, 2.0 * tail)

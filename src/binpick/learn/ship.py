@@ -1,16 +1,16 @@
 """What a run that began from a model ships: an adapted checkpoint only where it ranks no worse than its start.
 
-A checkpoint trained on the first k attempts has not seen the attempts stored after it: the
-attempts up to the next checkpoint are *fresh* to it and to the run's start model alike.  Both
-rate those attempts (the executed primitive's reward, as training does), so the two are compared
-paired, on the same attempts: each one's ranking AUC (how well it puts successes above failures:
-the planner executes the best-rated grasp, so ranking is what matters), binary cross-entropy, and
-the share of attempts on which the checkpoint's loss is the lower (with a two-sided sign test).
-The run ships the newest checkpoint judged on at least :data:`MIN_FRESH` fresh attempts whose AUC
-there is not below the start's; where none is, the start model.  The newest checkpoint has no
-fresh attempts yet and is not judged (a longer run judges it).
+A checkpoint has never trained on the attempts of the run's validation scenes (training holds out
+the same scenes every time, by a stable hash of their id: :func:`~binpick.learn.windows.split_by_scene`),
+nor on the attempts stored after it.  Those attempts are *fresh* to it and to the run's start
+model alike.  Both rate them (the executed primitive's reward, as training does), so the two are
+compared paired, on the same attempts: each one's ranking AUC (how well it puts successes above
+failures: the planner executes the best-rated grasp, so ranking is what matters), binary
+cross-entropy, and the share of attempts on which the checkpoint's loss is the lower (with a
+two-sided sign test).  The run ships the newest checkpoint judged on at least :data:`MIN_FRESH`
+fresh attempts whose AUC there is not below the start's; where none is, the start model.
 
-This measures ratings of the attempts the run itself chose, not grasp rate in the cell: a paired
+This measures ratings of attempts the run itself chose, not grasp rate in the cell: a paired
 benchmark (``binpick compare``) is the figure to report.  It is a weak check: on a few hundred
 attempts an AUC has a standard error of about 0.03 (docs/experiments.md, "Adapting in a held-out
 cell", where a cross-entropy rule shipped a checkpoint the benchmark found worse).
@@ -31,7 +31,7 @@ from ..stats import sign_test
 from .checkpoints import start_checkpoint
 from .config import LearnConfig
 from .train import executed_rewards, ranking_auc
-from .windows import windows_from_attempts
+from .windows import split_by_scene, windows_from_attempts
 
 __all__ = ["MIN_FRESH", "FreshCheck", "fresh_checks", "ship"]
 
@@ -44,8 +44,10 @@ class FreshCheck:
     """One checkpoint against the start model on the attempts fresh to both."""
 
     checkpoint: str
-    fresh_attempts: tuple[int, int]
-    """(first, last) attempt ids."""
+    fresh: int
+    """Fresh attempts: the validation scenes' and those stored after the checkpoint."""
+    after: int
+    """Of them, attempts stored after the checkpoint."""
     bce: float
     start_bce: float
     auc: float
@@ -67,27 +69,32 @@ def fresh_checks(run: Path, config: LearnConfig, min_fresh: int = MIN_FRESH) -> 
         return []
     prior, card = load_checkpoint(start)
     folders = sorted(p for p in (run / "checkpoints").glob("[0-9]" * 6) if (p / "model.json").is_file())
-    trained = [p for p in folders if p != start]
-    checks = []
     with AttemptStore(run / "attempts.sqlite", readonly=True) as store:
-        ends = [int(p.name) for p in trained[1:]] + [len(store)]
-        for folder, end in zip(trained, ends, strict=True):
-            if end - int(folder.name) < min_fresh:
-                continue
-            attempts = store.attempts(start=int(folder.name), end=end)
-            windows = windows_from_attempts(attempts, card.window_size, config.inputs, card.lateral_variants)
-            checks.append(_paired(folder, load_checkpoint(folder)[0], prior, windows, (int(folder.name) + 1, end)))
+        attempts = [a for a in store.attempts() if a.crop_height is not None]
+    held_out = np.zeros(len(attempts), bool)
+    held_out[split_by_scene(np.array([a.scene_id for a in attempts]), config.train.validation)[1]] = True
+    ids = np.array([a.id for a in attempts])
+    checks = []
+    for folder in (p for p in folders if p != start):
+        fresh = np.flatnonzero(held_out | (ids > int(folder.name)))
+        if len(fresh) < min_fresh:
+            continue
+        chosen = [attempts[i] for i in fresh]
+        windows = windows_from_attempts(chosen, card.window_size, config.inputs, card.lateral_variants)
+        after = int((ids > int(folder.name)).sum())
+        checks.append(_paired(folder, load_checkpoint(folder)[0], prior, windows, after))
     return checks
 
 
-def _paired(folder: Path, network, prior, windows, span: tuple[int, int]) -> FreshCheck:
+def _paired(folder: Path, network, prior, windows, after: int) -> FreshCheck:
     reward = windows.reward.astype(np.float64)
     ours, theirs = (np.clip(executed_rewards(n, windows).astype(np.float64), 1e-7, 1 - 1e-7) for n in (network, prior))
     loss = [-(reward * np.log(p) + (1 - reward) * np.log(1 - p)) for p in (ours, theirs)]
     lower, higher = int((loss[0] < loss[1]).sum()), int((loss[0] > loss[1]).sum())
     return FreshCheck(
         folder.name,
-        span,
+        len(reward),
+        after,
         float(loss[0].mean()),
         float(loss[1].mean()),
         ranking_auc(ours, reward),
@@ -110,7 +117,7 @@ def ship(run: Path, config: LearnConfig, log=print, min_fresh: int = MIN_FRESH) 
     (run / "shipped.json").write_text(json.dumps(report, indent=2) + "\n")
     for check in checks:
         log(
-            f"checkpoint {check.checkpoint} on attempts {check.fresh_attempts[0]}-{check.fresh_attempts[1]}: "
+            f"checkpoint {check.checkpoint} on {check.fresh} fresh attempts ({check.after} after it): "
             f"AUC {check.auc:.3f} against the start's {check.start_auc:.3f} (BCE {check.bce:.4f} / "
             f"{check.start_bce:.4f}, lower loss on {100 * check.lower_loss_share:.0f} %, p {check.sign_test_p:.3g})"
         )
