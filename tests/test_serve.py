@@ -339,3 +339,34 @@ def test_an_upload_plans_what_the_json_request_plans_and_is_checked_the_same(ser
         client.plan_upload({**request, "depth": {"format": "png", "data": "AAAA"}}, files)
     with pytest.raises(ServiceError, match="401"):
         PlanClient(server).plan_upload(request, files)
+
+
+def test_plan_files_uploads_and_falls_back_to_the_json_body_on_a_server_without_uploads(frame_files):
+    from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
+
+    seen = []
+
+    class OldServer(BaseHTTPRequestHandler):  # a server before /plan/upload
+        def do_POST(self):
+            body = self.rfile.read(int(self.headers["Content-Length"]))
+            seen.append((self.path, body))
+            status, answer = (404, {"detail": "Not Found"}) if self.path == "/plan/upload" else (200, {"grasps": []})
+            data = json.dumps(answer).encode()
+            self.send_response(status)
+            self.send_header("Content-Type", "application/json")
+            self.send_header("Content-Length", str(len(data)))
+            self.end_headers()
+            self.wfile.write(data)
+
+        def log_message(self, *args):
+            pass
+
+    old = ThreadingHTTPServer(("127.0.0.1", 0), OldServer)
+    threading.Thread(target=old.serve_forever, daemon=True).start()
+    try:
+        url = f"http://127.0.0.1:{old.server_address[1]}"
+        answer = PlanClient(url).plan_files(frame_files / "depth.png", "mm", frame_files / "intrinsics.json")
+    finally:
+        old.shutdown()
+    assert answer == {"grasps": []} and [path for path, _ in seen] == ["/plan/upload", "/plan"]
+    assert json.loads(seen[1][1])["depth"]["data"]  # the fallback carries the image as base64

@@ -74,3 +74,8 @@ class MeshError(BinpickError, ValueError):
 
 class ServiceError(BinpickError):
     """The planning service refused a request (its one-line reason) or could not be reached."""
+
+    def __init__(self, message: str, status: int | None = None):
+        super().__init__(message)
+        self.status = status
+        """The HTTP status the service answered (None: not reached, or refused before sending)."""

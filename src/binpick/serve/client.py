@@ -45,7 +45,15 @@ class PlanClient:
         return self._call("POST", "/plan", request)
 
     def plan_files(self, depth, depth_unit, intrinsics, **options) -> dict:
-        """The plan for a frame on disk, given as ``binpick plan`` takes it (see :func:`plan_request`)."""
+        """The plan for a frame on disk, given as ``binpick plan`` takes it (see :func:`plan_request`):
+        sent as an upload (the images as files, no base64), or as the JSON body to a server that
+        has no ``/plan/upload`` (before 0.4)."""
+        request, files = upload_request(depth, depth_unit, intrinsics, **options)
+        try:
+            return self.plan_upload(request, files)
+        except ServiceError as error:
+            if error.status != 404:  # only an unknown route; /plan/upload answers no other 404
+                raise
         return self.plan(plan_request(depth, depth_unit, intrinsics, **options))
 
     def plan_upload(self, request: dict, files: dict[str, bytes]) -> dict:
@@ -71,7 +79,7 @@ class PlanClient:
             with urllib.request.urlopen(request, timeout=self.timeout) as response:
                 return json.loads(response.read())
         except urllib.error.HTTPError as error:
-            raise ServiceError(f"{self.url}{route}: {error.code}: {_detail(error)}") from None
+            raise ServiceError(f"{self.url}{route}: {error.code}: {_detail(error)}", error.code) from None
         except (urllib.error.URLError, OSError) as error:
             reason = getattr(error, "reason", error)
             raise ServiceError(
