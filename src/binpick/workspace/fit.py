@@ -34,11 +34,14 @@ from ..geometry import invert_transform, make_transform
 from .basin import grown, largest_basin
 from .bin import Bin
 from .faces import to_wall_faces, without_edge_intruders
+from .plane import INLIER as _INLIER
+from .plane import plane_axes as _plane_axes
+from .plane import refit as _refit
 from .quality import FitQuality, doubts, measure_quality
+from .rim import rim_plane
 
 __all__ = ["WorkspaceFit", "fit_workspace", "fit_floor_plane"]
 
-_INLIER = 0.005  # [m] RANSAC inlier distance
 _FLOOR_BAND = 0.015  # [m] cells this close to the plane are floor
 _NO_WALLS = 0.02  # [m] a rim lower than this is no wall
 _FLAT = 0.008  # [m] the inner size is the extent of cells this close to the plane (not a wall's foot)
@@ -46,6 +49,7 @@ _CELL = 0.005  # [m] height map resolution
 _MAX_TILT = np.deg2rad(60.0)  # the floor's normal lies within this of the view axis
 _MAX_RIM = 0.40  # [m] the highest wall looked for
 _WALLED = 0.3  # a floor region is enclosed by walls when this share of the cells round it is raised
+_RIM_FROM, _RIM_UNTIL = 0.002, 0.02  # the walls' tops give the normal where this share of the points is floor
 
 
 @dataclass(frozen=True)
@@ -92,15 +96,6 @@ def fit_floor_plane(points: np.ndarray, rng: np.random.Generator, iterations: in
     return _refit(points, normal, offset)
 
 
-def _refit(points: np.ndarray, normal: np.ndarray, offset: float, inlier: float = _INLIER) -> tuple[np.ndarray, float]:
-    """The least-squares plane through the points within ``inlier`` [m] of (normal, offset)."""
-    inliers = points[np.abs(points @ normal + offset) < inlier]
-    centre = inliers.mean(axis=0)
-    refined = np.linalg.svd(inliers - centre, full_matrices=False)[2][-1]
-    refined = refined if refined @ normal > 0 else -refined
-    return refined, -float(refined @ centre)
-
-
 def fit_workspace(
     frame: RGBDFrame,
     rng: np.random.Generator | None = None,
@@ -133,17 +128,13 @@ def _fit_region(frame: RGBDFrame, rng, region, table: bool, inner_size):
     points = points.astype(np.float64)
     if len(points) < 1000:
         raise FrameError(f"only {len(points)} pixels have depth: too few to find the floor")
-    normal, offset = fit_floor_plane(points, rng)
-    # The farthest big plane may be the table the bin stands on: refit to the floor enclosed by walls.
-    grid, cell_of_point = _grid_for(points, normal, offset)
-    on_floor = _bin_floor(grid, _look(normal, offset))
-    on_floor = on_floor.ravel()[cell_of_point] & (np.abs(points @ normal + offset) < _FLOOR_BAND)
-    normal, offset = _refit(points[on_floor], normal, offset, inlier=_FLOOR_BAND)
-    normal, offset = _refit(points[on_floor], normal, offset)  # then the floor itself, not what lies flat on it
-    grid, _ = _grid_for(points, normal, offset)
-    look = _look(normal, offset)
-    floor = _bin_floor(grid, look)
-    rectangle, walls, rim = _bin_rectangle(grid, floor, table)
+    normal, offset = _floor_plane(points, rng)
+    grid, look, floor, (rectangle, walls, rim) = _fitted_on(points, normal, offset, table)
+    if walls and _RIM_FROM <= _floor_share(points, grid, floor, normal, offset) < _RIM_UNTIL:
+        tilted = rim_plane(points, normal, offset, rectangle, rim)
+        if tilted is not None:  # a floor hidden under objects: the walls' tops give its normal
+            normal, offset = tilted
+            grid, look, floor, (rectangle, walls, rim) = _fitted_on(points, normal, offset, table)
     if walls:  # the floor's edge in a wall's shadow falls short of the wall: the tops say where it stands
         rectangle = to_wall_faces(grid.height, grid.origin, _CELL, rectangle, rim)
     elif inner_size is None:  # a table: what enters the view from its edge is no part of the workspace
@@ -166,6 +157,30 @@ def _fit_region(frame: RGBDFrame, rng, region, table: bool, inner_size):
         basin_pixels = basin_pixels.reshape(frame.depth.shape)
     T_world_cam, bin = _placed(rectangle, normal, offset, rim if walls else 0.0)
     return WorkspaceFit(T_world_cam, bin, rms, share, walls, quality), basin_pixels
+
+
+def _floor_plane(points: np.ndarray, rng) -> tuple[np.ndarray, float]:
+    """The floor plane: RANSAC's (:func:`fit_floor_plane`), then refitted to the bin's floor."""
+    normal, offset = fit_floor_plane(points, rng)
+    # The farthest big plane may be the table the bin stands on: refit to the floor enclosed by walls.
+    grid, cell_of_point = _grid_for(points, normal, offset)
+    on_floor = _bin_floor(grid, _look(normal, offset))
+    on_floor = on_floor.ravel()[cell_of_point] & (np.abs(points @ normal + offset) < _FLOOR_BAND)
+    normal, offset = _refit(points[on_floor], normal, offset, inlier=_FLOOR_BAND)
+    return _refit(points[on_floor], normal, offset)  # then the floor itself, not what lies flat on it
+
+
+def _fitted_on(points: np.ndarray, normal: np.ndarray, offset: float, table: bool):
+    """(height grid, where the camera looks, the floor's cells, (rectangle, walls, rim)) on a plane."""
+    grid, _ = _grid_for(points, normal, offset)
+    look = _look(normal, offset)
+    floor = _bin_floor(grid, look)
+    return grid, look, floor, _bin_rectangle(grid, floor, table)
+
+
+def _floor_share(points: np.ndarray, grid, floor: np.ndarray, normal: np.ndarray, offset: float) -> float:
+    """Share of the points on the floor: in its cells and within ``_INLIER`` of the plane."""
+    return float((floor.ravel()[grid.cell_of_point] & (np.abs(points @ normal + offset) < _INLIER)).mean())
 
 
 def _placed(rectangle, normal: np.ndarray, offset: float, rim: float) -> tuple[np.ndarray, Bin]:
@@ -209,13 +224,6 @@ def _grid_for(points: np.ndarray, normal: np.ndarray, offset: float):
     """(the height grid of the points above the plane, each point's flat cell index)."""
     grid = _HeightGrid(points @ _plane_axes(normal)[:, :2], points @ normal + offset)
     return grid, grid.cell_of_point
-
-
-def _plane_axes(normal: np.ndarray) -> np.ndarray:
-    """(3, 3) columns u, v, n: u the camera's x axis projected onto the plane, v = n x u."""
-    u = np.array([1.0, 0.0, 0.0]) - normal[0] * normal
-    u /= np.linalg.norm(u)
-    return np.column_stack([u, np.cross(normal, u), normal])
 
 
 class _HeightGrid:
