@@ -1,5 +1,6 @@
 """A bin standing on the fitted plane: the basin its walls enclose, the doubt that refuses a table
-fit holding one, a floor hardly seen, and the truth set's bins on the ground fitted or refused, never a table."""
+fit holding one; a floor hardly seen; the rim's normal; and the truth set's bins on the ground
+fitted or refused, never a table."""
 
 import importlib.util
 from pathlib import Path
@@ -82,3 +83,28 @@ def test_a_walled_fit_whose_floor_is_hardly_seen_is_refused_a_table_is_not():
     assert len(found) == 1 and "0.04 % of the points lie on the fitted floor" in found[0] and "--mask" in found[0]
     assert doubts(full, walls=False) == []  # a table: the floor-fraction rule is for walled bins
     assert doubts(FitQuality(5.0, 0.01, 0.002, 0.0, (1.0,) * 4, (0.0,) * 4, 0.0, 0.0), walls=True) == []
+
+
+def _rim_points(tilt_deg: float, sides=4) -> np.ndarray:
+    """Camera-frame points (N, 3) of a 0.30 x 0.20 m bin's rim tops 10 cm above a floor 0.8 m away,
+    the rim tilted ``tilt_deg`` about the x axis; ``sides`` < 4 leaves the -x wall out."""
+    rng = np.random.default_rng(2)
+    u, v = rng.uniform(-0.18, 0.18, 20000), rng.uniform(-0.13, 0.13, 20000)
+    ring = (np.abs(u) > 0.15) | (np.abs(v) > 0.10)
+    if sides < 4:
+        ring &= u > -0.13  # the -x wall and its corners out of view
+    u, v = u[ring], v[ring]
+    height = 0.10 + np.tan(np.radians(tilt_deg)) * v  # in the floor's frame
+    return np.column_stack([u, -v, 0.8 - height])  # plane axes of n = (0, 0, -1): u = x, v = -y
+
+
+def test_the_rim_gives_the_floor_normal_when_all_four_tops_are_seen():
+    from binpick.workspace.rim import rim_plane
+
+    normal, offset, rectangle = np.array([0.0, 0.0, -1.0]), 0.8, ((0.0, 0.0), (0.30, 0.20), 0.0)
+    turned, turned_offset = rim_plane(_rim_points(1.0), normal, offset, rectangle, 0.10)
+    assert np.degrees(np.arccos(turned @ normal)) == pytest.approx(1.0, abs=0.02)
+    assert turned @ np.array([0.0, 0.0, 0.8]) + turned_offset == pytest.approx(0.0, abs=1e-9)  # through the centre
+    assert rim_plane(_rim_points(1.0), normal, offset, rectangle, 0.02) is None  # walls too low to trust
+    assert rim_plane(_rim_points(1.0, sides=3), normal, offset, rectangle, 0.10) is None  # a side unseen
+    assert rim_plane(_rim_points(8.0), normal, offset, rectangle, 0.10) is None  # no plane parallel to the floor
