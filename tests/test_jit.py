@@ -46,6 +46,7 @@ CHECK = """
 """
 
 
+@pytest.mark.slow  # a process that compiles
 def test_kernels_start_numba_on_first_use_and_interpreted_scopes_do_not(tmp_path):
     (tmp_path / "kernels_under_test.py").write_text(MODULE)
     code = textwrap.dedent(CHECK).replace("FOLDER", repr(str(tmp_path)))

@@ -168,6 +168,7 @@ def test_info_names_the_version_and_the_commit_of_this_checkout():
         assert isinstance(source["dirty"], bool)
 
 
+@pytest.mark.slow  # two plan processes; in a fresh clone the compiled one fills numba's cache
 def test_one_plan_without_numba_gives_the_compiled_plans_grasps(frame_files):
     """``binpick plan`` interprets the kernels and never starts numba (binpick.jit: its start costs
     more than one plan); compiled in another process, the grasps are the same to the last bit."""
