@@ -63,12 +63,7 @@ def create_app(service: PlanningService) -> FastAPI:
 
     @app.post("/plan", response_model=PlanResponse, dependencies=[Depends(authorized)], responses=_ERRORS)
     async def plan(request: PlanRequest, http: Request) -> dict:
-        gone = threading.Event()  # set when the client disconnects: a waiting request is then not planned
-        watcher = asyncio.create_task(_watch_disconnect(http, gone))
-        try:
-            return await run_in_threadpool(service.plan, request, _client(http), gone.is_set)
-        finally:
-            watcher.cancel()
+        return await _planned(service, http, request)
 
     @app.post("/plan/upload", response_model=PlanResponse, dependencies=[Depends(authorized)], responses=_ERRORS)
     async def plan_upload(
@@ -80,20 +75,24 @@ def create_app(service: PlanningService) -> FastAPI:
         ] = None,
     ) -> dict:
         """``/plan`` with the images as files of a multipart body: no base64 to encode or decode."""
-        parsed = _upload_request(request)
         files = {"depth": await depth.read(), "color": await color.read() if color is not None else None}
-        gone = threading.Event()
-        watcher = asyncio.create_task(_watch_disconnect(http, gone))
-        try:
-            return await run_in_threadpool(service.plan, parsed, _client(http), gone.is_set, files)
-        finally:
-            watcher.cancel()
+        return await _planned(service, http, _upload_request(request), files)
 
     @app.post("/outcome", response_model=OutcomeResponse, dependencies=[Depends(authorized)], responses=_ERRORS)
     def outcome(request: OutcomeRequest, http: Request) -> dict:
         return service.outcome(request, _client(http))
 
     return app
+
+
+async def _planned(service: PlanningService, http: Request, request: PlanRequest, files: dict | None = None) -> dict:
+    """``service.plan`` on a worker thread, told when the client has gone (a waiting request is then not planned)."""
+    gone = threading.Event()
+    watcher = asyncio.create_task(_watch_disconnect(http, gone))
+    try:
+        return await run_in_threadpool(service.plan, request, _client(http), gone.is_set, files)
+    finally:
+        watcher.cancel()
 
 
 def _upload_request(text: str) -> PlanRequest:

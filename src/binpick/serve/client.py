@@ -108,12 +108,17 @@ def _multipart(fields: dict[str, str], files: dict[str, bytes]) -> tuple[bytes, 
     return b"".join(parts), f"multipart/form-data; boundary={boundary}"
 
 
+def _format(path: str | os.PathLike) -> str:
+    """An image file's format as the request names it: its suffix, lower case."""
+    return Path(path).suffix.lower().lstrip(".")
+
+
 def _read(path: str | os.PathLike) -> tuple[str, bytes]:
     """(format, bytes) of an image file."""
     path = Path(path)
     if not path.is_file():
         raise ServiceError(f"{path}: no such file (check the path)")
-    return path.suffix.lower().lstrip("."), path.read_bytes()
+    return _format(path), path.read_bytes()
 
 
 def _encoded(path: str | os.PathLike) -> dict:
@@ -158,7 +163,7 @@ def plan_request(
     if depth_unit is None:
         raise ServiceError(f"{depth_path}: no depth unit: give one, or a depth_unit key in the camera JSON")
     request = {
-        "depth": _encoded(depth_path) if embed else {"format": depth_path.suffix.lower().lstrip("."), "data": ""},
+        "depth": _encoded(depth_path) if embed else {"format": _format(depth_path), "data": ""},
         "depth_unit": depth_unit,
         "mode": mode,
         "grasps": grasps,

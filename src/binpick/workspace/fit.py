@@ -130,7 +130,7 @@ def _fit_region(frame: RGBDFrame, rng, region, table: bool, inner_size):
         raise FrameError(f"only {len(points)} pixels have depth: too few to find the floor")
     normal, offset = _floor_plane(points, rng)
     grid, look, floor, (rectangle, walls, rim) = _fitted_on(points, normal, offset, table)
-    if walls and _RIM_FROM <= _floor_share(points, grid, floor, normal, offset) < _RIM_UNTIL:
+    if walls and _RIM_FROM <= _floor_inliers(points, grid, floor, normal, offset).mean() < _RIM_UNTIL:
         tilted = rim_plane(points, normal, offset, rectangle, rim)
         if tilted is not None:  # a floor hidden under objects: the walls' tops give its normal
             normal, offset = tilted
@@ -139,22 +139,22 @@ def _fit_region(frame: RGBDFrame, rng, region, table: bool, inner_size):
         rectangle = to_wall_faces(grid.height, grid.origin, _CELL, rectangle, rim)
     elif inner_size is None:  # a table: what enters the view from its edge is no part of the workspace
         rectangle = without_edge_intruders(grid.height, grid.origin, _CELL, rectangle)
-    heights = points @ normal + offset
-    inliers = floor.ravel()[grid.cell_of_point] & (np.abs(heights) < _INLIER)
-    rms, share = float(np.sqrt(np.mean(heights[inliers] ** 2))), float(inliers.mean())
+    inliers = _floor_inliers(points, grid, floor, normal, offset)
+    heights = points[inliers] @ normal + offset
+    rms, share = float(np.sqrt(np.mean(heights**2))), float(inliers.mean())
     figures = (grid.height, grid.origin, _CELL)
     quality = measure_quality(*figures, rectangle, rim if walls else 0.0, normal, look, share, rms)
     if inner_size is not None:
         rectangle = _sized(rectangle, inner_size, quality.rim_coverage)
         quality = measure_quality(*figures, rectangle, rim if walls else 0.0, normal, look, share, rms)
-    basin, basin_pixels = (None, 0.0), None
+    basin_pixels = None
     if not walls and not table:
-        basin = largest_basin(grid.height, _CELL)
-    if basin[0] is not None:
-        quality = replace(quality, basin_m2=basin[1])
-        basin_pixels = np.zeros(frame.depth.size, bool)
-        basin_pixels[pixel_index[grown(basin[0], _CELL).ravel()[grid.cell_of_point]]] = True
-        basin_pixels = basin_pixels.reshape(frame.depth.shape)
+        basin, area = largest_basin(grid.height, _CELL)
+        if basin is not None:
+            quality = replace(quality, basin_m2=area)
+            basin_pixels = np.zeros(frame.depth.size, bool)  # the pixels whose points fall in it, walls and all
+            basin_pixels[pixel_index[grown(basin, _CELL).ravel()[grid.cell_of_point]]] = True
+            basin_pixels = basin_pixels.reshape(frame.depth.shape)
     T_world_cam, bin = _placed(rectangle, normal, offset, rim if walls else 0.0)
     return WorkspaceFit(T_world_cam, bin, rms, share, walls, quality), basin_pixels
 
@@ -178,9 +178,9 @@ def _fitted_on(points: np.ndarray, normal: np.ndarray, offset: float, table: boo
     return grid, look, floor, _bin_rectangle(grid, floor, table)
 
 
-def _floor_share(points: np.ndarray, grid, floor: np.ndarray, normal: np.ndarray, offset: float) -> float:
-    """Share of the points on the floor: in its cells and within ``_INLIER`` of the plane."""
-    return float((floor.ravel()[grid.cell_of_point] & (np.abs(points @ normal + offset) < _INLIER)).mean())
+def _floor_inliers(points: np.ndarray, grid, floor: np.ndarray, normal: np.ndarray, offset: float) -> np.ndarray:
+    """(N,) bool: the points on the floor, in its cells and within ``_INLIER`` of the plane."""
+    return floor.ravel()[grid.cell_of_point] & (np.abs(points @ normal + offset) < _INLIER)
 
 
 def _placed(rectangle, normal: np.ndarray, offset: float, rim: float) -> tuple[np.ndarray, Bin]:
