@@ -195,13 +195,20 @@ def test_bench_with_an_arm_executes_only_what_it_reaches_and_times_the_picks(tmp
     near, far = tmp_path / "near.json", tmp_path / "far.json"
     for path, x in ((near, 0.5), (far, 1.6)):  # the bin's centre 0.5 m, then 1.6 m (out of reach) from the base
         path.write_text(json.dumps({"T_base_world": [[1, 0, 0, x], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]}))
-    done = _bench("1-of-1", "--attempts", "2", "--robot", "fr3", "--base-pose", str(near), "--json", "-")
+    near_run = ("1-of-1", "--attempts", "2", "--robot", "fr3", "--base-pose", str(near))
+    done = _bench(*near_run, "--arm-physics", "--json", "-")
     assert done.returncode == 0, done.stderr
-    arm = json.loads(done.stdout)["arm"]
+    result = json.loads(done.stdout)
+    arm = result["arm"]
     assert arm["robot"] == "fr3" and arm["picks_per_hour_serial"] > 0 and arm["arm_s"] > 0
     assert set(arm["median_phase_s"]) == {"to_pre_grasp", "approach", "close", "lift", "retreat", "to_place", "open"}
+    physics = arm["physics"]  # the arm moved in the physics: every executed grasp timed and checked
+    assert physics["executed"] == result["attempts"] and physics["arm_s"] > 0 and physics["picks_per_hour"] > 0
+    assert set(physics["median_phase_s"]) == {"to_pre_grasp", "grasp", "to_place"}
     done = _bench("1-of-1", "--attempts", "2", "--robot", "fr3", "--base-pose", str(far), "--json", "-")
     result = json.loads(done.stdout)
     assert result["attempts"] == 0 and result["arm"]["rejections"]["unreachable"] >= 5  # nothing executed
     missing = _bench("1-of-1", "--robot", "fr3")
     assert missing.returncode == 2 and "--robot needs --base-pose" in missing.stderr
+    no_arm = _bench("1-of-1", "--arm-physics")
+    assert no_arm.returncode == 2 and "arm_physics needs a robot" in no_arm.stderr

@@ -66,6 +66,10 @@ def _register_bench(subparsers) -> None:
     )
     bench.add_argument("--base-pose", help="with --robot: T_base_world (JSON key T_base_world, or 4x4 text)")
     bench.add_argument("--arm-limits", default="panda", choices=["panda", "fr3"], help="joint limits timing the picks")
+    bench.add_argument(
+        "--arm-physics", action="store_true",
+        help="with --robot: the arm's links move in the physics with the hand (simulated time, link contacts)",
+    )  # fmt: skip
     bench.add_argument("--out", help="also write one JSON per scenario and policy into this folder")
     bench.add_argument("--json", nargs="?", const="-", help="write the JSON result to this file, or '-' for stdout")
     bench.set_defaults(handler=run_bench)
@@ -126,6 +130,13 @@ def _log_result(log, name: str, policy: str, result: dict) -> None:
             f"({arm['picks_per_hour_overlapped']:.0f} planning during the place move), "
             f"rejected {arm['rejections']}"
         )
+    if "physics" in result.get("arm", {}):
+        physics = result["arm"]["physics"]
+        log(
+            f"  arm in the physics: {physics['picks_per_hour']:.0f} picks/h in simulated time, "
+            f"{physics['executed_with_contact']} of {physics['executed']} executed grasps with an arm contact, "
+            f"{physics['refused']} refused"
+        )
     if result["not_dropped"] or result["lost_dropping"] or result["lost_picking"]:
         log(
             f"  objects: {result['not_dropped']} did not fit the bin (not dropped), {result['lost_dropping']} "
@@ -162,6 +173,7 @@ def run_bench(args: argparse.Namespace) -> int:
                 args.robot,
                 _base_pose(args),
                 args.arm_limits,
+                args.arm_physics,
             )
             result = bench(settings, log, gripper, bin)
             results.append(result)

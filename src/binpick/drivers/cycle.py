@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["ArmLimits", "FR3_LIMITS", "PANDA_LIMITS", "motion_time", "pick_phases"]
+__all__ = ["ArmLimits", "FR3_LIMITS", "PANDA_LIMITS", "JointMotion", "motion_time", "pick_phases"]
 
 
 @dataclass(frozen=True)
@@ -43,6 +43,55 @@ def motion_time(q0: np.ndarray, q1: np.ndarray, limits: ArmLimits) -> float:
         distance < ramp, 2.0 * np.sqrt(distance / acceleration), distance / velocity + velocity / acceleration
     )
     return float(times.max())
+
+
+@dataclass(frozen=True)
+class JointMotion:
+    """A motion from ``start`` to ``end`` ((7,) or more joint positions [rad]) in which every joint
+    follows one trapezoidal profile shape (accelerating for ``ramp`` of ``duration`` [s], cruising,
+    braking as long), as short as each joint's velocity and acceleration limits allow.
+
+    Unlike :func:`motion_time` (each joint's own fastest profile, the slowest one counted) the
+    joints stay on the straight line in joint space, as the arm executes it
+    (:mod:`binpick.drivers.arm_physics`); it is never faster than :func:`motion_time`.
+    """
+
+    start: np.ndarray
+    end: np.ndarray
+    duration: float
+    ramp: float
+
+    @classmethod
+    def between(cls, start: np.ndarray, end: np.ndarray, limits: ArmLimits) -> "JointMotion":
+        start, end = np.asarray(start, dtype=float), np.asarray(end, dtype=float)
+        distance = np.abs(end[:7] - start[:7])
+        velocity = np.array(limits.velocity) * limits.dynamics_factor
+        acceleration = np.array(limits.acceleration) * limits.dynamics_factor
+        best = (0.0, 0.5)
+        for share in np.linspace(0.02, 0.5, 49):  # the ramp's share of the motion
+            # Peak speed d / (T (1 - r)) and acceleration d / (r (1 - r) T^2) within every joint's limits.
+            duration = max(
+                float(np.max(distance / (velocity * (1.0 - share)))),
+                float(np.max(np.sqrt(distance / (acceleration * share * (1.0 - share))))),
+            )
+            if best[0] == 0.0 or duration < best[0]:
+                best = (duration, float(share))
+        return cls(start, end, best[0], best[1] * best[0])
+
+    def at(self, t: float) -> np.ndarray:
+        """Joint positions at ``t`` [s] from the start (clamped to the motion)."""
+        T, ramp = self.duration, self.ramp
+        if T <= 0.0:
+            return self.end.copy()
+        t = min(max(t, 0.0), T)
+        peak = 1.0 / (ramp * (T - ramp))  # the normalised acceleration
+        if t < ramp:
+            s = 0.5 * peak * t * t
+        elif t <= T - ramp:
+            s = peak * ramp * (t - 0.5 * ramp)
+        else:
+            s = 1.0 - 0.5 * peak * (T - t) ** 2
+        return self.start + s * (self.end - self.start)
 
 
 def pick_phases(

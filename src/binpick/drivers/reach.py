@@ -58,7 +58,7 @@ class ArmReach:
             raise UsageError("the reach check needs mink and MuJoCo: pip install 'binpick[franka]'") from None
         self.mink, self.mujoco, self.config = mink, mujoco, config
         camera = None if T_world_cam is None else as_transform(T_world_cam, "T_world_cam")
-        self.model = _fr3_with_bin(mujoco, bin, as_transform(T_base_world, "T_base_world"), camera)
+        self.model, self._link_meshes = _fr3_with_bin(mujoco, bin, as_transform(T_base_world, "T_base_world"), camera)
         self.data = mujoco.MjData(self.model)
         self.home = self.model.key("home").qpos.copy()
         names = [self.model.geom(g).name for g in range(self.model.ngeom)]
@@ -84,11 +84,49 @@ class ArmReach:
             tcp.set_target(mink.SE3.from_matrix(pose @ _tcp_in_grasp()))
             if not self._solve(configuration, tcp, posture):
                 return f"unreachable: the arm's IK does not reach the {name} pose within its joint limits", postures
-            touching = self._link_touching_bin(configuration.q)
+            touching = self.link_touching_bin(configuration.q)
             if touching:
                 return f"arm_collision: {touching} on the way to the {name} pose", postures
             postures.append((name, configuration.q.copy()))
         return None, postures
+
+    def solve(self, q: np.ndarray, T_base_grasp: np.ndarray) -> np.ndarray | None:
+        """Joint positions (nq,) [rad] that put the grasp frame at ``T_base_grasp`` (4, 4), found
+        from ``q`` (nq,) (a nearby posture: a few IK iterations), or None where the IK does not reach it."""
+        mink = self.mink
+        configuration = mink.Configuration(self.model, q)
+        tcp = mink.FrameTask("tcp", "site", position_cost=1.0, orientation_cost=1.0, lm_damping=1e-3)
+        tcp.set_target(mink.SE3.from_matrix(T_base_grasp @ _tcp_in_grasp()))
+        posture = mink.PostureTask(self.model, cost=1e-3)
+        posture.set_target(self.home)
+        return configuration.q.copy() if self._solve(configuration, tcp, posture) else None
+
+    def link_poses(self, q: np.ndarray) -> list[np.ndarray]:
+        """(4, 4) base-frame poses of links 0-7 at joint positions ``q`` (nq,) [rad]."""
+        self.data.qpos[:] = q
+        self.mujoco.mj_kinematics(self.model, self.data)
+        poses = []
+        for k in range(8):
+            body = self.model.body(f"fr3_link{k}").id
+            pose = np.eye(4)
+            pose[:3, :3] = self.data.xmat[body].reshape(3, 3)
+            pose[:3, 3] = self.data.xpos[body]
+            poses.append(pose)
+        return poses
+
+    def tcp_pose(self, q: np.ndarray) -> np.ndarray:
+        """(4, 4) base-frame pose of the grasp frame at joint positions ``q`` (nq,) [rad]."""
+        self.data.qpos[:] = q
+        self.mujoco.mj_kinematics(self.model, self.data)
+        site = self.model.site("tcp").id
+        pose = np.eye(4)
+        pose[:3, :3] = self.data.site_xmat[site].reshape(3, 3)
+        pose[:3, 3] = self.data.site_xpos[site]
+        return pose @ np.linalg.inv(_tcp_in_grasp())
+
+    def link_meshes(self) -> list[tuple[int, str]]:
+        """(link index 0-7, collision mesh file) of the arm's links: each mesh in its link's frame."""
+        return list(self._link_meshes)
 
     def _solve(self, configuration, tcp, posture) -> bool:
         mink, config = self.mink, self.config
@@ -104,7 +142,8 @@ class ArmReach:
             configuration.integrate_inplace(velocity, 0.05)
         return False
 
-    def _link_touching_bin(self, q: np.ndarray) -> str | None:
+    def link_touching_bin(self, q: np.ndarray) -> str | None:
+        """Which of links 0-7 at joint positions ``q`` (nq,) [rad] touches the bin or camera box, or None."""
         self.data.qpos[:] = q
         self.mujoco.mj_forward(self.model, self.data)
         for contact in self.data.contact[: self.data.ncon]:
@@ -151,7 +190,7 @@ def _path(waypoints: list[np.ndarray], steps: int):
 
 def _fr3_with_bin(mujoco, bin: Bin, T_base_world: np.ndarray, T_world_cam: np.ndarray | None = None):
     """The FR3 from franky-sim's assets with a TCP site, the bin's boxes and (given its pose) the
-    camera's body (:data:`CAMERA_BOX`), compiled."""
+    camera's body (:data:`CAMERA_BOX`), compiled; and (link index, collision mesh file) of links 0-7."""
     try:
         import franky_sim
     except ImportError:
@@ -169,7 +208,20 @@ def _fr3_with_bin(mujoco, bin: Bin, T_base_world: np.ndarray, T_world_cam: np.nd
         quat = np.zeros(4)
         mujoco.mju_mat2Quat(quat, pose[:3, :3].ravel())
         spec.worldbody.add_geom(name=name, type=mujoco.mjtGeom.mjGEOM_BOX, size=half, pos=pose[:3, 3], quat=quat)
-    return spec.compile()
+    return spec.compile(), _link_meshes(spec)
+
+
+def _link_meshes(spec) -> list[tuple[int, str]]:
+    """(link index, mesh file) of each collision geom of links 0-7 in ``spec``; each geom lies in its
+    link's frame (franky-sim's model gives them no offset: checked)."""
+    meshes = []
+    for k in range(8):
+        for geom in spec.body(f"fr3_link{k}").geoms:
+            if geom.name.endswith("_collision"):
+                if np.any(geom.pos) or not np.allclose(geom.quat, (1.0, 0.0, 0.0, 0.0)):
+                    raise RuntimeError(f"{geom.name} has an offset in its link; the arm's copy assumes none")
+                meshes.append((k, os.path.join(spec.meshdir, spec.mesh(geom.meshname).file)))
+    return meshes
 
 
 def _bin_boxes(bin: Bin):

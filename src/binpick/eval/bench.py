@@ -62,6 +62,9 @@ class BenchConfig:
     """(4, 4) nested: where the cell's world lies in the arm's base frame (with ``robot``)."""
     arm_limits: str = "panda"
     """Joint limits that time the picks: ``panda`` or ``fr3`` (:mod:`binpick.drivers.cycle`)."""
+    arm_physics: bool = False
+    """With ``robot``: the arm's links move in the simulator's physics with the hand, each pick timed
+    in simulated time and every link contact counted (:mod:`binpick.drivers.arm_physics`)."""
 
     def __post_init__(self) -> None:
         if self.scenario not in SCENARIOS:
@@ -74,6 +77,8 @@ class BenchConfig:
             raise ConfigError(f"benchmark seeds must lie in [0, {BENCHMARK_SEED_LIMIT}) (training seeds are above)")
         if self.robot is not None and self.T_base_world is None:
             raise ConfigError("a robot needs T_base_world: where the cell's world lies in its base frame")
+        if self.arm_physics and self.robot is None:
+            raise ConfigError("arm_physics needs a robot")
         if self.arm_limits not in ("panda", "fr3"):
             raise ConfigError(f"arm_limits must be panda or fr3, got {self.arm_limits!r}")
         if self.T_base_world is not None:
@@ -237,6 +242,7 @@ class _Arms:
         self.T_base_world = np.array(config.T_base_world)
         self._reach: dict[int, object] = {}
         self.policies: list = []
+        self.carriers: list = []
 
     def policy(self, cell, inner):
         from ..drivers.arm_policy import ArmPolicy
@@ -244,10 +250,27 @@ class _Arms:
 
         if id(cell) not in self._reach:
             self._reach[id(cell)] = ArmReach(self.config.robot, cell.bin, self.T_base_world)
+            if self.config.arm_physics:
+                self._carry(cell, self._reach[id(cell)])
         self.policies.append(ArmPolicy(inner, self._reach[id(cell)], self.T_base_world, cell.bin, self.limits))
         return self.policies[-1]
 
+    def _carry(self, cell, reach) -> None:
+        """The arm's links into the cell's physics, dropping at the arm policy's place posture."""
+        from ..drivers.arm_physics import ArmCarrier
+        from ..drivers.arm_policy import PLACE_TURN
+
+        place = reach.home.copy()
+        place[0] += PLACE_TURN
+        self.carriers.append(ArmCarrier(reach, self.T_base_world, self.limits, place))
+        cell.attach_carrier(self.carriers[-1])
+
     def summary(self, successes: int) -> dict:
+        from ..drivers.arm_physics import physics_summary
         from ..drivers.arm_policy import arm_summary
 
-        return {"robot": self.config.robot, "limits": self.config.arm_limits, **arm_summary(self.policies, successes)}
+        summary = {"robot": self.config.robot, "limits": self.config.arm_limits, **arm_summary(self.policies, successes)}
+        if self.config.arm_physics:
+            plan_s = sum(ms / 1e3 for policy in self.policies for ms in policy.plan_ms)
+            summary["physics"] = physics_summary(self.carriers, successes, plan_s)
+        return summary

@@ -22,6 +22,9 @@ from .scene import DepthNoise, SimConfig, camera_pose
 
 __all__ = ["SimCamera", "apply_depth_noise", "clustered_holes"]
 
+_DRAWN_GROUPS = np.array([1, 1, 1, 0, 0, 0], dtype=np.uint8)
+"""The geom groups a camera sees (OpenGL's default, :class:`mujoco.MjvOption`)."""
+
 
 def _gl_compatible(intrinsics: Intrinsics) -> bool:
     return (
@@ -157,9 +160,11 @@ class SimCamera:
         count = directions.shape[0]
         distance = np.empty(count)
         geom = np.empty(count, dtype=np.int32)
-        # Only the camera's view matters: exclude nothing but the invisible mocap target.
+        # Only the camera's view matters: exclude nothing but the invisible mocap target and the
+        # geom groups OpenGL does not draw either (3-5: an arm's collision links).
         mujoco.mj_multiRay(
-            self.model, data, T[:3, 3].copy(), directions.ravel().copy(), None, 1, -1, geom, distance, None, count, 10.0
+            self.model, data, T[:3, 3].copy(), directions.ravel().copy(), _DRAWN_GROUPS, 1, -1, geom, distance, None,
+            count, 10.0,
         )
         depth = np.where(distance >= 0, distance / self._ray_norm, np.nan).astype(np.float32)
         rgba = np.vstack([self.model.geom_rgba, [[0, 0, 0, 1]]])

@@ -110,9 +110,31 @@ class GraspPrimitive:
         clearance = top + 0.01 - tcp[2]
         return max(0.03, clearance / max(axis_up, 0.2))
 
+    def _pregrasp_pose(self, command: GraspCommand) -> np.ndarray:
+        """(4, 4) world pose of the grasp frame where the approach starts: back along the grasp's z."""
+        T = command.T_world_grasp
+        return make_transform(T[:3, :3], T[:3, 3] + self._pregrasp_distance(command) * T[:3, 2])
+
+    def _refused(self, command: GraspCommand, refusal: str, started: float) -> GraspOutcome:
+        """The outcome of a grasp the carrier (an arm) cannot execute: nothing moved, a failure."""
+        return GraspOutcome(
+            reward=0,
+            final_width=max(self.opening(), 0.0),
+            object_id=None,
+            collisions=(),
+            stop_height=0.0,
+            unstable=False,
+            duration=time.perf_counter() - started,
+            objects_lifted=0,
+            details={"problem": None, "refused": refusal, "arm": self.carrier.report()},
+        )
+
     def execute(self, command: GraspCommand) -> GraspOutcome:
         """Run the grasp primitive (see the module docstring): approach, close and lift, judge, release."""
         started = time.perf_counter()
+        refusal = None if self.carrier is None else self.carrier.refuse(self, command)
+        if refusal is not None:
+            return self._refused(command, refusal, started)
         approach = self._approach(command)
         problem = approach.problem
         before = self._pick_bin_heights()
@@ -139,6 +161,7 @@ class GraspPrimitive:
                 "problem": problem,
                 "orientation_error": approach.orientation_error,
                 "T_world_hand_at_contact": approach.hand_pose.tolist(),
+                **({} if self.carrier is None else {"arm": self.carrier.report()}),
             },
         )
         if problem is not None:
@@ -153,8 +176,11 @@ class GraspPrimitive:
         quat = quaternion_from_matrix(T[:3, :3])
         up = T[:3, 2]  # grasp z: from the fingertips towards the palm
         goal = T[:3, 3].copy()
-        pregrasp = goal + self._pregrasp_distance(command) * up
-        self._set_hand(make_transform(T[:3, :3], pregrasp))
+        pregrasp = self._pregrasp_pose(command)
+        if self.carrier is not None:
+            self.carrier.travel(self, pregrasp)
+        self._set_hand(pregrasp)
+        pregrasp = pregrasp[:3, 3]
         self._set_fingers(command.width, teleport=True)
         mujoco.mj_forward(self.model, self.data)
         problem = self._unstable()
@@ -215,6 +241,8 @@ class GraspPrimitive:
         for index in carried:
             self.state.in_pick_bin[index] = False
             self._to_filing_bin(index)
+        if self.carrier is not None:
+            self.carrier.travel_to_place(self)
         self._park_hand()
         self._settle(max_steps=int(0.6 / self.config.timestep), min_steps=5)
         problem = problem or self._unstable()

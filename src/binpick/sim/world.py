@@ -106,6 +106,8 @@ class SimCell(GraspPrimitive):
         self._next_seed = seed
         self._observations = 0
         self._video: list[np.ndarray] | None = None
+        self.carrier = None
+        """What carries the hand between grasps (an arm: :meth:`attach_carrier`), or None: it is teleported."""
         self.reset(seed)
 
     # ------------------------------------------------------------------ scene
@@ -121,9 +123,11 @@ class SimCell(GraspPrimitive):
         poses = drop_poses(specs, self.bin, rng)
         if self.camera is not None:
             self.camera.close()
-        self.model = mujoco.MjModel.from_xml_string(build_mjcf(self.config, specs, poses))
+        self.model = self._compile(build_mjcf(self.config, specs, poses))
         self.data = mujoco.MjData(self.model)
         self._index_model()
+        if self.carrier is not None:
+            self.carrier.attach(self)
         self._park_hand()
         mujoco.mj_forward(self.model, self.data)
         self.camera = SimCamera(self.model, self.config)
@@ -171,6 +175,26 @@ class SimCell(GraspPrimitive):
             dataclasses.replace(s, friction=s.friction * friction, density=s.density * density).resized(size)
             for s in specs
         ]
+
+    def attach_carrier(self, carrier) -> None:
+        """Let ``carrier`` move the hand between grasps and share the physics (an arm's links:
+        :class:`binpick.drivers.arm_physics.ArmCarrier`); the scene is built again with its bodies.
+
+        A carrier has ``extend(spec)`` (adds its bodies to the scene's ``mujoco.MjSpec``),
+        ``attach(cell)`` (after each build), ``on_step(cell)`` (before each physics step),
+        ``refuse(cell, command)`` (a reason not to execute, or None), ``travel(cell, T_world_grasp)``
+        (to the pre-grasp pose), ``travel_to_place(cell)`` (after the lift) and ``report()`` (a dict,
+        the outcome's ``details["arm"]``).
+        """
+        self.carrier = carrier
+        self.reset(self.state.seed)
+
+    def _compile(self, xml: str) -> mujoco.MjModel:
+        if self.carrier is None:
+            return mujoco.MjModel.from_xml_string(xml)
+        spec = mujoco.MjSpec.from_string(xml)
+        self.carrier.extend(spec)
+        return spec.compile()
 
     def snapshot(self) -> Snapshot:
         """The scene as it is now, for :meth:`restore`: to try several grasps on one and the same
@@ -275,6 +299,8 @@ class SimCell(GraspPrimitive):
         return True
 
     def _step(self) -> None:
+        if self.carrier is not None:
+            self.carrier.on_step(self)
         mujoco.mj_step(self.model, self.data)
         if self._video is not None:
             self._steps += 1
