@@ -269,7 +269,8 @@ class _Arms:
         from ..drivers.arm_physics import physics_summary
         from ..drivers.arm_policy import arm_summary
 
-        summary = {"robot": self.config.robot, "limits": self.config.arm_limits, **arm_summary(self.policies, successes)}
+        summary = {"robot": self.config.robot, "limits": self.config.arm_limits}
+        summary.update(arm_summary(self.policies, successes))
         if self.config.arm_physics:
             plan_s = sum(ms / 1e3 for policy in self.policies for ms in policy.plan_ms)
             summary["physics"] = physics_summary(self.carriers, successes, plan_s)

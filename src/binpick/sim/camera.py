@@ -162,10 +162,8 @@ class SimCamera:
         geom = np.empty(count, dtype=np.int32)
         # Only the camera's view matters: exclude nothing but the invisible mocap target and the
         # geom groups OpenGL does not draw either (3-5: an arm's collision links).
-        mujoco.mj_multiRay(
-            self.model, data, T[:3, 3].copy(), directions.ravel().copy(), _DRAWN_GROUPS, 1, -1, geom, distance, None,
-            count, 10.0,
-        )
+        origin, rays = T[:3, 3].copy(), directions.ravel().copy()
+        mujoco.mj_multiRay(self.model, data, origin, rays, _DRAWN_GROUPS, 1, -1, geom, distance, None, count, 10.0)
         depth = np.where(distance >= 0, distance / self._ray_norm, np.nan).astype(np.float32)
         rgba = np.vstack([self.model.geom_rgba, [[0, 0, 0, 1]]])
         color = (np.clip(rgba[np.where(geom >= 0, geom, -1), :3], 0, 1) * 255).astype(np.uint8)
