@@ -74,16 +74,26 @@ def test_the_links_lie_where_the_arm_model_puts_them():
 
 @pytest.mark.parametrize("backend", ["auto", "raycast"])
 def test_the_camera_does_not_see_the_arm(backend):
-    plain = SimCell(SimConfig(camera_backend=backend), count=3, seed=5)
     cell, carrier, reach = _arm_cell(backend=backend)
     mujoco = reach.mujoco
-    # The arm at home hangs over the bin, in the camera's view: a ray from the camera to link 7 meets it.
-    camera = cell.camera.camera.T_world_cam[:3, 3]
+    low = reach.solve(reach.home, BASE @ make_transform(np.eye(3), (0.0, 0.0, 0.15)))  # the hand over the bin
+    carrier._place_links(cell, low)
+    mujoco.mj_forward(cell.model, cell.data)
+    camera = cell.camera.camera
     link7 = cell.data.geom_xpos[mujoco.mj_name2id(cell.model, mujoco.mjtObj.mjOBJ_GEOM, f"{LINK_PREFIX}7")]
+    pixel, depth = camera.project(link7[None])
+    height, width = camera.intrinsics.shape
+    assert depth[0] > 0 and 0 <= pixel[0, 0] < width and 0 <= pixel[0, 1] < height  # link 7 in the view
+    origin = camera.T_world_cam[:3, 3]
     hit = np.zeros(1, dtype=np.int32)
-    mujoco.mj_ray(cell.model, cell.data, camera, link7 - camera, None, 1, -1, hit)
+    mujoco.mj_ray(cell.model, cell.data, origin, link7 - origin, None, 1, -1, hit)  # every group: it is there
     assert cell.model.geom(hit[0]).name.startswith(LINK_PREFIX)
-    assert np.array_equal(cell.observe().depth, plain.observe().depth, equal_nan=True)
+    cell._noise_rng = np.random.default_rng(0)
+    over = cell.observe().depth
+    cell._noise_rng = np.random.default_rng(0)
+    carrier._place_links(cell, carrier.place)  # out of the camera's view
+    mujoco.mj_forward(cell.model, cell.data)
+    assert np.array_equal(over, cell.observe().depth, equal_nan=True)
 
 
 def test_a_grasp_is_executed_by_the_arm_and_timed_in_simulated_time():
@@ -121,3 +131,12 @@ def test_an_object_in_the_arms_way_is_pushed_and_counted():
     contacts = outcome.details["arm"]["contacts"]
     assert any(c.startswith("link") and c.endswith("touches the object (to_pre_grasp)") for c in contacts), contacts
     assert not np.allclose(cell.object_position(1), link5[:3, 3], atol=0.01)  # the link pushed it away
+
+
+def test_the_arm_waits_aside_while_a_scene_is_dropped_into_the_bin():
+    plain = SimCell(count=20, seed=0)
+    cell, carrier, _ = _arm_cell(count=20, seed=0)
+    assert np.allclose(carrier.posture, carrier.place)
+    assert cell.state.lost_dropping == plain.state.lost_dropping
+    moved = [np.linalg.norm(cell.object_position(i) - plain.object_position(i)) for i in range(20)]
+    assert max(moved) < 1e-6  # the links, far from the bin, change nothing in the drop

@@ -29,6 +29,7 @@ import math
 import numpy as np
 
 from ..geometry import invert_transform, quaternion_from_matrix
+from .arm_policy import place_posture
 from .cycle import ArmLimits, JointMotion
 from .reach import ArmReach
 
@@ -42,14 +43,15 @@ _FOLLOW_EVERY = 5
 
 
 class ArmCarrier:
-    """The arm of ``reach`` at ``T_base_world`` (4, 4), moving under ``limits``; it starts at its home
-    posture and drops each object at ``place`` (nq,) [rad] (default: home)."""
+    """The arm of ``reach`` at ``T_base_world`` (4, 4), moving under ``limits``; it drops each object at
+    ``place`` (nq,) [rad] (default: :func:`~binpick.drivers.arm_policy.place_posture`) and waits there while a scene is built: objects dropped
+    into the bin would fall onto links hanging over it."""
 
     def __init__(self, reach: ArmReach, T_base_world: np.ndarray, limits: ArmLimits, place: np.ndarray | None = None):
         self.reach, self.limits = reach, limits
         self.T_world_base = invert_transform(np.asarray(T_base_world, dtype=float))
-        self.place = reach.home.copy() if place is None else np.asarray(place, dtype=float)
-        self.posture = reach.home.copy()
+        self.place = place_posture(reach) if place is None else np.asarray(place, dtype=float)
+        self.posture = self.place.copy()
         self.reports: list[dict] = []
         """One report per grasp executed or refused (see :meth:`report`)."""
         self._phase: str | None = None

@@ -15,10 +15,17 @@ from ..planner.waypoints import WaypointConfig, robot_waypoints
 from .cycle import ArmLimits, pick_phases
 from .reach import ArmReach
 
-__all__ = ["ArmPolicy", "arm_summary", "PLACE_TURN"]
+__all__ = ["ArmPolicy", "arm_summary", "place_posture", "PLACE_TURN"]
 
 PLACE_TURN = 1.2
 """The place posture: the home posture turned this far about the first joint [rad] (a bin beside)."""
+
+
+def place_posture(reach: ArmReach) -> np.ndarray:
+    """(nq,) joint positions [rad] where the arm drops its objects: home turned by :data:`PLACE_TURN`."""
+    place = reach.home.copy()
+    place[0] += PLACE_TURN
+    return place
 
 
 class ArmPolicy:
@@ -26,8 +33,7 @@ class ArmPolicy:
 
     def __init__(self, inner, reach: ArmReach, T_base_world: np.ndarray, bin, limits: ArmLimits):
         self.inner, self.reach, self.T_base_world, self.bin, self.limits = inner, reach, T_base_world, bin, limits
-        self.place = reach.home.copy()
-        self.place[0] += PLACE_TURN
+        self.place = place_posture(reach)
         self.posture = reach.home.copy()
         self.rejections: dict[str, int] = {}
         self.phases: list[dict] = []

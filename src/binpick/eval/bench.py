@@ -258,11 +258,8 @@ class _Arms:
     def _carry(self, cell, reach) -> None:
         """The arm's links into the cell's physics, dropping at the arm policy's place posture."""
         from ..drivers.arm_physics import ArmCarrier
-        from ..drivers.arm_policy import PLACE_TURN
 
-        place = reach.home.copy()
-        place[0] += PLACE_TURN
-        self.carriers.append(ArmCarrier(reach, self.T_base_world, self.limits, place))
+        self.carriers.append(ArmCarrier(reach, self.T_base_world, self.limits))
         cell.attach_carrier(self.carriers[-1])
 
     def summary(self, successes: int) -> dict:
