@@ -43,9 +43,9 @@ _FOLLOW_EVERY = 5
 
 
 class ArmCarrier:
-    """The arm of ``reach`` at ``T_base_world`` (4, 4), moving under ``limits``; it drops each object at
-    ``place`` (nq,) [rad] (default: :func:`~binpick.drivers.arm_policy.place_posture`) and waits there while a scene is built: objects dropped
-    into the bin would fall onto links hanging over it."""
+    """The arm of ``reach`` at ``T_base_world`` (4, 4), moving under ``limits``; it drops each object
+    at ``place`` (nq,) [rad] (default: :func:`~binpick.drivers.arm_policy.place_posture`) and waits
+    there while a scene is built: objects dropped into the bin would fall onto links over it."""
 
     def __init__(self, reach: ArmReach, T_base_world: np.ndarray, limits: ArmLimits, place: np.ndarray | None = None):
         self.reach, self.limits = reach, limits
