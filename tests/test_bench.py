@@ -187,6 +187,21 @@ def test_the_arm_in_the_loop_rows_go_into_the_report(tmp_path):
     assert "| 20-of-30 | panda | 0.75 m | 98/114 | 712 / 741 | 0.78, 0.82, 0.70 | unreachable 16 |" in text
 
 
+def test_the_arm_in_the_physics_rows_go_into_the_report(tmp_path):
+    from binpick.eval.report import write_report
+
+    physics = {"executed": 104, "refused": 1, "executed_with_contact": 2, "picks_per_hour": 1270.4,
+               "median_phase_s": {"to_pre_grasp": 0.69, "grasp": 0.97, "to_place": 0.7}}  # fmt: skip
+    base = [[1, 0, 0, 0.75], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]
+    run = {"scenario": "20-of-30", "successes": 90, "attempts": 105, "arm": {"physics": physics},
+           "config": {"bench": {"arm_limits": "panda", "T_base_world": base}}}  # fmt: skip
+    (tmp_path / "arm_physics").mkdir()
+    (tmp_path / "arm_physics" / "20-of-30_far.json").write_text(json.dumps(run))
+    text = write_report(tmp_path, log=lambda *_: None).read_text()
+    assert "## The arm in the physics: link contacts and picks per hour in simulated time" in text
+    assert "| 20-of-30 | panda | 0.75 m | 90/105 | 2 of 104 | 1 | 1270 | 0.69, 0.97, 0.70 |" in text
+
+
 @pytest.mark.slow
 def test_bench_with_an_arm_executes_only_what_it_reaches_and_times_the_picks(tmp_path):
     pytest.importorskip("mujoco")
