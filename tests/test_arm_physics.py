@@ -101,7 +101,13 @@ def test_a_grasp_is_executed_by_the_arm_and_timed_in_simulated_time():
     start = carrier.posture.copy()
     outcome = cell.execute(_grasp_at_an_object(cell))
     report = outcome.details["arm"]
-    assert report["refused"] is None and set(report["phases_s"]) == {"to_pre_grasp", "grasp", "to_place"}
+    assert report["refused"] is None and list(report["phases_s"]) == [
+        "to_pre_grasp",
+        "approach",
+        "close",
+        "lift",
+        "to_place",
+    ]
     to_pre_grasp = JointMotion.between(start, carrier._pre_grasp, PANDA_LIMITS).duration
     assert abs(report["phases_s"]["to_pre_grasp"] - to_pre_grasp) <= 2 * cell.config.timestep
     assert np.allclose(carrier.posture, carrier.place) and carrier.reports == [report]

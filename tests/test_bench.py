@@ -190,8 +190,9 @@ def test_the_arm_in_the_loop_rows_go_into_the_report(tmp_path):
 def test_the_arm_in_the_physics_rows_go_into_the_report(tmp_path):
     from binpick.eval.report import write_report
 
+    phases = {"to_pre_grasp": 0.69, "approach": 0.2, "close": 0.3, "lift": 0.4, "to_place": 0.7}
     physics = {"executed": 104, "refused": 1, "executed_with_contact": 2, "picks_per_hour": 1270.4,
-               "median_phase_s": {"to_pre_grasp": 0.69, "grasp": 0.97, "to_place": 0.7}}  # fmt: skip
+               "median_phase_s": phases}  # fmt: skip
     base = [[1, 0, 0, 0.75], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]
     run = {"scenario": "20-of-30", "successes": 90, "attempts": 105, "arm": {"physics": physics},
            "config": {"bench": {"arm_limits": "panda", "T_base_world": base}}}  # fmt: skip
@@ -199,7 +200,7 @@ def test_the_arm_in_the_physics_rows_go_into_the_report(tmp_path):
     (tmp_path / "arm_physics" / "20-of-30_far.json").write_text(json.dumps(run))
     text = write_report(tmp_path, log=lambda *_: None).read_text()
     assert "## The arm in the physics: link contacts and picks per hour in simulated time" in text
-    assert "| 20-of-30 | panda | 0.75 m | 90/105 | 2 of 104 | 1 | 1270 | 0.69, 0.97, 0.70 |" in text
+    assert "| 20-of-30 | panda | 0.75 m | 90/105 | 2 of 104 | 1 | 1270 | 0.69, 0.20, 0.30, 0.40, 0.70 |" in text
 
 
 @pytest.mark.slow
@@ -219,7 +220,7 @@ def test_bench_with_an_arm_executes_only_what_it_reaches_and_times_the_picks(tmp
     assert set(arm["median_phase_s"]) == {"to_pre_grasp", "approach", "close", "lift", "retreat", "to_place", "open"}
     physics = arm["physics"]  # the arm moved in the physics: every executed grasp timed and checked
     assert physics["executed"] == result["attempts"] and physics["arm_s"] > 0 and physics["picks_per_hour"] > 0
-    assert set(physics["median_phase_s"]) == {"to_pre_grasp", "grasp", "to_place"}
+    assert set(physics["median_phase_s"]) == {"to_pre_grasp", "approach", "close", "lift", "to_place"}
     done = _bench("1-of-1", "--attempts", "2", "--robot", "fr3", "--base-pose", str(far), "--json", "-")
     result = json.loads(done.stdout)
     assert result["attempts"] == 0 and result["arm"]["rejections"]["unreachable"] >= 5  # nothing executed

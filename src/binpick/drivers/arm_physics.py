@@ -11,8 +11,8 @@ placed by the robot's base pose ``T_base_world``; they push the objects they mee
 - ``to_pre_grasp``: a joint motion (:class:`~binpick.drivers.cycle.JointMotion`, at the arm's joint
   limits) from where the arm is to the pre-grasp posture, stepped in the physics with the hand held
   on the flange.
-- ``grasp``: the primitive's approach, closing, lift and hold as before; every few steps the IK
-  follows the hand's actual pose and the links are moved there.
+- ``approach``, ``close``, ``lift``: the primitive's steps as before (the lift with its hold);
+  every few physics steps the IK follows the hand's actual pose and the links are moved there.
 - ``to_place``: a joint motion to the place posture (carried objects are put into the filing bin as
   without an arm: their transport is not simulated).
 
@@ -40,6 +40,8 @@ LINK_PREFIX = "arm_link"
 
 _FOLLOW_EVERY = 5
 """Physics steps between two IK updates while the primitive moves the hand (2 mm at 0.4 m/s)."""
+_PRIMITIVE_STEPS = ("approach", "close", "lift")
+"""The primitive's steps, in which the arm follows the hand (:meth:`ArmCarrier.enter`)."""
 
 
 class ArmCarrier:
@@ -109,9 +111,13 @@ class ArmCarrier:
 
     def travel(self, cell, T_world_grasp: np.ndarray) -> None:
         """The joint motion to the pre-grasp posture (found by :meth:`refuse`), in the physics; then
-        the primitive moves the hand and the links follow it (phase ``grasp``)."""
+        the primitive moves the hand and the links follow it (:meth:`enter`)."""
         self._move(cell, JointMotion.between(self.posture, self._pre_grasp, self.limits), "to_pre_grasp")
-        self._phase, self._steps_since_follow = "grasp", 0
+        self._phase, self._steps_since_follow = None, 0
+
+    def enter(self, step: str) -> None:
+        """The primitive's ``step`` (one of approach, close, lift) begins: its steps are timed as it."""
+        self._phase = step
 
     def travel_to_place(self, cell) -> None:
         """The joint motion from where the lift ended to the place posture, in the physics."""
@@ -121,7 +127,8 @@ class ArmCarrier:
         self.reports.append(self._report)
 
     def report(self) -> dict:
-        """This grasp's record: ``phases_s`` {phase: simulated seconds}, ``contacts`` [what touched
+        """This grasp's record: ``phases_s`` {phase: simulated seconds: to_pre_grasp, approach, close,
+        lift, to_place}, ``contacts`` [what touched
         what, in which phase], ``lost_track`` (IK updates that failed), ``refused`` (reason or None)."""
         return self._report
 
@@ -136,7 +143,7 @@ class ArmCarrier:
             return
         phases = self._report["phases_s"]
         phases[self._phase] = phases.get(self._phase, 0.0) + cell.config.timestep
-        if self._phase == "grasp":
+        if self._phase in _PRIMITIVE_STEPS:
             self._steps_since_follow += 1
             if self._steps_since_follow >= _FOLLOW_EVERY:
                 self._steps_since_follow = 0

@@ -56,7 +56,7 @@ def section_arm_physics(folder: Path) -> list[str]:
         "the simulated seconds of those phases and the planning, not the hand's opening at the place).",
         "",
         "| scenario | limits | base to bin | grasp rate | executed with an arm contact | refused "
-        "| picks/h (simulated) | median to pre-grasp, grasp, to place [s] |",
+        "| picks/h (simulated) | median to pre-grasp, approach, close, lift, to place [s] |",
         "|---|---|---|---|---|---|---|---|",
     ]
     for run in runs:
@@ -65,7 +65,8 @@ def section_arm_physics(folder: Path) -> list[str]:
         lines.append(
             f"| {run['scenario']} | {settings['arm_limits']} | {settings['T_base_world'][0][3]:g} m | "
             f"{run['successes']}/{run['attempts']} | {physics['executed_with_contact']} of {physics['executed']} | "
-            f"{physics['refused']} | {physics['picks_per_hour']:.0f} | {phases['to_pre_grasp']:.2f}, "
-            f"{phases['grasp']:.2f}, {phases['to_place']:.2f} |"
+            f"{physics['refused']} | {physics['picks_per_hour']:.0f} | "
+            + ", ".join(f"{phases[p]:.2f}" for p in ("to_pre_grasp", "approach", "close", "lift", "to_place"))
+            + " |"
         )
     return lines

@@ -110,6 +110,11 @@ class GraspPrimitive:
         clearance = top + 0.01 - tcp[2]
         return max(0.03, clearance / max(axis_up, 0.2))
 
+    def _enter(self, step: str) -> None:
+        """Tell the carrier (an arm timing the steps, if any) that the primitive's ``step`` begins."""
+        if self.carrier is not None:
+            self.carrier.enter(step)
+
     def _pregrasp_pose(self, command: GraspCommand) -> np.ndarray:
         """(4, 4) world pose of the grasp frame where the approach starts: back along the grasp's z."""
         T = command.T_world_grasp
@@ -184,6 +189,7 @@ class GraspPrimitive:
         self._set_fingers(command.width, teleport=True)
         mujoco.mj_forward(self.model, self.data)
         problem = self._unstable()
+        self._enter("approach")
         stopped, kinds, fraction = self._move(pregrasp, goal, quat, cfg.approach_speed, cfg.contact_force_stop)
         stop_height = float(np.linalg.norm(goal - stopped))
         # How well the hand followed the commanded orientation (what a tilted grasp really did).
@@ -201,10 +207,12 @@ class GraspPrimitive:
         objects touched between the fingers before the lift."""
         cfg = self.config
         quat = quaternion_from_matrix(command.T_world_grasp[:3, :3])
+        self._enter("close")
         self._set_fingers(0.0)
         # Long enough to close the pre-shaped width at finger_speed, and to build up the grip.
         self._hold(0.5 * command.width / cfg.finger_speed + 0.06)
         _, _, between = self._gripper_contacts()
+        self._enter("lift")
         lifted_to = stopped + np.array([0.0, 0.0, cfg.lift_height])
         self._move(stopped, lifted_to, quat, 0.5)
         self._hold(cfg.hold_time)

@@ -183,8 +183,9 @@ class SimCell(GraspPrimitive):
         A carrier has ``extend(spec)`` (adds its bodies to the scene's ``mujoco.MjSpec``),
         ``attach(cell)`` (after each build), ``on_step(cell)`` (before each physics step),
         ``refuse(cell, command)`` (a reason not to execute, or None), ``travel(cell, T_world_grasp)``
-        (to the pre-grasp pose), ``travel_to_place(cell)`` (after the lift) and ``report()`` (a dict,
-        the outcome's ``details["arm"]``).
+        (to the pre-grasp pose), ``enter(step)`` (the primitive's ``approach``, ``close``, ``lift``),
+        ``travel_to_place(cell)`` (after the lift) and ``report()`` (a dict, the outcome's
+        ``details["arm"]``).
         """
         self.carrier = carrier
         self.reset(self.state.seed)
