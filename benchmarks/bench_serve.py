@@ -8,7 +8,8 @@ Starts ``binpick serve`` in a subprocess on a free port, sends one synthetic fra
 RealSense SR300 tote frame of ``../shared/realdata/arc`` with its hand-fitted bin) and reports:
 the median round trip of ``--sequential`` requests one after another, beside the median plan time
 the server itself measured for them (``timing_ms.overall``: the warm plan; for the real frame also
-as an upload, ``POST /plan/upload``: the images as files, no base64), and then ``--clients``
+as an upload, ``POST /plan/upload``: the images as files, no base64; and as arrays, as a camera
+driver holds them: ``PlanClient.plan_arrays``, ``.npy`` files, nothing encoded or decoded), and then ``--clients``
 concurrent clients sending ``--requests`` each (p50, p99, errors, throughput).  With ``--cells N``,
 then N servers with ``--threads`` each (one per cell of a machine that serves several), one client
 per server, all at once: each cell's p50 and the requests per second of all of them together.
@@ -38,7 +39,7 @@ from binpick.camera import Camera, D435_640x480, look_at  # noqa: E402
 from binpick.errors import ServiceError  # noqa: E402
 from binpick.eval.timing import FRAMES  # noqa: E402
 from binpick.info import machine  # noqa: E402
-from binpick.serve.client import PlanClient, plan_request, upload_request  # noqa: E402
+from binpick.serve.client import PlanClient, array_request, plan_request, upload_request  # noqa: E402
 from binpick.synthetic import SyntheticScene  # noqa: E402
 
 
@@ -84,6 +85,16 @@ def real_request(upload: bool = False):
         bin=REAL_BIN,
         grasps=1,
     )
+
+
+def real_arrays():
+    """The real frame's (request, files) of ``POST /plan/upload`` as a camera driver would send it:
+    the images decoded once, before the clock (arrays, sent as ``.npy`` files)."""
+    request, files = real_request(upload=True)
+    depth = cv2.imdecode(np.frombuffer(files["depth"], np.uint8), cv2.IMREAD_UNCHANGED)
+    color = cv2.cvtColor(cv2.imdecode(np.frombuffer(files["color"], np.uint8), cv2.IMREAD_COLOR), cv2.COLOR_BGR2RGB)
+    options = {key: request[key] for key in ("pose", "bin", "grasps", "mode", "fallback", "lateral")}
+    return array_request(depth, request["depth_unit"], request["intrinsics"], color, **options)
 
 
 def start_server(port: int, http: str = "auto", threads: int | None = None) -> subprocess.Popen:
@@ -186,6 +197,11 @@ def main() -> None:
             if index == 0 and args.frame == "real":  # the same frame as files of a multipart body
                 report["upload"] = up = sequential(PlanClient(url), real_request(upload=True), args.sequential)
                 print(f"real, upload: round trip {up['round_trip_ms_median']:.1f} ms, {up['overhead_ms']:.1f} ms over")
+                report["arrays"] = arr = sequential(PlanClient(url), real_arrays(), args.sequential)
+                print(
+                    f"real, arrays (plan_arrays: .npy upload): round trip {arr['round_trip_ms_median']:.1f} ms, "
+                    f"{arr['overhead_ms']:.1f} ms over"
+                )
             if index == 0:
                 report["sequential"], report["load"] = trip, load(url, request, args.clients, args.requests)
                 print(

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from binpick.drivers.cycle import ArmLimits, motion_time, pick_phases
+from binpick.drivers.cycle import FR3_LIMITS, PANDA_LIMITS, ArmLimits, JointMotion, motion_time, pick_phases
 
 ONE_JOINT = ArmLimits((1.0,) * 7, (2.0,) * 7)
 
@@ -43,3 +43,21 @@ def test_a_pick_s_phases_follow_its_postures():
             "open": 0.5,
         }
     )
+
+
+@pytest.mark.parametrize("limits", [PANDA_LIMITS, FR3_LIMITS])
+def test_a_joint_motion_stays_on_its_line_within_every_limit_and_ends_where_it_should(limits):
+    rng = np.random.default_rng(3)
+    for _ in range(5):
+        start, end = rng.uniform(-1, 1, 9), rng.uniform(-1, 1, 9)
+        motion = JointMotion.between(start, end, limits)
+        times = np.linspace(0.0, motion.duration, 4001)
+        path = np.array([motion.at(t) for t in times])[:, :7]
+        velocity = np.diff(path, axis=0) / np.diff(times)[:, None]
+        acceleration = np.diff(velocity, axis=0) / np.diff(times)[1:, None]
+        assert np.all(np.abs(velocity).max(axis=0) <= np.array(limits.velocity) * 1.001)
+        assert np.all(np.abs(acceleration).max(axis=0) <= np.array(limits.acceleration) * 1.01)
+        assert np.allclose(path[-1], end[:7]) and np.allclose(path[0], start[:7])
+        share = (path - start[:7]) / (end[:7] - start[:7])  # one profile for every joint: a straight line
+        assert np.allclose(share, share[:, :1], atol=1e-9)
+        assert motion_time(start, end, limits) <= motion.duration + 1e-9

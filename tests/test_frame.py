@@ -49,6 +49,18 @@ def test_jpeg_colour_loads(files):
     assert frame.color.shape == (480, 640, 3) and frame.color[..., 0].mean() > 240
 
 
+def test_a_colour_array_file_is_colour_as_it_is(files):
+    from binpick.errors import FrameError
+
+    rgb = load_frame(files / "depth.png", files / "intrinsics.json", "mm", files / "color.png").color
+    np.save(files / "color.npy", rgb)
+    frame = load_frame(files / "depth.png", files / "intrinsics.json", "mm", files / "color.npy")
+    assert np.array_equal(frame.color, rgb)  # RGB as a camera driver holds it: no channel swap
+    np.save(files / "color.npy", rgb[..., 0])
+    with pytest.raises(FrameError, match=r"color.npy: a uint8 array of shape \(480, 640\), not \(H, W, 3\)"):
+        load_frame(files / "depth.png", files / "intrinsics.json", "mm", files / "color.npy")
+
+
 def test_a_depth_or_grey_image_given_as_colour_is_refused_and_rgba_is_colour(files):
     from binpick.errors import FrameError
 

@@ -341,6 +341,23 @@ def test_an_upload_plans_what_the_json_request_plans_and_is_checked_the_same(ser
         PlanClient(server).plan_upload(request, files)
 
 
+def test_arrays_in_memory_plan_what_their_files_plan_and_a_wrong_colour_array_is_one_line(server, frame_files):
+    from binpick.frame import read_color, read_depth
+    from binpick.serve.client import upload_request
+
+    client = PlanClient(server, TOKEN)
+    options = dict(color=frame_files / "color.png", pose=frame_files / "pose.json", bin=frame_files / "bin.json")
+    request, files = upload_request(frame_files / "depth.png", "mm", frame_files / "intrinsics.json", **options)
+    depth, color = read_depth(frame_files / "depth.png"), read_color(frame_files / "color.png")
+    assert depth.dtype == np.uint16  # the raw millimetres, as a camera driver holds them
+    arrays = dict(pose=request["pose"], bin=request["bin"])
+    planned = client.plan_arrays(depth, "mm", request["intrinsics"], color, **arrays)
+    uploaded = client.plan_upload(request, files)
+    assert planned["grasps"] and planned["grasps"] == uploaded["grasps"]
+    with pytest.raises(ServiceError, match=r"400: color: a uint8 array of shape \(.*, 2\), not \(H, W, 3\) uint8 RGB"):
+        client.plan_arrays(depth, "mm", request["intrinsics"], color[..., :2], **arrays)
+
+
 def test_plan_files_uploads_and_falls_back_to_the_json_body_on_a_server_without_uploads(frame_files):
     from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 

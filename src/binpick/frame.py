@@ -210,13 +210,16 @@ def _decode_array(data: bytes, suffix: str, name: str) -> np.ndarray:
 
 
 def read_color(path: str | os.PathLike) -> np.ndarray:
-    """(H, W, 3) uint8 RGB from a PNG or JPEG file."""
+    """(H, W, 3) uint8 RGB from a PNG, JPEG or ``.npy`` file."""
     path = _existing(path, "colour")
     return decode_color(path.read_bytes(), str(path))
 
 
 def decode_color(data: bytes, name: str = "colour") -> np.ndarray:
-    """(H, W, 3) uint8 RGB from the bytes of a PNG or JPEG file; ``name`` says where they came from."""
+    """(H, W, 3) uint8 RGB from the bytes of a PNG or JPEG file, or of a ``.npy`` file holding that
+    array (RGB, as a camera driver gives it: nothing to decode); ``name`` says where they came from."""
+    if data[:6] == b"\x93NUMPY":
+        return _color_array(_decode_array(data, ".npy", name), name)
     image = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_UNCHANGED) if data else None
     if image is None:
         raise FrameError(f"{name}: could not be read as a colour image")
@@ -225,6 +228,13 @@ def decode_color(data: bytes, name: str = "colour") -> np.ndarray:
     if image.ndim == 2 or image.shape[2] == 1:
         raise FrameError(f"{name}: a grey (one-channel) image, not colour; leave the colour image out instead")
     return cv2.cvtColor(image, cv2.COLOR_BGRA2RGB if image.shape[2] == 4 else cv2.COLOR_BGR2RGB)
+
+
+def _color_array(image: np.ndarray, name: str) -> np.ndarray:
+    """A colour array checked: (H, W, 3) uint8, RGB."""
+    if image.dtype != np.uint8 or image.ndim != 3 or image.shape[2] != 3:
+        raise FrameError(f"{name}: a {image.dtype} array of shape {image.shape}, not (H, W, 3) uint8 RGB colour")
+    return np.ascontiguousarray(image)
 
 
 def read_intrinsics(path: str | os.PathLike, image_shape: tuple[int, int] | None = None) -> Intrinsics:

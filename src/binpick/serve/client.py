@@ -1,4 +1,4 @@
-"""A small client of the planning service on the standard library (no extra needed).
+"""A small client of the planning service on the standard library and NumPy (no extra needed).
 
 >>> client = PlanClient("http://127.0.0.1:8765")                        # doctest: +SKIP
 >>> plan = client.plan_files("depth.png", "mm", "intrinsics.json", color="color.png",
@@ -12,6 +12,7 @@ reason; an unreachable server says so in one line too.
 from __future__ import annotations
 
 import base64
+import io
 import json
 import os
 import urllib.error
@@ -19,13 +20,15 @@ import urllib.request
 import uuid
 from pathlib import Path
 
+import numpy as np
+
 from .. import config as config_io
 from ..camera.files import read_camera_file
 from ..errors import ServiceError
 from ..frame import DEPTH_FORMATS, read_depth, read_pose
 from ..gripper.presets import is_preset_name
 
-__all__ = ["PlanClient", "plan_request", "upload_request"]
+__all__ = ["PlanClient", "array_request", "plan_request", "upload_request"]
 
 
 class PlanClient:
@@ -60,19 +63,27 @@ class PlanClient:
         """The plan for a request whose images' data are empty and whose image files' bytes are in
         ``files`` (``depth``, ``color``): ``POST /plan/upload``, a multipart body without base64
         (see :func:`upload_request`)."""
-        body, content_type = _multipart({"request": json.dumps(request)}, files)
-        return self._call("POST", "/plan/upload", raw=body, content_type=content_type)
+        chunks, content_type = _multipart({"request": json.dumps(request)}, files)
+        return self._call("POST", "/plan/upload", raw=chunks, content_type=content_type)
+
+    def plan_arrays(self, depth, depth_unit, intrinsics, color=None, **options) -> dict:
+        """The plan for a frame as a camera driver holds it, in memory (see :func:`array_request`):
+        uploaded as ``.npy`` files, so neither side encodes or decodes an image."""
+        return self.plan_upload(*array_request(depth, depth_unit, intrinsics, color, **options))
 
     def outcome(self, session: str, success: bool, rank: int = 0) -> dict:
         """Report how grasp ``rank`` of the session's last plan went."""
         return self._call("POST", "/outcome", {"session": session, "rank": rank, "success": bool(success)})
 
     def _call(
-        self, method: str, route: str, body: dict | None = None, raw: bytes | None = None, content_type=None
+        self, method: str, route: str, body: dict | None = None, raw: list[bytes] | None = None, content_type=None
     ) -> dict:
+        """``raw``: the body's pieces, sent one after another (a large body is never copied into one)."""
         data = json.dumps(body).encode() if body is not None else raw
         request = urllib.request.Request(self.url + route, data=data, method=method)
         request.add_header("Content-Type", content_type or "application/json")
+        if raw is not None:
+            request.add_header("Content-Length", str(sum(len(chunk) for chunk in raw)))
         if self.token:
             request.add_header("Authorization", f"Bearer {self.token}")
         try:
@@ -94,8 +105,8 @@ def _detail(error: urllib.error.HTTPError) -> str:
         return str(error.reason)
 
 
-def _multipart(fields: dict[str, str], files: dict[str, bytes]) -> tuple[bytes, str]:
-    """(a multipart/form-data body of text ``fields`` and ``files``, its content type)."""
+def _multipart(fields: dict[str, str], files: dict[str, bytes]) -> tuple[list[bytes], str]:
+    """(the pieces of a multipart/form-data body of text ``fields`` and ``files``, its content type)."""
     boundary = uuid.uuid4().hex
     parts = [
         f'--{boundary}\r\nContent-Disposition: form-data; name="{name}"\r\n\r\n{value}\r\n'.encode()
@@ -103,9 +114,9 @@ def _multipart(fields: dict[str, str], files: dict[str, bytes]) -> tuple[bytes, 
     ]
     for name, data in files.items():
         head = f'--{boundary}\r\nContent-Disposition: form-data; name="{name}"; filename="{name}"\r\n'
-        parts.append(f"{head}Content-Type: application/octet-stream\r\n\r\n".encode() + data + b"\r\n")
+        parts += [f"{head}Content-Type: application/octet-stream\r\n\r\n".encode(), data, b"\r\n"]
     parts.append(f"--{boundary}--\r\n".encode())
-    return b"".join(parts), f"multipart/form-data; boundary={boundary}"
+    return parts, f"multipart/form-data; boundary={boundary}"
 
 
 def _format(path: str | os.PathLike) -> str:
@@ -135,6 +146,28 @@ def upload_request(depth, depth_unit, intrinsics, color=None, **options) -> tupl
         kind, files["color"] = _read(color)
         request["color"] = {"format": kind, "data": ""}
     return request, files
+
+
+def array_request(depth, depth_unit, intrinsics, color=None, **options) -> tuple[dict, dict[str, bytes]]:
+    """(the request, the image files' bytes) of ``POST /plan/upload`` for arrays in memory: ``depth``
+    (H, W) in ``depth_unit`` (``"m"`` for float metres, ``"mm"`` or a scale for integers), ``color``
+    (H, W, 3) uint8 RGB or None, ``intrinsics`` a :class:`binpick.camera.Intrinsics` or its dict;
+    ``options`` as :func:`plan_request`'s, but ``pose`` a (4, 4) T_world_cam, ``bin`` and
+    ``gripper`` dicts (or a preset's name).  The arrays go as ``.npy`` files."""
+    request = {"depth": {"format": "npy", "data": ""}, "depth_unit": depth_unit, "mode": "6dof", "grasps": 5}
+    request["intrinsics"] = intrinsics if isinstance(intrinsics, dict) else config_io.to_dict(intrinsics)
+    files = {"depth": _npy(depth)}
+    if color is not None:
+        request["color"], files["color"] = {"format": "npy", "data": ""}, _npy(color)
+    for key, value in options.items():
+        request[key] = value.tolist() if hasattr(value, "tolist") else value
+    return request, files
+
+
+def _npy(array) -> bytes:
+    buffer = io.BytesIO()
+    np.save(buffer, np.ascontiguousarray(array), allow_pickle=False)
+    return buffer.getvalue()
 
 
 def plan_request(
