@@ -321,7 +321,7 @@ def test_refinement_rerates_the_top_candidates_between_grid_cells_and_reranks_th
     from binpick.pretrained import DEFAULT_FOR_KIND, model_folder
     from binpick.window import crop_window
 
-    model = load_model(model_folder(DEFAULT_FOR_KIND["6dof"]))
+    model = load_model(model_folder(DEFAULT_FOR_KIND["6dof"]), "onnx")  # one network: the 32-bit split
     frame = frame_of(cluttered)
     plain = Planner(model, GRIPPER, cluttered.bin, PlannerConfig(grasps=1))
     refined = Planner(model, GRIPPER, cluttered.bin, PlannerConfig(grasps=3, refine=6, nms_radius=0.0))

@@ -45,7 +45,7 @@ def test_sensor_sized_images_escaped_text_or_a_header_beyond_the_prefix_pass_to_
 def test_an_uploads_raw_file_part_claiming_a_huge_image_is_named_too():
     from binpick.serve.client import _multipart
 
-    body, _ = _multipart({"request": "{}"}, {"depth": _png(20000, 20000)})
+    body = b"".join(_multipart({"request": "{}"}, {"depth": _png(20000, 20000)})[0])
     assert "20000x20000 pixels" in oversized_image(body)
-    assert oversized_image(_multipart({"request": "{}"}, {"depth": _png(640, 480)})[0]) is None
-    assert "15000x15000" in oversized_image(_multipart({}, {"depth": _npy(15000, 15000)})[0])
+    assert oversized_image(b"".join(_multipart({"request": "{}"}, {"depth": _png(640, 480)})[0])) is None
+    assert "15000x15000" in oversized_image(b"".join(_multipart({}, {"depth": _npy(15000, 15000)})[0]))

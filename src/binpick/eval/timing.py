@@ -197,6 +197,7 @@ def _described(planner: Planner, samples: dict) -> dict:
         "stride": planner.grid.stride,
         "rate_candidates_only": planner.config.rate_candidates_only,
         "split_network": getattr(model, "split", None) is not None,
+        "split_file": getattr(getattr(getattr(model, "split", None), "path", None), "name", None),
         "backend": type(model.backend).__name__,
         "device": str(getattr(model.backend, "device", "cpu")),
         **{k: _stats(v) for k, v in samples.items()},

@@ -16,6 +16,7 @@ import numpy as np
 
 from ..errors import MissingFileError, ModelError, UsageError
 from .checkpoint import ONNX_FILE, SPLIT_ONNX_FILE, ModelCard, check_file_digest, read_card, record_file_digests
+from .quantize import SPLIT_INT8_FILE, int8_preferred
 
 __all__ = [
     "TorchBackend",
@@ -131,6 +132,8 @@ class OnnxBackend:
     """
 
     def __init__(self, path: str | os.PathLike, threads: int | None = None):
+        self.path = Path(path)
+        """The file it runs (``split.onnx``, or ``split.int8.onnx``: 8-bit)."""
         self.sessions = _SessionPool(path, threads)
         self.session = self.sessions.session
         self.device = self.session.get_providers()[0]
@@ -156,6 +159,8 @@ class OnnxSplit:
     """
 
     def __init__(self, path: str | os.PathLike, threads: int | None = None):
+        self.path = Path(path)
+        """The file it runs (``split.onnx``, or ``split.int8.onnx``: 8-bit)."""
         self.sessions = _SessionPool(path, threads)
         self.session = self.sessions.session
         self._names = [tensor.name for tensor in self.session.get_inputs()]
@@ -313,11 +318,14 @@ def load_model(
     ``backend``: ``torch``, ``onnx`` (needs ``model.onnx`` in the folder), or ``auto`` (ONNX Runtime
     when the folder has ``model.onnx`` and onnxruntime is installed, measured faster on CPU; else
     torch).  The split network comes along where the folder has ``split.onnx`` (ONNX) or the
-    architecture can be split (torch).  ``threads``: ONNX Runtime's intra-op threads (default: all cores).
+    architecture can be split (torch); ``auto`` takes its 8-bit copy ``split.int8.onnx`` instead
+    where the folder has one and the CPU has integer dot products (:func:`int8_preferred`).
+    ``threads``: ONNX Runtime's intra-op threads (default: all cores).
     """
     folder = Path(folder)
     card = read_card(folder)
     onnx_path = folder / ONNX_FILE
+    int8 = backend == "auto" and (folder / SPLIT_INT8_FILE).is_file() and int8_preferred()
     if backend == "auto":
         import importlib.util
 
@@ -330,7 +338,7 @@ def load_model(
         check_file_digest(card, onnx_path)
         dense = OnnxBackend(onnx_path, threads)
         _check_onnx(dense.session, card, onnx_path)
-        split_path = folder / SPLIT_ONNX_FILE
+        split_path = folder / (SPLIT_INT8_FILE if int8 else SPLIT_ONNX_FILE)
         if split_path.is_file():
             check_file_digest(card, split_path)
         split = OnnxSplit(split_path, threads) if split_path.is_file() else None

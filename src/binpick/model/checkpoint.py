@@ -41,6 +41,9 @@ WEIGHTS_FILE = "weights.safetensors"
 ONNX_FILE = "model.onnx"
 SPLIT_ONNX_FILE = "split.onnx"
 """psi split for rating only the candidate cells (:mod:`binpick.model.sparse`); optional."""
+SPLIT_INT8_FILE = "split.int8.onnx"
+"""The split network with 8-bit weights and activations (:mod:`binpick.model.quantize`); optional,
+run by the ``auto`` backend where present (``onnx`` runs ``split.onnx``)."""
 
 
 @dataclass(frozen=True)
