@@ -60,6 +60,7 @@ def test_output_cells_map_to_poses_for_the_network_strides():
         assert all(np.array_equal(u, v) for u, v in zip(back[:3], (k, i, j)))
 
 
+@pytest.mark.slow  # 3 s: the fast tier is at its budget
 def test_one_optimiser_step_lowers_the_loss_on_a_tiny_batch():
     torch.manual_seed(0)
     config = architecture("fast", aux_lateral=True, aux_width=True, dropout=(0.0, 0.0))

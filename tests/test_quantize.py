@@ -26,28 +26,28 @@ def _feed(model, seed: int, shape=(1, 4, 70, 64)) -> tuple[np.ndarray, list]:
     return window, gather_indices(wanted, head_layers(SMALL))
 
 
+pytestmark = pytest.mark.slow
+
+
 @pytest.fixture(scope="module")
 def folder(tmp_path_factory):
+    """A toy model folder with its split network quantized on four random feeds."""
     folder = tmp_path_factory.mktemp("int8")
     network, card = _trained_looking(SMALL), ModelCard(SMALL, rotations=4)
     save_checkpoint(folder, network, card)
     backend.write_onnx(network, card, folder)
+    exact, feeds = backend.load_model(folder, "onnx"), []
+    for seed in range(4):
+        window, indices = _feed(exact, seed)
+        names = exact.split._names
+        feeds.append({names[0]: window, **{n: i.astype(np.int64) for n, i in zip(names[1:], indices)}})
+    assert quantize_split(folder, feeds).name == SPLIT_INT8_FILE
     return folder
 
 
-def test_the_int8_split_is_written_bound_and_close_to_its_source(folder, monkeypatch):
+def test_the_int8_split_is_bound_and_close_to_its_source(folder, monkeypatch):
     exact = backend.load_model(folder, "onnx")
-    feeds = []
-    for seed in range(4):
-        window, indices = _feed(exact, seed)
-        feed = {exact.split._names[0]: window}
-        feed.update({name: index.astype(np.int64) for name, index in zip(exact.split._names[1:], indices)})
-        feeds.append(feed)
-    path = quantize_split(folder, feeds)
-    assert (
-        path.name == SPLIT_INT8_FILE
-        and SPLIT_INT8_FILE in json.loads((folder / "model.json").read_text())["file_sha256"]
-    )
+    assert SPLIT_INT8_FILE in json.loads((folder / "model.json").read_text())["file_sha256"]
     monkeypatch.setattr(backend, "int8_preferred", lambda: True)
     quick = backend.load_model(folder, "auto")
     assert quick.split.path.name == SPLIT_INT8_FILE and exact.split.path.name == "split.onnx"
