@@ -124,6 +124,9 @@ class LateralConfig:
     tilted lower fingertip meets the floor first (the approach stops on contact).  Off by default:
     on, a flat object on the floor can no longer be grasped with the tilt it needs (camera tilted
     0.4 rad: 6 against 35 of 43 attempts, docs/experiments.md); in dense bins it changed nothing."""
+    fingertip_floor_keep_tilt: bool = False
+    """With ``fingertip_floor_check``: never reduce the tilt; raise the TCP until the lowest corner
+    clears the floor (where the approach would stop on contact), then the depth check."""
     reject_planar_collisions: bool = False
     """In planar mode, also reject candidates whose b = c = 0 lies outside the collision-free interval."""
 

@@ -49,7 +49,8 @@ def fingertips_clear(
 
     ``planar``: (x, y, a, width); ``tilt``: (b, c, z, b interval, c interval) as planned.  The tilt
     is reduced first (both angles scaled by the largest factor that clears the floor and stays in
-    the collision-free intervals); where the intervals need the tilt, the TCP is raised instead,
+    the collision-free intervals); where the intervals need the tilt, or with
+    ``fingertip_floor_keep_tilt``, the TCP is raised instead,
     and with the grasp point's ``surface`` height given [m] that is ``too_shallow`` when it leaves
     less depth than the depth check asks.  A fingertip outside the bin is ``outside_bin``.
     """
@@ -59,7 +60,9 @@ def fingertips_clear(
     def lowest(b_: float, c_: float) -> float:
         return lowest_tcp_over_floor(gripper, config.floor_clearance, (x, y, a, b_, c_, width), bin)
 
-    if lowest(b, c) > z + 1e-9:
+    if lowest(b, c) > z + 1e-9 and config.fingertip_floor_keep_tilt:
+        z = lowest(b, c)
+    elif lowest(b, c) > z + 1e-9:
         low, high = 0.0, 1.0
         for _ in range(12):  # bisection on the scale: the corners' drop grows with the tilt
             middle = 0.5 * (low + high)
