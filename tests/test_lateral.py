@@ -522,6 +522,22 @@ def test_a_tilted_grasp_near_the_floor_keeps_every_fingertip_corner_above_it():
     assert result.stop_height >= result.z
 
 
+def test_keeping_the_tilt_over_the_floor_raises_the_tcp_instead():
+    # The wedge of the test above: c of about 0.3 rad puts the lower fingertip 1 cm below the floor.
+    height = np.where((np.abs(X) <= 0.05) & (np.abs(Y) <= 0.03), np.clip(0.01 + 0.3 * X, 0.0, None), 0.0)
+    bin = Bin((0.4, 0.4), 0.0)
+    unchecked = LateralController(GRIPPER, CFG).adapt(image(height), 0.0, 0.0, 0.0, 2, bin=bin)
+    keep = replace(CFG, fingertip_floor_check=True, fingertip_floor_keep_tilt=True)
+    result = LateralController(GRIPPER, keep).adapt(image(height), 0.0, 0.0, 0.0, 2, bin=bin)
+    assert result.accepted and abs(result.c) > 0.2  # the tilt kept, the TCP raised until every corner clears
+    assert (result.b, result.c) == pytest.approx((unchecked.b, unchecked.c), abs=1e-9)
+    _, _, dz = LateralController(GRIPPER, keep).fingertip_corners(0.0, 0.0, 0.0, result.b, result.c, 0.055)
+    assert result.z > unchecked.z + 0.005 and result.z + dz.min() == pytest.approx(CFG.floor_clearance, abs=1e-9)
+    flat = np.where((np.abs(X) <= 0.05) & (np.abs(Y) <= 0.03), 0.04, 0.0)  # a 4 cm block: no tilt asked
+    plain = LateralController(GRIPPER, keep).adapt(image(flat), 0.0, 0.0, 0.0, 2, bin=bin)
+    assert plain == LateralController(GRIPPER, CFG).adapt(image(flat), 0.0, 0.0, 0.0, 2, bin=bin)
+
+
 def test_lateral_variants_move_the_desired_angles_and_collisions_still_clip_them():
     from binpick.lateral import LEARNED_VARIANTS
 
