@@ -510,11 +510,12 @@ def test_a_tilted_grasp_near_the_floor_keeps_every_fingertip_corner_above_it():
     # about 0.3 rad, which would put the lower fingertip (3.75 cm out) about 1 cm below the floor.
     height = np.where((np.abs(X) <= 0.05) & (np.abs(Y) <= 0.03), np.clip(0.01 + 0.3 * X, 0.0, None), 0.0)
     bin = Bin((0.4, 0.4), 0.0)
-    unchecked = LateralController(GRIPPER, CFG).adapt(image(height), 0.0, 0.0, 0.0, 2, bin=bin)
-    controller = LateralController(GRIPPER, replace(CFG, fingertip_floor_check=True))
+    unchecked = LateralController(GRIPPER, replace(CFG, fingertip_floor_check=False))
+    unchecked = unchecked.adapt(image(height), 0.0, 0.0, 0.0, 2, bin=bin)
+    controller = LateralController(GRIPPER, replace(CFG, fingertip_floor_keep_tilt=False))  # the tilt reduced
     result = controller.adapt(image(height), 0.0, 0.0, 0.0, 2, bin=bin)
     assert result.accepted and abs(result.gamma) > 0.2  # the surface's slope is what asks for the tilt
-    assert unchecked.c == pytest.approx(result.gamma, abs=1e-9)  # off (the default): the tilt asked for
+    assert unchecked.c == pytest.approx(result.gamma, abs=1e-9)  # unchecked: the tilt asked for
     _, _, dz_wanted = controller.fingertip_corners(0.0, 0.0, 0.0, 0.0, result.gamma, 0.055)
     assert result.z + dz_wanted.min() < -0.005  # the tilt it asked for: a corner 5 mm or more under the floor
     _, _, dz = controller.fingertip_corners(0.0, 0.0, 0.0, result.b, result.c, 0.055)
@@ -526,8 +527,9 @@ def test_keeping_the_tilt_over_the_floor_raises_the_tcp_instead():
     # The wedge of the test above: c of about 0.3 rad puts the lower fingertip 1 cm below the floor.
     height = np.where((np.abs(X) <= 0.05) & (np.abs(Y) <= 0.03), np.clip(0.01 + 0.3 * X, 0.0, None), 0.0)
     bin = Bin((0.4, 0.4), 0.0)
-    unchecked = LateralController(GRIPPER, CFG).adapt(image(height), 0.0, 0.0, 0.0, 2, bin=bin)
-    keep = replace(CFG, fingertip_floor_check=True, fingertip_floor_keep_tilt=True)
+    unchecked = LateralController(GRIPPER, replace(CFG, fingertip_floor_check=False))
+    unchecked = unchecked.adapt(image(height), 0.0, 0.0, 0.0, 2, bin=bin)
+    keep = replace(CFG, fingertip_floor_check=True, fingertip_floor_keep_tilt=True)  # the defaults
     result = LateralController(GRIPPER, keep).adapt(image(height), 0.0, 0.0, 0.0, 2, bin=bin)
     assert result.accepted and abs(result.c) > 0.2  # the tilt kept, the TCP raised until every corner clears
     assert (result.b, result.c) == pytest.approx((unchecked.b, unchecked.c), abs=1e-9)
@@ -535,7 +537,8 @@ def test_keeping_the_tilt_over_the_floor_raises_the_tcp_instead():
     assert result.z > unchecked.z + 0.005 and result.z + dz.min() == pytest.approx(CFG.floor_clearance, abs=1e-9)
     flat = np.where((np.abs(X) <= 0.05) & (np.abs(Y) <= 0.03), 0.04, 0.0)  # a 4 cm block: no tilt asked
     plain = LateralController(GRIPPER, keep).adapt(image(flat), 0.0, 0.0, 0.0, 2, bin=bin)
-    assert plain == LateralController(GRIPPER, CFG).adapt(image(flat), 0.0, 0.0, 0.0, 2, bin=bin)
+    off = LateralController(GRIPPER, replace(CFG, fingertip_floor_check=False))
+    assert plain == off.adapt(image(flat), 0.0, 0.0, 0.0, 2, bin=bin)
 
 
 def test_lateral_variants_move_the_desired_angles_and_collisions_still_clip_them():
@@ -672,7 +675,9 @@ def test_a_tilted_floor_is_not_ground_to_hold():
     height = floor + _noise(3)
     box = (np.abs(X) <= 0.012) & (np.abs(Y) <= 0.03)
     height[box] = floor[box] + 0.012
-    controller = LateralController(GRIPPER, HELD_CHECKED)
+    # The held check alone: with the fingertip floor check the TCP rises until the tilted pads'
+    # corners clear this 17-degree floor by 3 mm, and 12 mm of box is then too shallow to hold.
+    controller = LateralController(GRIPPER, replace(HELD_CHECKED, fingertip_floor_check=False))
     assert controller.adapt(image(height), 0.0, 0.0, 0.0, 2, bin=tilted).rejection is None
     bump = controller.adapt(image(floor + _noise_bump(3)), 0.0, 0.0, 0.0, 0, bin=tilted)
     assert bump.rejection is Rejection.NOTHING_HELD

@@ -118,15 +118,16 @@ class LateralConfig:
     leaves less than ``min_grasp_depth``.  Off: only the image-based collision intervals, tested
     where the approach is predicted to stop.  On by default from 0.4 (the paired comparison that
     decided it: docs/experiments.md)."""
-    fingertip_floor_check: bool = False
+    fingertip_floor_check: bool = True
     """Keep every corner of the tilted fingertips ``floor_clearance`` above the floor and inside the
-    bin (the tilt reduced, else the TCP raised); False: only the TCP is kept above the floor, and a
-    tilted lower fingertip meets the floor first (the approach stops on contact).  Off by default:
-    on, a flat object on the floor can no longer be grasped with the tilt it needs (camera tilted
-    0.4 rad: 6 against 35 of 43 attempts, docs/experiments.md); in dense bins it changed nothing."""
-    fingertip_floor_keep_tilt: bool = False
-    """With ``fingertip_floor_check``: never reduce the tilt; raise the TCP until the lowest corner
-    clears the floor (where the approach would stop on contact), then the depth check."""
+    bin (see ``fingertip_floor_keep_tilt``); False: only the TCP is kept above the floor, and a
+    tilted lower fingertip meets the floor first (the approach stops on contact)."""
+    fingertip_floor_keep_tilt: bool = True
+    """With ``fingertip_floor_check``: keep the tilt and raise the TCP until the lowest corner clears
+    the floor (where the approach would stop on contact), then the depth check; False: the tilt is
+    reduced first, which takes away the tilt a flat object under a tilted camera needs (camera
+    tilted 0.4 rad: 4 against 12 of 16 attempts).  Both on by default since 0.4 (a paired
+    comparison on development scenes: docs/experiments.md, "Tilted fingertips over the floor")."""
     reject_planar_collisions: bool = False
     """In planar mode, also reject candidates whose b = c = 0 lies outside the collision-free interval."""
 
