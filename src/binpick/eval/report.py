@@ -168,7 +168,8 @@ def _table_two(timing: dict) -> list[str]:
 
         paper = PAPER_TIMING_MS.get(mode)
         lines.append(
-            f"| {key} ({row['architecture']}, {row['rotations']} rotations, {row['backend']}) | "
+            f"| {key} ({row['architecture']}, {row['rotations']} rotations, {row['backend']}"
+            f"{', ' + row['split_file'] if row.get('split_file') else ''}) | "
             f"{cell('processing')} | {cell('inference')} | {cell('adaption')} | {cell('overall')} | "
             f"{paper[2] if paper else '--'} |"
         )
