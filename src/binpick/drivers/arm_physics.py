@@ -110,8 +110,9 @@ class ArmCarrier:
         return None
 
     def travel(self, cell, T_world_grasp: np.ndarray) -> None:
-        """The joint motion to the pre-grasp posture (found by :meth:`refuse`), in the physics; then
-        the primitive moves the hand and the links follow it (:meth:`enter`)."""
+        """The joint motion to the pre-grasp posture, in the physics; then the primitive moves the
+        hand and the links follow it (:meth:`enter`).  ``T_world_grasp`` (4, 4): the pre-grasp pose
+        the primitive asks for, whose posture :meth:`refuse` found."""
         self._move(cell, JointMotion.between(self.posture, self._pre_grasp, self.limits), "to_pre_grasp")
         self._phase, self._steps_since_follow = None, 0
 
@@ -127,9 +128,9 @@ class ArmCarrier:
         self.reports.append(self._report)
 
     def report(self) -> dict:
-        """This grasp's record: ``phases_s`` {phase: simulated seconds: to_pre_grasp, approach, close,
-        lift, to_place}, ``contacts`` [what touched
-        what, in which phase], ``lost_track`` (IK updates that failed), ``refused`` (reason or None)."""
+        """This grasp's record: ``phases_s`` {phase: simulated seconds} (to_pre_grasp, approach,
+        close, lift, to_place), ``contacts`` [what touched what, in which phase], ``lost_track``
+        (IK updates that failed) and ``refused`` (the reason, or None)."""
         return self._report
 
     def _new_report(self) -> None:
