@@ -10,7 +10,7 @@ from pathlib import Path
 from ..eval.bench import POLICIES
 from ..eval.scenarios import SCENARIOS
 from ..lateral.config import LATERAL_POLICIES
-from .inputs import BACKENDS, load_bin, load_gripper
+from .inputs import BACKEND_HELP, BACKENDS, load_bin, load_gripper
 from .output import emit, progress
 
 __all__ = ["register"]
@@ -53,7 +53,7 @@ def _register_bench(subparsers) -> None:
     bench.add_argument("--objects", help="object set or a folder of meshes (default: the scenario's)")
     bench.add_argument("--gripper", help="gripper JSON or preset name replacing the scenario's")
     bench.add_argument("--bin", help="bin JSON replacing the default bin")
-    bench.add_argument("--backend", default="auto", choices=BACKENDS)
+    bench.add_argument("--backend", default="auto", choices=BACKENDS, help=BACKEND_HELP)
     bench.add_argument("--rotations", type=int, help="rotations shown to the network (default: the model's)")
     bench.add_argument(
         "--lateral",

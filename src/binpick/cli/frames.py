@@ -13,7 +13,7 @@ from .. import config
 from ..lateral.config import LATERAL_POLICIES, ControllerMode
 from ..model.selection import METHODS
 from ..pretrained import DEFAULT_MODEL
-from .inputs import BACKENDS, add_frame_arguments, load_frame_and_bin, load_gripper, load_reward_model
+from .inputs import BACKEND_HELP, BACKENDS, add_frame_arguments, load_frame_and_bin, load_gripper, load_reward_model
 from .output import emit
 
 __all__ = ["register"]
@@ -39,7 +39,7 @@ def register(subparsers) -> None:
         default=DEFAULT_MODEL,
         help=f"checkpoint folder, a shipped model (default: {DEFAULT_MODEL}), or 'heuristic' (model-free baseline)",
     )
-    plan.add_argument("--backend", default="auto", choices=BACKENDS)
+    plan.add_argument("--backend", default="auto", choices=BACKENDS, help=BACKEND_HELP)
     plan.add_argument("--threads", type=int, help="ONNX Runtime's threads (default: every core; 1: one core per cell)")
     plan.add_argument("--mode", default=ControllerMode.SIX_DOF.value, choices=[m.value for m in ControllerMode])
     plan.add_argument("--selection", default="greedy", choices=METHODS)

@@ -8,6 +8,11 @@ from .. import config
 from ..errors import UsageError
 from ..model.backend import BACKENDS, load_reward_model
 
+BACKEND_HELP = (
+    "auto: ONNX Runtime where installed, with the 8-bit split network on CPUs with VNNI where the model "
+    "has one; onnx: ONNX Runtime, 32-bit; torch"
+)
+
 __all__ = [
     "add_frame_arguments",
     "load_frame_and_bin",

@@ -9,6 +9,7 @@ from ..auth import read_token_file, token_from_env
 from ..errors import UsageError
 from ..model.backend import BACKENDS
 from ..pretrained import DEFAULT_MODEL
+from .inputs import BACKEND_HELP
 from .output import progress
 
 __all__ = ["register"]
@@ -23,7 +24,7 @@ def register(subparsers) -> None:
         default=DEFAULT_MODEL,
         help=f"checkpoint folder, shipped model (default {DEFAULT_MODEL}) or heuristic",
     )
-    serve.add_argument("--backend", default="auto", choices=BACKENDS)
+    serve.add_argument("--backend", default="auto", choices=BACKENDS, help=BACKEND_HELP)
     serve.add_argument("--threads", type=int, help="ONNX Runtime's threads (default: every core; 1: one core per cell)")
     serve.add_argument(
         "--token-file",

@@ -6,7 +6,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from .inputs import BACKENDS, add_frame_arguments, load_bin, load_frame_of, load_gripper
+from .inputs import BACKEND_HELP, BACKENDS, add_frame_arguments, load_bin, load_frame_of, load_gripper
 from .output import emit, progress
 
 __all__ = ["register"]
@@ -15,7 +15,7 @@ __all__ = ["register"]
 def register(subparsers) -> None:
     timing = subparsers.add_parser("timing", help="processing / inference / overall planning time (paper Table II)")
     timing.add_argument("--repeats", type=int, default=20)
-    timing.add_argument("--backend", default="auto", choices=BACKENDS)
+    timing.add_argument("--backend", default="auto", choices=BACKENDS, help=BACKEND_HELP)
     timing.add_argument("--model", help="a trained checkpoint folder or shipped model for the default configuration")
     timing.add_argument(
         "--threads", type=int, help="ONNX Runtime's threads (default: every core; 1: one core per cell)"

@@ -33,7 +33,8 @@ __all__ = [
 ]
 
 BACKENDS = ("auto", "torch", "onnx")
-"""Inference backends: ``auto`` takes ONNX Runtime where the folder has ``model.onnx`` and it is installed."""
+"""Inference backends: ``auto`` takes ONNX Runtime where the folder has ``model.onnx`` and it is
+installed (with ``split.int8.onnx`` where present and the CPU has VNNI), ``onnx`` its 32-bit files."""
 
 
 class TorchBackend:
