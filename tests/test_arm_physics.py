@@ -110,7 +110,7 @@ def test_an_object_in_the_arms_way_is_pushed_and_counted():
     assert carrier.reports == []
     motion = JointMotion.between(carrier.posture, carrier._pre_grasp, PANDA_LIMITS)
     halfway = motion.at(0.5 * motion.duration)
-    link5 = np.linalg.inv(BASE) @ reach.link_poses(halfway)[5]
+    link5 = np.linalg.inv(BASE) @ reach.kinematics(halfway)[0][5]
     cell.place_object(1, link5[:3, 3], settle=False)
     cell.model.body_gravcomp[cell._object_bodies[1]] = 1.0
     cell.state.in_pick_bin[1] = False  # not in the bin: the pre-grasp pose stays where it was

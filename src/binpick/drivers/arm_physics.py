@@ -86,11 +86,14 @@ class ArmCarrier:
         self._place_links(cell, self.posture)
         mujoco.mj_forward(model, cell.data)
 
-    def _place_links(self, cell, q: np.ndarray) -> None:
-        for mocap, T_base_link in zip(self._mocap, self.reach.link_poses(q)):
+    def _place_links(self, cell, q: np.ndarray) -> np.ndarray:
+        """Put the links at joint positions ``q``; returns the grasp frame's world pose (4, 4) there."""
+        links, T_base_grasp = self.reach.kinematics(q)
+        for mocap, T_base_link in zip(self._mocap, links):
             T_world_link = self.T_world_base @ T_base_link
             cell.data.mocap_pos[mocap] = T_world_link[:3, 3]
             cell.data.mocap_quat[mocap] = quaternion_from_matrix(T_world_link[:3, :3])
+        return self.T_world_base @ T_base_grasp
 
     # ------------------------------------------------------------------ a grasp
 
@@ -168,8 +171,7 @@ class ArmCarrier:
         steps = max(1, math.ceil(motion.duration / cell.config.timestep))
         for step in range(1, steps + 1):
             q = motion.at(step * motion.duration / steps)
-            self._place_links(cell, q)
-            cell._set_hand(self.T_world_base @ self.reach.tcp_pose(q))
+            cell._set_hand(self._place_links(cell, q))
             cell._step()
             self._record_contacts(cell, hand=True)
             if step % _FOLLOW_EVERY == 0 or step == steps:
@@ -180,7 +182,7 @@ class ArmCarrier:
     def _record_contacts(self, cell, hand: bool) -> None:
         """Note the links (and with ``hand`` the hand) touching objects, walls or the floor in the
         last step (MuJoCo collides kinematic links with the objects only)."""
-        seen = set(self._report["contacts"])
+        seen = set()
         for contact in cell.data.contact[: cell.data.ncon]:
             if contact.dist >= 0:
                 continue
@@ -192,7 +194,8 @@ class ArmCarrier:
                     seen.add(f"link{self._link_geoms[mine]} touches the {kind} ({self._phase})")
                 elif hand and mine in cell._gripper_geoms:
                     seen.add(f"hand touches the {kind} ({self._phase})")
-        self._report["contacts"] = sorted(seen)
+        if not seen.issubset(self._report["contacts"]):  # sorted again only when something is new
+            self._report["contacts"] = sorted(seen.union(self._report["contacts"]))
 
     def _record_bin_contact(self) -> None:
         """Note a link inside the reach model's bin walls, floor or camera box at the arm's posture."""

@@ -63,8 +63,8 @@ class ArmReach:
         self.home = self.model.key("home").qpos.copy()
         names = [self.model.geom(g).name for g in range(self.model.ngeom)]
         self._bin_geoms = {g for g, name in enumerate(names) if name.startswith(("bin_", "camera"))}
-        link = {self.model.body(f"fr3_link{k}").id for k in range(8)}
-        self._link_geoms = {g for g in range(self.model.ngeom) if self.model.geom_bodyid[g] in link}
+        self._link_bodies = [self.model.body(f"fr3_link{k}").id for k in range(8)]
+        self._link_geoms = {g for g in range(self.model.ngeom) if self.model.geom_bodyid[g] in self._link_bodies}
 
     def problem(self, waypoints: list[np.ndarray]) -> str | None:
         """Why the arm cannot follow the grasp-frame poses ``waypoints`` ((4, 4) each, base frame, in
@@ -76,9 +76,7 @@ class ArmReach:
         postures reached along the way, from ``start`` (default: the home posture))."""
         mink = self.mink
         configuration = mink.Configuration(self.model, self.home if start is None else start)
-        tcp = mink.FrameTask("tcp", "site", position_cost=1.0, orientation_cost=1.0, lm_damping=1e-3)
-        posture = mink.PostureTask(self.model, cost=1e-3)
-        posture.set_target(self.home)
+        tcp, posture = self._tasks()
         postures = []
         for name, pose in _path(waypoints, self.config.steps):
             tcp.set_target(mink.SE3.from_matrix(pose @ _tcp_in_grasp()))
@@ -93,40 +91,31 @@ class ArmReach:
     def solve(self, q: np.ndarray, T_base_grasp: np.ndarray) -> np.ndarray | None:
         """Joint positions (nq,) [rad] that put the grasp frame at ``T_base_grasp`` (4, 4), found
         from ``q`` (nq,) (a nearby posture: a few IK iterations), or None where the IK does not reach it."""
-        mink = self.mink
-        configuration = mink.Configuration(self.model, q)
-        tcp = mink.FrameTask("tcp", "site", position_cost=1.0, orientation_cost=1.0, lm_damping=1e-3)
-        tcp.set_target(mink.SE3.from_matrix(T_base_grasp @ _tcp_in_grasp()))
-        posture = mink.PostureTask(self.model, cost=1e-3)
-        posture.set_target(self.home)
+        configuration = self.mink.Configuration(self.model, q)
+        tcp, posture = self._tasks()
+        tcp.set_target(self.mink.SE3.from_matrix(T_base_grasp @ _tcp_in_grasp()))
         return configuration.q.copy() if self._solve(configuration, tcp, posture) else None
 
-    def link_poses(self, q: np.ndarray) -> list[np.ndarray]:
-        """(4, 4) base-frame poses of links 0-7 at joint positions ``q`` (nq,) [rad]."""
+    def kinematics(self, q: np.ndarray) -> tuple[list[np.ndarray], np.ndarray]:
+        """At joint positions ``q`` (nq,) [rad], from one forward-kinematics pass: the (4, 4)
+        base-frame poses of links 0-7, and that of the grasp frame."""
         self.data.qpos[:] = q
         self.mujoco.mj_kinematics(self.model, self.data)
-        poses = []
-        for k in range(8):
-            body = self.model.body(f"fr3_link{k}").id
-            pose = np.eye(4)
-            pose[:3, :3] = self.data.xmat[body].reshape(3, 3)
-            pose[:3, 3] = self.data.xpos[body]
-            poses.append(pose)
-        return poses
-
-    def tcp_pose(self, q: np.ndarray) -> np.ndarray:
-        """(4, 4) base-frame pose of the grasp frame at joint positions ``q`` (nq,) [rad]."""
-        self.data.qpos[:] = q
-        self.mujoco.mj_kinematics(self.model, self.data)
+        links = [_pose(self.data.xmat[body], self.data.xpos[body]) for body in self._link_bodies]
         site = self.model.site("tcp").id
-        pose = np.eye(4)
-        pose[:3, :3] = self.data.site_xmat[site].reshape(3, 3)
-        pose[:3, 3] = self.data.site_xpos[site]
-        return pose @ np.linalg.inv(_tcp_in_grasp())
+        tcp = _pose(self.data.site_xmat[site], self.data.site_xpos[site])
+        return links, tcp @ np.linalg.inv(_tcp_in_grasp())
 
     def link_meshes(self) -> list[tuple[int, str]]:
         """(link index 0-7, collision mesh file) of the arm's links: each mesh in its link's frame."""
         return list(self._link_meshes)
+
+    def _tasks(self):
+        """(the TCP's frame task, the posture task towards home) of the IK."""
+        tcp = self.mink.FrameTask("tcp", "site", position_cost=1.0, orientation_cost=1.0, lm_damping=1e-3)
+        posture = self.mink.PostureTask(self.model, cost=1e-3)
+        posture.set_target(self.home)
+        return tcp, posture
 
     def _solve(self, configuration, tcp, posture) -> bool:
         mink, config = self.mink, self.config
@@ -168,6 +157,14 @@ def filter_reachable(payload: dict, reach: ArmReach) -> dict:
             reason = problem.split(":")[0]
             rejections[reason] = rejections.get(reason, 0) + 1
     return {**payload, "grasps": kept, "rejections": rejections}
+
+
+def _pose(matrix: np.ndarray, position: np.ndarray) -> np.ndarray:
+    """(4, 4) from MuJoCo's (9,) rotation and (3,) position of a frame."""
+    pose = np.eye(4)
+    pose[:3, :3] = matrix.reshape(3, 3)
+    pose[:3, 3] = position
+    return pose
 
 
 def _tcp_in_grasp() -> np.ndarray:

@@ -133,8 +133,6 @@ class OnnxBackend:
     """
 
     def __init__(self, path: str | os.PathLike, threads: int | None = None):
-        self.path = Path(path)
-        """The file it runs (``split.onnx``, or ``split.int8.onnx``: 8-bit)."""
         self.sessions = _SessionPool(path, threads)
         self.session = self.sessions.session
         self.device = self.session.get_providers()[0]

@@ -181,11 +181,11 @@ class GraspPrimitive:
         quat = quaternion_from_matrix(T[:3, :3])
         up = T[:3, 2]  # grasp z: from the fingertips towards the palm
         goal = T[:3, 3].copy()
-        pregrasp = self._pregrasp_pose(command)
+        start = self._pregrasp_pose(command)
         if self.carrier is not None:
-            self.carrier.travel(self, pregrasp)
-        self._set_hand(pregrasp)
-        pregrasp = pregrasp[:3, 3]
+            self.carrier.travel(self, start)
+        self._set_hand(start)
+        pregrasp = start[:3, 3]
         self._set_fingers(command.width, teleport=True)
         mujoco.mj_forward(self.model, self.data)
         problem = self._unstable()
