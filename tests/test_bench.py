@@ -162,6 +162,19 @@ def test_table_one_gets_a_column_per_other_model_when_its_results_are_there(tmp_
     assert "held-out-clutter protocol (any-cell model): grasp success 75.0 ± 1.0 %, declutter rate 90.0 %" in text
 
 
+def test_table_one_names_the_release_each_column_was_measured_with(tmp_path):
+    from binpick.eval.report import write_report
+
+    for folder, release in (("bench", "0.4.0"), ("bench-lateral", "0.3.0")):
+        (tmp_path / folder).mkdir()
+        for scenario, policy in (("5-of-20", "model"), ("1-of-1", "model")):
+            row = {"scenario": scenario, "policy": policy, "model": "m", "grasp_rate": 0.5, "attempts": 4,
+                   "standard_error": 0.1, "episodes": [], "config": {"binpick": release}}  # fmt: skip
+            (tmp_path / folder / f"{scenario}.{policy}.json").write_text(json.dumps(row))
+    text = write_report(tmp_path, log=lambda *_: None).read_text()
+    assert "binpick release per column: learned lateral 0.3.0; model 0.4.0." in text
+
+
 def test_the_second_simulators_rows_go_into_the_report(tmp_path):
     from binpick.eval.report import write_report
 

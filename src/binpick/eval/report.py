@@ -307,7 +307,20 @@ def _section_table_one(folder: Path) -> list[str]:
     )
     if builds:
         lines += ["", "Measured with " + "; ".join(builds) + "."]
-    return lines
+    return lines + _releases(results)
+
+
+def _releases(results: dict) -> list[str]:
+    """A line naming the binpick release(s) each column was measured with: a release's defaults
+    (what counts as a success, which checks run) move its rows, so a table may mix them."""
+    columns: dict[str, set] = {}
+    for (_, policy), result in results.items():
+        release = result.get("config", {}).get("binpick", "unknown")
+        columns.setdefault(_OTHER_MODELS[policy][1] if policy in _OTHER_MODELS else policy, set()).add(release)
+    if not columns:
+        return []
+    named = [f"{column} {', '.join(sorted(releases))}" for column, releases in sorted(columns.items())]
+    return ["", "binpick release per column: " + "; ".join(named) + "."]
 
 
 def _section_bullet(folder: Path) -> list[str]:
