@@ -74,6 +74,17 @@ def test_dense_clutter_settles_inside_the_bin():
     assert cell.state.settle_steps < int(3.0 / EXACT.timestep)
 
 
+def test_an_object_that_fell_out_while_dropping_is_dropped_again_inside_the_bin():
+    cell = SimCell(EXACT, "train", count=4, seed=2)
+    outside = cell.config.T_world_bin[:3, 3] + np.array([0.0, 0.5 * cell.bin.inner_size[1] + 0.15, 0.05])
+    cell.place_object(1, outside)  # on the table beside the bin, as an object that bounced out
+    assert not cell._inside_pick_bin(1)
+    cell._drop_escaped_again(np.random.default_rng(0))
+    assert all(cell._inside_pick_bin(i) for i in range(4))
+    cell._remove_escaped()
+    assert cell.state.lost == 0 and cell.remaining() == 4
+
+
 def test_camera_matches_the_ray_cast_oracle():
     gl = SimCell(EXACT, "train", count=8, seed=2)
     if gl.camera.backend != "opengl":

@@ -135,6 +135,7 @@ class SimCell(GraspPrimitive):
         self._noise_rng = np.random.default_rng([seed, 23])
         self.state.settle_steps = self._settle(max_steps=int(3.0 / self.config.timestep))
         self._part_interlocked()
+        self._drop_escaped_again(np.random.default_rng([seed, 29]))
         self._remove_escaped()
         self.state.lost_dropping = self.state.lost
         self._observations = 0
@@ -153,6 +154,24 @@ class SimCell(GraspPrimitive):
             self.state.not_dropped += 1
             self._to_filing_bin(later)
             self._settle(max_steps=int(1.0 / self.config.timestep))
+
+    def _drop_escaped_again(self, rng: np.random.Generator) -> None:
+        """Objects that bounced or rolled out of the bin while the scene was dropped are dropped once
+        more, from just above the pile near the bin's centre (a person filling a bin puts back what
+        fell out); those that leave it again are lost while dropping."""
+        escaped = [i for i, inside in enumerate(self.state.in_pick_bin) if inside and not self._inside_pick_bin(i)]
+        if not escaped:
+            return
+        centre, half = self.config.T_world_bin[:3, 3], 0.25 * self.bin.half_extents
+        kept = [i for i, inside in enumerate(self.state.in_pick_bin) if inside and i not in escaped]
+        top = max([self.object_position(i)[2] + self.state.objects[i].radius for i in kept], default=centre[2])
+        for index in escaped:
+            radius = self.state.objects[index].radius
+            position = centre + np.array([*rng.uniform(-half, half), 0.0])
+            position[2] = top + radius + 0.01
+            self.place_object(index, position, rng.normal(size=4), settle=False)
+            top += 2 * radius + 0.01
+        self._settle(max_steps=int(2.0 / self.config.timestep))
 
     def _deepest_object_pair(self) -> tuple[int, int] | None:
         """The indices of the two objects whose contact is deeper than ``_MAX_PENETRATION``, deepest first."""
@@ -363,7 +382,8 @@ class SimCell(GraspPrimitive):
     def place_object(self, index: int, position_world, quaternion=(1.0, 0.0, 0.0, 0.0), settle: bool = True) -> None:
         """Put object ``index`` at a pose (position [m], quaternion w, x, y, z) and let the bin settle.
 
-        For scripted scenarios and tests (a box against a wall, say); learning never uses it.
+        For scripted scenarios and tests (a box against a wall, say), and for objects that fell out
+        while the scene was dropped (:meth:`reset` puts them back once).
         """
         q, d = self._object_qpos[index], self._object_dof[index]
         self.data.qpos[q : q + 3] = position_world
