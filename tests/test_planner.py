@@ -487,6 +487,31 @@ def test_a_learned_lateral_model_plans_with_the_variant_it_rates_best(cluttered)
         Planner(plain, GRIPPER, cluttered.bin, PlannerConfig(lateral_policy="learned"))
 
 
+def test_widest_penalty_orders_the_widest_opening_below_an_equally_rated_narrower_one(cluttered):
+    torch = pytest.importorskip("torch")
+    from binpick.errors import ConfigError
+    from binpick.model.backend import RewardModel, TorchBackend
+    from binpick.model.checkpoint import ModelCard
+    from binpick.model.network import GraspNetwork, LayerSpec, architecture
+
+    layers = (LayerSpec(4, 4, 1, 2), LayerSpec(4, 5), LayerSpec(4, 3, 2), LayerSpec(4, 3, 2), LayerSpec(4, 3))
+    config = architecture("fast", layers=layers)
+    torch.manual_seed(0)
+    network = GraspNetwork(config).eval()
+    with torch.no_grad():  # the widest opening (channel 3) rated a little above the others everywhere
+        network.body[-1].bias[3] += 2.0
+    model = RewardModel(TorchBackend(network, "cpu"), ModelCard(config, rotations=6))
+    frame = frame_of(cluttered)
+    plain = Planner(model, GRIPPER, cluttered.bin, PlannerConfig(grasps=5)).plan(frame)
+    assert plain.grasps and {g.primitive for g in plain.grasps} == {3}
+    penalised = Planner(model, GRIPPER, cluttered.bin, PlannerConfig(grasps=5, widest_penalty=1.0)).plan(frame)
+    assert penalised.grasps and 3 not in {g.primitive for g in penalised.grasps}
+    k, primitive, i, j = penalised.grasps[0].index
+    assert penalised.grasps[0].reward == pytest.approx(float(penalised.rewards[k, primitive, i, j]))  # its own
+    with pytest.raises(ConfigError, match="widest_penalty"):
+        PlannerConfig(widest_penalty=-0.1)
+
+
 def test_what_stands_beyond_a_fitted_rim_taller_than_it_is_an_obstacle_of_its_height():
     # The fit found a bin 4 cm too short: the 12 cm box standing just beyond its +x rim (8 cm) was
     # painted at the rim's height, and grasps beside that "wall" put the jaws into the box.

@@ -91,6 +91,11 @@ class PlannerConfig:
     variant must be rated to be taken, in reward (the order of candidates subtracts it from every
     other variant's rating; returned grasps keep their own rewards).  0: the best-rated variant."""
 
+    widest_penalty: float = 0.0
+    """Subtracted from the rewards of the gripper's widest opening before candidates are ordered
+    (returned grasps keep their own rewards); 0: none.  A wide opening encloses a neighbour more
+    often, and a model trained while a double pick counted as a success rates it too high."""
+
     def __post_init__(self) -> None:
         ControllerMode(self.mode)
         if self.network_heights not in ("above_floor", "above_plane"):
@@ -103,8 +108,9 @@ class PlannerConfig:
             raise ConfigError(f"refine must be at least 0, got {self.refine}")
         if not self.spread >= 0:
             raise ConfigError(f"spread must be at least 0 m, got {self.spread}")
-        if not 0 <= self.lateral_margin <= 1:
-            raise ConfigError(f"lateral_margin must lie in [0, 1], got {self.lateral_margin}")
+        for name in ("lateral_margin", "widest_penalty"):
+            if not 0 <= getattr(self, name) <= 1:
+                raise ConfigError(f"{name} must lie in [0, 1], got {getattr(self, name)}")
         if self.lateral_policy not in LATERAL_POLICIES:
             raise ConfigError(
                 f"lateral_policy must be one of {', '.join(LATERAL_POLICIES)}, got {self.lateral_policy!r}"

@@ -297,11 +297,15 @@ class Planner:
 
     def _ranked(self, rewards: np.ndarray, reward_channels: RewardChannels) -> np.ndarray:
         """(N, P, H', W') what the candidates are ordered by: the rewards, smoothed where asked, less
-        ``lateral_margin`` for every variant other than the model-based one."""
+        ``lateral_margin`` for every variant other than the model-based one, less ``widest_penalty``
+        for the widest opening."""
         ranked = self._smoothed(rewards)
         if self.config.lateral_margin:
             other = np.array([variant is not None for variant in reward_channels.variant])
             ranked = ranked - self.config.lateral_margin * other[None, :, None, None]
+        if self.config.widest_penalty:
+            widest = reward_channels.primitive == reward_channels.primitive.max()
+            ranked = ranked - self.config.widest_penalty * widest[None, :, None, None]
         return ranked
 
     def _candidates(
