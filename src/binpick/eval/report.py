@@ -283,7 +283,8 @@ def _section_table_one(folder: Path) -> list[str]:
     lines = [
         "## Table I: grasp rate",
         "",
-        "`binpick bench all --policy model random heuristic --out results/bench` (benchmark seeds from 0; "
+        "`bash experiments/table1.sh` (`binpick bench` row by row; the other columns' commands are in its "
+        "header; benchmark seeds from 0; "
         "± is the binomial standard error; *episodes done*: episodes that reached their target of n picks "
         "before the attempt cap max(2n, n + 10) or running out of grasps, and how many ended because the "
         "planner proposed nothing or because the last object had left the bin (thrown out, counted as lost) "
