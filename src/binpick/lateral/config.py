@@ -128,6 +128,9 @@ class LateralConfig:
     reduced first, which takes away the tilt a flat object under a tilted camera needs (camera
     tilted 0.4 rad: 4 against 12 of 16 attempts).  Both on by default since 0.4 (a paired
     comparison on development scenes: docs/experiments.md, "Tilted fingertips over the floor")."""
+    fingertip_floor_fallback: bool = False
+    """With ``fingertip_floor_keep_tilt``: where raising the TCP would leave the grasp too shallow,
+    reduce the tilt instead (as without keep-tilt) rather than reject it."""
     reject_planar_collisions: bool = False
     """In planar mode, also reject candidates whose b = c = 0 lies outside the collision-free interval."""
 

@@ -42,6 +42,22 @@ def lowest_tcp_over_floor(gripper: Gripper, clearance: float, grasp: tuple, bin:
     return float(np.max(floor + clearance - dz))
 
 
+def _less_tilt(lowest, pose: tuple, b_interval, c_interval) -> tuple[float, float, float]:
+    """(b, c, z): both angles scaled down by the largest factor that keeps the fingertips over the
+    floor at ``z`` [m], where that stays in the collision-free intervals; else the tilt as planned
+    with the TCP raised to ``lowest(b, c)``."""
+    b, c, z = pose
+    low, high = 0.0, 1.0
+    for _ in range(12):  # bisection on the scale: the corners' drop grows with the tilt
+        middle = 0.5 * (low + high)
+        low, high = (middle, high) if lowest(middle * b, middle * c) <= z else (low, middle)
+    b_less, c_less = low * b, low * c
+    section = math.atan(math.tan(c_less) / math.cos(b_less))
+    if b_interval[0] <= b_less <= b_interval[1] and c_interval[0] <= section <= c_interval[1]:
+        return b_less, c_less, z
+    return b, c, lowest(b, c)
+
+
 def fingertips_clear(
     gripper: Gripper, config: LateralConfig, spec, planar: tuple, bin: Bin | None, tilt: tuple, surface=None
 ):
@@ -52,7 +68,8 @@ def fingertips_clear(
     the collision-free intervals); where the intervals need the tilt, or with
     ``fingertip_floor_keep_tilt``, the TCP is raised instead,
     and with the grasp point's ``surface`` height given [m] that is ``too_shallow`` when it leaves
-    less depth than the depth check asks.  A fingertip outside the bin is ``outside_bin``.
+    less depth than the depth check asks (with ``fingertip_floor_fallback`` the tilt is then
+    reduced instead).  A fingertip outside the bin is ``outside_bin``.
     """
     (x, y, a, width), (b, c, z, b_interval, c_interval) = planar, tilt
     planned = z
@@ -60,22 +77,19 @@ def fingertips_clear(
     def lowest(b_: float, c_: float) -> float:
         return lowest_tcp_over_floor(gripper, config.floor_clearance, (x, y, a, b_, c_, width), bin)
 
-    if lowest(b, c) > z + 1e-9 and config.fingertip_floor_keep_tilt:
-        z = lowest(b, c)
-    elif lowest(b, c) > z + 1e-9:
-        low, high = 0.0, 1.0
-        for _ in range(12):  # bisection on the scale: the corners' drop grows with the tilt
-            middle = 0.5 * (low + high)
-            low, high = (middle, high) if lowest(middle * b, middle * c) <= z else (low, middle)
-        b_less, c_less = low * b, low * c
-        section = math.atan(math.tan(c_less) / math.cos(b_less))
-        if b_interval[0] <= b_less <= b_interval[1] and c_interval[0] <= section <= c_interval[1]:
-            b, c = b_less, c_less
-        else:
-            z = lowest(b, c)
-    if surface is not None and config.min_grasp_depth > 0 and z > planned:
-        if surface - z < min(config.min_grasp_depth, 0.5 * (surface - planned)):
-            return b, c, z, Rejection.TOO_SHALLOW  # the jaws would close over the object's top
+    def too_shallow(z_: float) -> bool:
+        return bool(
+            surface is not None
+            and config.min_grasp_depth > 0
+            and z_ > planned
+            and surface - z_ < min(config.min_grasp_depth, 0.5 * (surface - planned))
+        )
+
+    if lowest(b, c) > z + 1e-9:
+        keep = config.fingertip_floor_keep_tilt and not (config.fingertip_floor_fallback and too_shallow(lowest(b, c)))
+        b, c, z = (b, c, lowest(b, c)) if keep else _less_tilt(lowest, (b, c, z), b_interval, c_interval)
+    if too_shallow(z):
+        return b, c, z, Rejection.TOO_SHALLOW  # the jaws would close over the object's top
     if bin is not None:
         xs, ys, _ = fingertip_corners(gripper, x, y, a, b, c, width)
         if not bool(bin.contains_in_plane(spec.T_world_plane, xs, ys).all()):
