@@ -541,6 +541,27 @@ def test_keeping_the_tilt_over_the_floor_raises_the_tcp_instead():
     assert plain == off.adapt(image(flat), 0.0, 0.0, 0.0, 2, bin=bin)
 
 
+def test_the_fallback_reduces_a_kept_tilt_that_would_leave_the_grasp_too_shallow():
+    from binpick.lateral.fingertips import fingertips_clear
+
+    # c = 0.35 rad with the TCP 6 mm up puts the lower fingertip under the floor; raising the TCP
+    # until it clears leaves no depth on a 12 mm object: keep-tilt rejects, the fallback tilts less.
+    spec, bin = image(np.zeros_like(X)).spec, Bin((0.4, 0.4), 0.0)
+    tilt, planar = (0.0, 0.35, 0.006, (-0.5, 0.5), (-0.5, 0.5)), (0.0, 0.0, 0.0, 0.055)
+    keep = replace(CFG, min_grasp_depth=0.01, fingertip_floor_check=True, fingertip_floor_keep_tilt=True)
+    *_, rejection = fingertips_clear(GRIPPER, keep, spec, planar, bin, tilt, surface=0.012)
+    assert rejection is Rejection.TOO_SHALLOW
+    b, c, z, rejection = fingertips_clear(
+        GRIPPER, replace(keep, fingertip_floor_fallback=True), spec, planar, bin, tilt, surface=0.012
+    )
+    assert rejection is None and 0.0 < c < 0.35 and z == pytest.approx(0.006)
+    _, _, dz = LateralController(GRIPPER, keep).fingertip_corners(0.0, 0.0, 0.0, b, c, 0.055)
+    assert z + dz.min() >= keep.floor_clearance - 1e-6  # every corner still above the floor
+    b, c, z, rejection = fingertips_clear(GRIPPER, replace(keep, fingertip_floor_fallback=True), spec, planar, bin,
+                                          tilt, surface=0.05)  # fmt: skip
+    assert rejection is None and c == 0.35 and z > 0.01  # deep enough: the tilt is kept, the TCP raised
+
+
 def test_lateral_variants_move_the_desired_angles_and_collisions_still_clip_them():
     from binpick.lateral import LEARNED_VARIANTS
 
