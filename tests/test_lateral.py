@@ -562,6 +562,20 @@ def test_the_fallback_reduces_a_kept_tilt_that_would_leave_the_grasp_too_shallow
     assert rejection is None and c == 0.35 and z > 0.01  # deep enough: the tilt is kept, the TCP raised
 
 
+def test_with_floor_contact_a_too_shallow_kept_tilt_is_planned_as_planned_and_reported():
+    from types import SimpleNamespace
+
+    spec, bin = image(np.zeros_like(X)).spec, Bin((0.4, 0.4), 0.0)
+    keep = replace(CFG, min_grasp_depth=0.01, fingertip_floor_check=True, wall_check=False)
+    intervals, planar, pose = SimpleNamespace(b=(-0.5, 0.5), c=(-0.5, 0.5)), (0.0, 0.0, 0.0, 0.055), (0.0, 0.35, 0.006)
+    arguments = (spec, planar, bin, pose, intervals, 0.012, ControllerMode.SIX_DOF)
+    *_, rejection, touches = LateralController(GRIPPER, keep)._clear_of_floor_and_walls(*arguments)
+    assert rejection is Rejection.TOO_SHALLOW and not touches
+    contact = LateralController(GRIPPER, replace(keep, fingertip_floor_contact=True))
+    b, c, z, rejection, touches = contact._clear_of_floor_and_walls(*arguments)
+    assert rejection is None and touches and (b, c, z) == (0.0, 0.35, 0.006)  # as planned, reported
+
+
 def test_lateral_variants_move_the_desired_angles_and_collisions_still_clip_them():
     from binpick.lateral import LEARNED_VARIANTS
 

@@ -131,6 +131,10 @@ class LateralConfig:
     fingertip_floor_fallback: bool = False
     """With ``fingertip_floor_keep_tilt``: where raising the TCP would leave the grasp too shallow,
     reduce the tilt instead (as without keep-tilt) rather than reject it."""
+    fingertip_floor_contact: bool = False
+    """With ``fingertip_floor_check``: where keeping the fingertips over the floor would reject the
+    grasp as too shallow, plan it as the check-off controller does (the lower fingertip meets the
+    floor and the approach stops on contact) and report it ``collision_free: false``."""
     reject_planar_collisions: bool = False
     """In planar mode, also reject candidates whose b = c = 0 lies outside the collision-free interval."""
 

@@ -162,23 +162,25 @@ class LateralController:
         return None
 
     def _clear_of_floor_and_walls(self, spec, planar: tuple, bin: Bin | None, pose: tuple, intervals, surface, mode):
-        """(b, c, z, rejection or None, whether it touches a wall) after the checks that need the
+        """(b, c, z, rejection or None, whether it touches a wall or the floor) after the checks that need the
         angles: the tilted fingertips above the floor (``fingertip_floor_check``), the gripper above
         the walls (``wall_check``); ``planar`` (x, y, a, width), ``pose`` (b, c, z) as planned,
         ``surface`` [m] or None.  In planar mode a wall collision is reported, not a rejection
         (unless ``reject_planar_collisions``), as the image-based intervals' verdict is."""
         (x, y, a, width), (b, c, z), cfg = planar, pose, self.config
-        rejection = None
+        rejection, touches_floor = None, False
         if (b or c) and cfg.fingertip_floor_check:
             tilt = (b, c, z, intervals.b, intervals.c)
-            b, c, z, rejection = fingertips_clear(self.gripper, cfg, spec, planar, bin, tilt, surface)
+            cleared = fingertips_clear(self.gripper, cfg, spec, planar, bin, tilt, surface)
+            touches_floor = cleared[3] is Rejection.TOO_SHALLOW and cfg.fingertip_floor_contact
+            b, c, z, rejection = (b, c, z, None) if touches_floor else cleared  # the fingertip meets the floor
         if rejection is None and cfg.wall_check and bin is not None:
             points = self._box_points(width)
             z, rejection = clear_of_walls(points, bin, spec.T_world_plane, (x, y, a, b, c), z, surface, cfg)
         reported = mode is ControllerMode.PLANAR and not cfg.reject_planar_collisions
         if rejection is Rejection.WALL_COLLISION and reported:
             return b, c, z, None, True
-        return b, c, z, rejection, False
+        return b, c, z, rejection, touches_floor and rejection is None
 
     def _box_points(self, width: float) -> np.ndarray:
         """(N, 3) points filling the gripper at opening ``width`` (cached per opening)."""

@@ -39,8 +39,9 @@ class PlannedGrasp:
     """None: the grasp passed every check; ``"too_shallow"``: it did not (a fallback, see the module
     docstring)."""
     collision_free: bool = True
-    """False only in planar mode, where the collision model's verdict is reported, not enforced
-    (``LateralConfig.reject_planar_collisions``): the upright gripper would touch something."""
+    """False in planar mode, where the collision model's verdict is reported, not enforced
+    (``LateralConfig.reject_planar_collisions``): the upright gripper would touch something; and
+    with ``LateralConfig.fingertip_floor_contact``, where a tilted fingertip meets the floor."""
     lateral_variant: str = "model"
     """The lateral choice b and c came from: ``model`` (the model-based controller), or the name of
     the learned-lateral model's variant (:data:`binpick.lateral.LEARNED_VARIANTS`)."""
