@@ -36,11 +36,11 @@ def test_summary_counts_only_scenes_every_variant_attempted():
 
 
 def test_variants_set_planner_and_controller_fields_and_refuse_unknown_keys():
-    text = "cautious:lateral_margin=0.05,b_gain=0,refine=2,widest_penalty=0.1"
+    text = "cautious:lateral_margin=0.05,b_gain=0,refine=2,widest_penalty=0.1,shallow_depth=0.005"
     label, planner = planner_variant(text, "sim-6dof-v8", Gripper(), Bin())
     assert label == "cautious"
     assert planner.config.lateral_margin == 0.05 and planner.config.refine == 2
-    assert planner.config.widest_penalty == 0.1
+    assert planner.config.widest_penalty == 0.1 and planner.config.shallow_depth == 0.005
     assert planner.config.lateral.b_gain == 0
     with pytest.raises(ConfigError, match="lateral_margin"):  # the error lists the planner keys
         planner_variant("x:no_such_key=1", "sim-6dof-v8", Gripper(), Bin())

@@ -126,6 +126,22 @@ def test_a_box_too_wide_for_the_jaws_gives_no_grasp_unless_fallbacks_are_asked_f
     assert result.grasps and all(g.relaxed is None for g in result.grasps) and "too_shallow" not in result.rejections
 
 
+def test_a_shallow_second_pass_grasps_bars_that_a_10_mm_depth_refuses_and_leaves_other_plans_alone(cluttered):
+    # A slab 2 cm high over the whole floor with bars 9 mm above it: a finger lands on the slab
+    # (or a bar), so no grasp has 10 mm of depth, but across a bar it has 9.
+    bars = tuple(Box((x, 0.0, 0.0245), (0.005, 0.07, 0.0045)) for x in (-0.09, 0.0, 0.09))
+    scene = SyntheticScene(Bin(), (Box((0.0, 0.0, 0.01), (0.138, 0.088, 0.01)), *bars))
+    model = HeightHeuristic(GRIPPER.primitive_widths)
+    honest = Planner(model, GRIPPER, scene.bin).plan(frame_of(scene))
+    assert honest.grasps == [] and honest.rejections["too_shallow"] > 0
+    second = Planner(model, GRIPPER, scene.bin, PlannerConfig(shallow_depth=0.005)).plan(frame_of(scene))
+    assert second.grasps and all(g.relaxed == "too_shallow" for g in second.grasps)
+    assert all(abs(abs(g.pose_plane.x) - 0.09) < 0.01 or abs(g.pose_plane.x) < 0.01 for g in second.grasps)  # on a bar
+    plain = Planner(model, GRIPPER, cluttered.bin).plan(frame_of(cluttered))
+    again = Planner(model, GRIPPER, cluttered.bin, PlannerConfig(shallow_depth=0.005)).plan(frame_of(cluttered))
+    assert plain.grasps and [g.to_dict() for g in again.grasps] == [g.to_dict() for g in plain.grasps]
+
+
 def test_planar_mode_keeps_b_and_c_zero(cluttered):
     result = Planner(
         HeightHeuristic(GRIPPER.primitive_widths), GRIPPER, cluttered.bin, PlannerConfig(mode="planar")

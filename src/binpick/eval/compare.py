@@ -12,7 +12,7 @@ the attempts where exactly one of them succeeded (a two-sided sign test).
 A variant is ``LABEL[:KEY=VALUE,...]``: KEY is ``model`` (a checkpoint folder or shipped model;
 default: the comparison's model; ``A+B`` plans with the mean of their rewards), ``rotations`` (how
 many angles the network is shown), ``mode`` (6dof or planar), ``refine``, ``smoothing`` or
-``lateral`` (``model-based`` or ``learned``), ``lateral_margin``, ``widest_penalty`` (fields of
+``lateral`` (``model-based`` or ``learned``), ``lateral_margin``, ``widest_penalty``, ``shallow_depth`` (fields of
 :class:`binpick.planner.PlannerConfig`) or a
 field of :class:`binpick.lateral.LateralConfig` (a JSON value).  Values not given are those the
 model plans with by default (:func:`binpick.planner.card_controller`).
@@ -35,7 +35,17 @@ from .scenarios import DEVELOPMENT_SEEDS, SCENARIOS, ScenarioCells
 
 __all__ = ["CompareConfig", "run_compare", "planner_variant", "sign_test", "summarize", "MeanOfModels"]
 
-_VARIANT_KEYS = ("model", "rotations", "mode", "refine", "smoothing", "lateral", "lateral_margin", "widest_penalty")
+_VARIANT_KEYS = (
+    "model",
+    "rotations",
+    "mode",
+    "refine",
+    "smoothing",
+    "lateral",
+    "lateral_margin",
+    "widest_penalty",
+    "shallow_depth",
+)
 """Variant keys that are not fields of LateralConfig."""
 
 
@@ -113,6 +123,7 @@ def planner_variant(text: str, default_model: str, gripper, bin):
         policy = items.pop("lateral", "model-based")
         margin = float(items.pop("lateral_margin", 0.0))
         penalty = float(items.pop("widest_penalty", 0.0))
+        shallow = float(items.pop("shallow_depth", 0.0))
         try:
             lateral = config_io.replaced_from_text(lateral, items, f"variant {variant_label(text)!r}")
         except ConfigError as error:
@@ -125,6 +136,7 @@ def planner_variant(text: str, default_model: str, gripper, bin):
             lateral_policy=policy,
             lateral_margin=margin,
             widest_penalty=penalty,
+            shallow_depth=shallow,
         )
         return variant_label(text), Planner(model, gripper, bin, planner_config)
 

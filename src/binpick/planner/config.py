@@ -91,6 +91,11 @@ class PlannerConfig:
     variant must be rated to be taken, in reward (the order of candidates subtracts it from every
     other variant's rating; returned grasps keep their own rewards).  0: the best-rated variant."""
 
+    shallow_depth: float = 0.0
+    """Where no candidate passes every check, adapt the too-shallow ones again with this
+    ``min_grasp_depth`` [m] and return those that pass, marked ``relaxed: "too_shallow"``
+    (0: no second pass).  Where objects press against each other a finger lands on a neighbour
+    and every candidate can fail a 10 mm depth that 5 mm would grasp."""
     widest_penalty: float = 0.0
     """Subtracted from the rewards of the gripper's widest opening before candidates are ordered
     (returned grasps keep their own rewards); 0: none.  A wide opening encloses a neighbour more
@@ -108,6 +113,8 @@ class PlannerConfig:
             raise ConfigError(f"refine must be at least 0, got {self.refine}")
         if not self.spread >= 0:
             raise ConfigError(f"spread must be at least 0 m, got {self.spread}")
+        if not 0 <= self.shallow_depth <= 0.05:
+            raise ConfigError(f"shallow_depth must lie in [0, 0.05] m, got {self.shallow_depth}")
         for name in ("lateral_margin", "widest_penalty"):
             if not 0 <= getattr(self, name) <= 1:
                 raise ConfigError(f"{name} must lie in [0, 1], got {getattr(self, name)}")

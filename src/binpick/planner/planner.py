@@ -230,6 +230,8 @@ class Planner:
             refining = time.perf_counter() - refining
         to_grasp = GraspFrames(self.spec, frame, self.gripper, reward_channels)
         grasps, shallow = self._adapt_in_order(image, candidates, avoid, rejections, to_grasp)
+        if not grasps and self.config.shallow_depth:
+            grasps = self._shallow_pass(image, candidates, shallow, to_grasp)
         if not grasps and self.config.fallback:
             grasps = self._fallback(image, candidates, shallow, to_grasp)
         adapted = time.perf_counter()
@@ -412,11 +414,14 @@ class Planner:
                 state.shallow_xy.append(centre)
         return set_aside
 
-    def _adapt(self, image: OrthoImage, c: Candidates, n: int, channels: RewardChannels, check_depth: bool = True):
-        """The controller's adaptation of candidate ``n``, with its channel's primitive and lateral variant."""
+    def _adapt(
+        self, image: OrthoImage, c: Candidates, n: int, channels: RewardChannels, check_depth=True, controller=None
+    ):
+        """The adaptation of candidate ``n`` by ``controller`` (None: the planner's), with its
+        channel's primitive and lateral variant."""
         channel = int(c.m[n])
         primitive, variant = int(channels.primitive[channel]), channels.variant[channel]
-        return self.controller.adapt(
+        return (controller or self.controller).adapt(
             image,
             float(c.x[n]),
             float(c.y[n]),
@@ -427,6 +432,22 @@ class Planner:
             check_depth=check_depth,
             variant=variant,
         )
+
+    def _shallow_pass(
+        self, image: OrthoImage, c: Candidates, shallow: list[int], to_grasp: GraspFrames
+    ) -> list[PlannedGrasp]:
+        """The too-shallow candidates adapted again with ``shallow_depth`` as the depth check's
+        minimum; those that pass every check then, marked relaxed."""
+        lateral = replace(self.controller.config, min_grasp_depth=self.config.shallow_depth)
+        controller = LateralController(self.gripper, lateral)
+        grasps: list[PlannedGrasp] = []
+        for n in shallow:
+            result = self._adapt(image, c, n, to_grasp.channels, controller=controller)
+            if result.accepted:
+                grasps.append(to_grasp(len(grasps), c, n, result, Rejection.TOO_SHALLOW.value))
+                if len(grasps) >= self.config.grasps:
+                    break
+        return grasps
 
     def _fallback(
         self, image: OrthoImage, c: Candidates, shallow: list[int], to_grasp: GraspFrames
