@@ -102,6 +102,8 @@ class Ranking:
     shallow: list = dataclasses.field(default_factory=list)
     """Indices of candidates rejected only as too shallow (the fallback), ``nms_radius`` apart."""
     shallow_xy: list = dataclasses.field(default_factory=list)
+    too_shallow: list = dataclasses.field(default_factory=list)
+    """Indices of every candidate rejected as too shallow, in selection order (the shallow pass)."""
 
 
 @dataclass(frozen=True)

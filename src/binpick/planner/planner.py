@@ -229,9 +229,9 @@ class Planner:
             candidates = self._refined_candidates(channels, candidates, reward_channels)
             refining = time.perf_counter() - refining
         to_grasp = GraspFrames(self.spec, frame, self.gripper, reward_channels)
-        grasps, shallow = self._adapt_in_order(image, candidates, avoid, rejections, to_grasp)
+        grasps, shallow, too_shallow = self._adapt_in_order(image, candidates, avoid, rejections, to_grasp)
         if not grasps and self.config.shallow_depth:
-            grasps = self._shallow_pass(image, candidates, shallow, to_grasp)
+            grasps = self._shallow_pass(image, candidates, too_shallow, to_grasp)
         if not grasps and self.config.fallback:
             grasps = self._fallback(image, candidates, shallow, to_grasp)
         adapted = time.perf_counter()
@@ -360,11 +360,11 @@ class Planner:
 
     def _adapt_in_order(
         self, image: OrthoImage, c: Candidates, avoid, rejections: Counter, to_grasp: GraspFrames
-    ) -> tuple[list[PlannedGrasp], list[int]]:
+    ) -> tuple[list[PlannedGrasp], list[int], list[int]]:
         """Candidates through NMS, the points to avoid and the controller, in order, until
         ``config.grasps`` are accepted (``spread`` apart where enough are, then ``nms_radius``).
         Returns (accepted grasps in selection order, indices of candidates rejected only as too
-        shallow, kept ``nms_radius`` apart: the fallback)."""
+        shallow, kept ``nms_radius`` apart: the fallback, and of all of them: the shallow pass)."""
         cfg = self.config
         T_plane_world = invert_transform(self.spec.T_world_plane)
         avoid_xy = [tuple((T_plane_world @ np.append(np.asarray(p, dtype=float), 1.0))[:2]) for p in avoid]
@@ -379,7 +379,8 @@ class Planner:
         if not rejections["near_a_better_grasp"]:
             del rejections["near_a_better_grasp"]
         in_selection_order = sorted(zip(state.order, state.grasps), key=lambda pair: pair[0])
-        return [replace(grasp, rank=rank) for rank, (_, grasp) in enumerate(in_selection_order)], state.shallow
+        grasps = [replace(grasp, rank=rank) for rank, (_, grasp) in enumerate(in_selection_order)]
+        return grasps, state.shallow, state.too_shallow
 
     def _adapt_pass(
         self, order, radius: float, image, c: Candidates, avoid_xy, rejections: Counter, to_grasp, state: Ranking
@@ -405,6 +406,8 @@ class Planner:
                 state.order.append(n)
                 continue
             rejections[result.rejection.value] += 1
+            if result.rejection is Rejection.TOO_SHALLOW:
+                state.too_shallow.append(n)
             if (
                 result.rejection is Rejection.TOO_SHALLOW
                 and len(state.shallow) < _FALLBACK_CANDIDATES * cfg.grasps
@@ -436,8 +439,9 @@ class Planner:
     def _shallow_pass(
         self, image: OrthoImage, c: Candidates, shallow: list[int], to_grasp: GraspFrames
     ) -> list[PlannedGrasp]:
-        """The too-shallow candidates adapted again with ``shallow_depth`` as the depth check's
-        minimum; those that pass every check then, marked relaxed."""
+        """The too-shallow candidates (every one, in selection order) adapted again with
+        ``shallow_depth`` as the depth check's minimum; those that pass every check then, marked
+        relaxed."""
         lateral = replace(self.controller.config, min_grasp_depth=self.config.shallow_depth)
         controller = LateralController(self.gripper, lateral)
         grasps: list[PlannedGrasp] = []
