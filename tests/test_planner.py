@@ -132,13 +132,13 @@ def test_a_shallow_second_pass_grasps_bars_that_a_10_mm_depth_refuses_and_leaves
     bars = tuple(Box((x, 0.0, 0.0245), (0.005, 0.07, 0.0045)) for x in (-0.09, 0.0, 0.09))
     scene = SyntheticScene(Bin(), (Box((0.0, 0.0, 0.01), (0.138, 0.088, 0.01)), *bars))
     model = HeightHeuristic(GRIPPER.primitive_widths)
-    honest = Planner(model, GRIPPER, scene.bin).plan(frame_of(scene))
+    honest = Planner(model, GRIPPER, scene.bin, PlannerConfig(shallow_depth=0.0)).plan(frame_of(scene))
     assert honest.grasps == [] and honest.rejections["too_shallow"] > 0
-    second = Planner(model, GRIPPER, scene.bin, PlannerConfig(shallow_depth=0.005)).plan(frame_of(scene))
+    second = Planner(model, GRIPPER, scene.bin).plan(frame_of(scene))  # the default: a second pass at 5 mm
     assert second.grasps and all(g.relaxed == "too_shallow" for g in second.grasps)
     assert all(abs(abs(g.pose_plane.x) - 0.09) < 0.01 or abs(g.pose_plane.x) < 0.01 for g in second.grasps)  # on a bar
-    plain = Planner(model, GRIPPER, cluttered.bin).plan(frame_of(cluttered))
-    again = Planner(model, GRIPPER, cluttered.bin, PlannerConfig(shallow_depth=0.005)).plan(frame_of(cluttered))
+    plain = Planner(model, GRIPPER, cluttered.bin, PlannerConfig(shallow_depth=0.0)).plan(frame_of(cluttered))
+    again = Planner(model, GRIPPER, cluttered.bin).plan(frame_of(cluttered))
     assert plain.grasps and [g.to_dict() for g in again.grasps] == [g.to_dict() for g in plain.grasps]
 
 

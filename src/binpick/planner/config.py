@@ -91,11 +91,12 @@ class PlannerConfig:
     variant must be rated to be taken, in reward (the order of candidates subtracts it from every
     other variant's rating; returned grasps keep their own rewards).  0: the best-rated variant."""
 
-    shallow_depth: float = 0.0
+    shallow_depth: float = 0.005
     """Where no candidate passes every check, adapt the too-shallow ones again with this
     ``min_grasp_depth`` [m] and return those that pass, marked ``relaxed: "too_shallow"``
     (0: no second pass).  Where objects press against each other a finger lands on a neighbour
-    and every candidate can fail a 10 mm depth that 5 mm would grasp."""
+    and every candidate can fail a 10 mm depth that 5 mm would grasp.  On by default from 0.4
+    (its paired comparison: docs/experiments.md, "A second pass at 5 mm")."""
     widest_penalty: float = 0.0
     """Subtracted from the rewards of the gripper's widest opening before candidates are ordered
     (returned grasps keep their own rewards); 0: none.  A wide opening encloses a neighbour more
