@@ -7,11 +7,10 @@ This is the library's front door (paper Sec. III-B to III-D)::
           -> candidates in selection order -> C_bc: z, b, c and the checks (rejection sampling)
           -> the first ``grasps`` accepted, with their poses in the world and camera frames.
 
-When no candidate passes every check, no grasp is returned and the rejection counts say why.  A
-caller that would rather try a poor grasp than none asks for ``fallback=True``: then, when some
-candidates were rejected only as ``too_shallow`` (a finger lands on something before the
-fingertips are deep enough; see :mod:`binpick.lateral`), the best of those come back marked
-``relaxed = "too_shallow"`` (they fail often: on another cell 24 of 50 failed grasps were such).
+When no candidate passes every check, the ``too_shallow`` ones (a finger lands on something before
+the fingertips are deep enough) are tried again at ``shallow_depth`` and, with ``fallback=True``,
+without the depth check (:mod:`binpick.planner.relaxed`; such grasps come back marked ``relaxed``);
+else no grasp is returned and the rejection counts say why.
 
 The gripper plans with the model's openings that its stroke allows (the first ones: they are sorted);
 a gripper that can open none of them is refused.
@@ -28,8 +27,7 @@ shipped model; see the README): ``smoothing`` orders candidates by a blurred rew
 re-rates the first candidates between the network's output cells before the controller sees them.
 
 Modes (a setting, not a fork): ``6dof`` (the paper's method; with a planar-trained network this is
-the paper's "Planar + Model"), ``planar`` (b = c = 0).  A frame in which nothing can be grasped
-returns an empty list and the rejection counts, never a traceback.
+the paper's "Planar + Model"), ``planar`` (b = c = 0).  Nothing to grasp is never a traceback.
 """
 
 from __future__ import annotations
@@ -60,6 +58,7 @@ from ..workspace import Bin
 from .candidates import Candidates, GraspFrames, Ranking, raised_cells, refined
 from .card import RewardChannels, card_controller, warn_if_other_controller, with_model_widths
 from .config import PlannerConfig
+from .relaxed import relaxed_grasps
 from .result import PlannedGrasp, PlanResult
 
 __all__ = ["Planner"]
@@ -230,10 +229,8 @@ class Planner:
             refining = time.perf_counter() - refining
         to_grasp = GraspFrames(self.spec, frame, self.gripper, reward_channels)
         grasps, shallow, too_shallow = self._adapt_in_order(image, candidates, avoid, rejections, to_grasp)
-        if not grasps and self.config.shallow_depth:
-            grasps = self._shallow_pass(image, candidates, too_shallow, to_grasp)
-        if not grasps and self.config.fallback:
-            grasps = self._fallback(image, candidates, shallow, to_grasp)
+        if not grasps:
+            grasps = self._relaxed(image, candidates, (shallow, too_shallow), to_grasp)
         adapted = time.perf_counter()
         timing = {
             "processing": 1e3 * (processed - started),
@@ -436,32 +433,18 @@ class Planner:
             variant=variant,
         )
 
-    def _shallow_pass(
-        self, image: OrthoImage, c: Candidates, shallow: list[int], to_grasp: GraspFrames
-    ) -> list[PlannedGrasp]:
-        """The too-shallow candidates (every one, in selection order) adapted again with
-        ``shallow_depth`` as the depth check's minimum; those that pass every check then, marked
-        relaxed."""
-        lateral = replace(self.controller.config, min_grasp_depth=self.config.shallow_depth)
-        controller = LateralController(self.gripper, lateral)
-        grasps: list[PlannedGrasp] = []
-        for n in shallow:
-            result = self._adapt(image, c, n, to_grasp.channels, controller=controller)
-            if result.accepted:
-                grasps.append(to_grasp(len(grasps), c, n, result, Rejection.TOO_SHALLOW.value))
-                if len(grasps) >= self.config.grasps:
-                    break
-        return grasps
-
-    def _fallback(
-        self, image: OrthoImage, c: Candidates, shallow: list[int], to_grasp: GraspFrames
-    ) -> list[PlannedGrasp]:
-        """The too-shallow candidates adapted again without the depth check (for b and c), marked relaxed."""
-        grasps: list[PlannedGrasp] = []
-        for n in shallow:
-            result = self._adapt(image, c, n, to_grasp.channels, check_depth=False)
-            if result.accepted:
-                grasps.append(to_grasp(len(grasps), c, n, result, Rejection.TOO_SHALLOW.value))
-                if len(grasps) >= self.config.grasps:
-                    break
+    def _relaxed(self, image: OrthoImage, c: Candidates, rejected: tuple, to_grasp: GraspFrames) -> list[PlannedGrasp]:
+        """Where nothing passed: every too-shallow candidate again at ``shallow_depth``, then the fallback's
+        few without the depth check; ``rejected``: (the fallback's, every too-shallow) indices."""
+        (fallback, too_shallow), grasps, channels, count = rejected, [], to_grasp.channels, self.config.grasps
+        if self.config.shallow_depth:
+            lateral = replace(self.controller.config, min_grasp_depth=self.config.shallow_depth)
+            shallower = LateralController(self.gripper, lateral)
+            grasps = relaxed_grasps(
+                lambda n: self._adapt(image, c, n, channels, controller=shallower), too_shallow, c, to_grasp, count
+            )
+        if not grasps and self.config.fallback:
+            grasps = relaxed_grasps(
+                lambda n: self._adapt(image, c, n, channels, check_depth=False), fallback, c, to_grasp, count
+            )
         return grasps
