@@ -99,11 +99,8 @@ class Ranking:
     """Each accepted grasp's position in the selection order (the returned list keeps that order)."""
     kept_xy: list = dataclasses.field(default_factory=list)
     """Plane positions (x, y) [m] of the accepted grasps."""
-    shallow: list = dataclasses.field(default_factory=list)
-    """Indices of candidates rejected only as too shallow (the fallback), ``nms_radius`` apart."""
-    shallow_xy: list = dataclasses.field(default_factory=list)
     too_shallow: list = dataclasses.field(default_factory=list)
-    """Indices of every candidate rejected as too shallow, in selection order (the shallow pass)."""
+    """Indices of the candidates rejected as too shallow, in the order they were tried."""
 
 
 @dataclass(frozen=True)

@@ -58,7 +58,7 @@ from ..workspace import Bin
 from .candidates import Candidates, GraspFrames, Ranking, raised_cells, refined
 from .card import RewardChannels, card_controller, warn_if_other_controller, with_model_widths
 from .config import PlannerConfig
-from .relaxed import relaxed_grasps
+from .relaxed import fallback_indices, relaxed_grasps
 from .result import PlannedGrasp, PlanResult
 
 __all__ = ["Planner"]
@@ -66,10 +66,6 @@ __all__ = ["Planner"]
 
 _BEYOND_RIM = 0.01
 """[m] Outside the bin, what stands more than this above the rim keeps its measured height."""
-
-_FALLBACK_CANDIDATES = 4
-"""Per grasp asked for, how many too-shallow candidates are kept for the fallback (some of them
-fail the collision checks when adapted again)."""
 
 
 class Planner:
@@ -228,9 +224,9 @@ class Planner:
             candidates = self._refined_candidates(channels, candidates, reward_channels)
             refining = time.perf_counter() - refining
         to_grasp = GraspFrames(self.spec, frame, self.gripper, reward_channels)
-        grasps, shallow, too_shallow = self._adapt_in_order(image, candidates, avoid, rejections, to_grasp)
+        grasps, too_shallow = self._adapt_in_order(image, candidates, avoid, rejections, to_grasp)
         if not grasps:
-            grasps = self._relaxed(image, candidates, (shallow, too_shallow), to_grasp)
+            grasps = self._relaxed(image, candidates, too_shallow, to_grasp)
         adapted = time.perf_counter()
         timing = {
             "processing": 1e3 * (processed - started),
@@ -357,11 +353,11 @@ class Planner:
 
     def _adapt_in_order(
         self, image: OrthoImage, c: Candidates, avoid, rejections: Counter, to_grasp: GraspFrames
-    ) -> tuple[list[PlannedGrasp], list[int], list[int]]:
+    ) -> tuple[list[PlannedGrasp], list[int]]:
         """Candidates through NMS, the points to avoid and the controller, in order, until
         ``config.grasps`` are accepted (``spread`` apart where enough are, then ``nms_radius``).
-        Returns (accepted grasps in selection order, indices of candidates rejected only as too
-        shallow, kept ``nms_radius`` apart: the fallback, and of all of them: the shallow pass)."""
+        Returns (accepted grasps in selection order, indices of the candidates rejected as too
+        shallow, in the order they were tried)."""
         cfg = self.config
         T_plane_world = invert_transform(self.spec.T_world_plane)
         avoid_xy = [tuple((T_plane_world @ np.append(np.asarray(p, dtype=float), 1.0))[:2]) for p in avoid]
@@ -377,7 +373,7 @@ class Planner:
             del rejections["near_a_better_grasp"]
         in_selection_order = sorted(zip(state.order, state.grasps), key=lambda pair: pair[0])
         grasps = [replace(grasp, rank=rank) for rank, (_, grasp) in enumerate(in_selection_order)]
-        return grasps, state.shallow, state.too_shallow
+        return grasps, state.too_shallow
 
     def _adapt_pass(
         self, order, radius: float, image, c: Candidates, avoid_xy, rejections: Counter, to_grasp, state: Ranking
@@ -405,13 +401,6 @@ class Planner:
             rejections[result.rejection.value] += 1
             if result.rejection is Rejection.TOO_SHALLOW:
                 state.too_shallow.append(n)
-            if (
-                result.rejection is Rejection.TOO_SHALLOW
-                and len(state.shallow) < _FALLBACK_CANDIDATES * cfg.grasps
-                and not (cfg.nms_radius > 0 and near_any(centre, state.shallow_xy, cfg.nms_radius))
-            ):
-                state.shallow.append(n)
-                state.shallow_xy.append(centre)
         return set_aside
 
     def _adapt(
@@ -433,10 +422,12 @@ class Planner:
             variant=variant,
         )
 
-    def _relaxed(self, image: OrthoImage, c: Candidates, rejected: tuple, to_grasp: GraspFrames) -> list[PlannedGrasp]:
-        """Where nothing passed: every too-shallow candidate again at ``shallow_depth``, then the fallback's
-        few without the depth check; ``rejected``: (the fallback's, every too-shallow) indices."""
-        (fallback, too_shallow), grasps, channels, count = rejected, [], to_grasp.channels, self.config.grasps
+    def _relaxed(
+        self, image: OrthoImage, c: Candidates, too_shallow: list, to_grasp: GraspFrames
+    ) -> list[PlannedGrasp]:
+        """Where nothing passed: the ``too_shallow`` candidates (indices) again at ``shallow_depth``, then
+        the fallback's few of them without the depth check."""
+        grasps, channels, count = [], to_grasp.channels, self.config.grasps
         if self.config.shallow_depth:
             lateral = replace(self.controller.config, min_grasp_depth=self.config.shallow_depth)
             shallower = LateralController(self.gripper, lateral)
@@ -445,6 +436,8 @@ class Planner:
             )
         if not grasps and self.config.fallback:
             grasps = relaxed_grasps(
-                lambda n: self._adapt(image, c, n, channels, check_depth=False), fallback, c, to_grasp, count
+                lambda n: self._adapt(image, c, n, channels, check_depth=False),
+                fallback_indices(too_shallow, c, count, self.config.nms_radius),
+                *(c, to_grasp, count),
             )
         return grasps
