@@ -1,10 +1,11 @@
 """Grasps the planner called collision-free against what the simulated gripper touched on the way in.
 
     MUJOCO_GL=egl python experiments/collision_audit.py --scenario 20-of-30 --episodes 5 \\
-        [--first-seed 0] [--out results/collision_audit/20-of-30.json]
+        [--first-seed 0] [--objects ycb] [--out results/collision_audit/20-of-30.json]
 
 Runs the benchmark's episodes (the default model and controller, greedy, benchmark seeds from
-``--first-seed``: a measurement, no decision is taken on it) and records for every executed grasp
+``--first-seed``, the scenario's objects or ``--objects``, a set or a mesh folder: a measurement, no
+decision is taken on it) and records for every executed grasp
 its ``collision_free`` flag from the planner and the kinds of geometry the gripper touched before
 the grasp closed (``GraspOutcome.collisions``: wall, floor, table, object).  A grasp is counted as
 colliding when it touched a wall, the floor or the table (objects are what a grasp is for).
@@ -35,13 +36,14 @@ def main() -> None:
     parser.add_argument("--scenario", default="20-of-30", choices=sorted(SCENARIOS))
     parser.add_argument("--episodes", type=int, default=5)
     parser.add_argument("--first-seed", type=int, default=0)
+    parser.add_argument("--objects", help="an object set or mesh folder instead of the scenario's")
     parser.add_argument("--out")
     args = parser.parse_args()
     scenario = SCENARIOS[args.scenario]
     model = load_reward_model(DEFAULT_FOR_KIND[scenario.model_kind])
     records = []
     for seed in range(args.first_seed, args.first_seed + args.episodes):
-        cell, planning_bin = scenario_cell(scenario, seed)
+        cell, planning_bin = scenario_cell(scenario, seed, objects=args.objects)
         planner = Planner(model, cell.gripper, planning_bin, PlannerConfig(mode=scenario.mode))
         policy = PlannerPolicy(planner, np.random.default_rng(seed))
 

@@ -667,6 +667,31 @@ def test_the_wall_check_raises_the_tcp_over_a_wall_or_rejects_the_grasp():
     assert max(tilts) > upright + 0.01  # leaning the palm's far end down by 0.3 rad lowers it 1-2 cm over the wall
 
 
+def test_the_swept_wall_check_follows_a_tilted_finger_in_over_the_wall_top():
+    from binpick.lateral.walls import gripper_box_points, lowest_tcp_over_walls
+    from binpick.ortho import OrthoSpec
+
+    bin = Bin((0.28, 0.18), 0.08)
+    spec = OrthoSpec.for_bin(bin)
+    gripper, width = Gripper(), 0.04
+    points = gripper_box_points(gripper, width)
+    # Jaws along y, the outer finger's face 3 mm inside the +y wall's inner face (y = 0.09).
+    y = 0.09 - 0.003 - 0.5 * width - gripper.finger_thickness
+    lowest = {
+        (c, swept): lowest_tcp_over_walls(points, bin, spec.T_world_plane, 0.0, y, math.pi / 2, 0.0, c, 0.0, swept)
+        for c in (-0.2, 0.2)
+        for swept in (False, True)
+    }
+    leaning_in = max((-0.2, 0.2), key=lambda c: lowest[(c, False)])  # its finger's top reaches over the wall
+    leaning_out = -leaning_in
+    # Leaning away, nothing asks the TCP above the floor, at the end or on the way in.
+    assert lowest[(leaning_out, False)] < 0.0 and lowest[(leaning_out, True)] < 0.0
+    # Leaning towards the wall, the fingertips came down over its top: 3 mm to go at 0.2 rad is
+    # ~1.5 cm of height, so the TCP must stop within a few centimetres of the 8 cm top, higher than
+    # the finger's top alone asks.
+    assert lowest[(leaning_in, False)] + 0.005 < lowest[(leaning_in, True)] < 0.08
+
+
 # ---------------------------------------------------------------- what the jaws hold
 
 

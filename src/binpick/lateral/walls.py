@@ -21,13 +21,17 @@ import math
 
 import numpy as np
 
-from ..geometry import Pose
+from ..geometry import Pose, invert_transform
 from ..gripper import Gripper
 from ..workspace import Bin
 from .config import LateralConfig, Rejection
 
 __all__ = ["gripper_box_points", "lowest_tcp_over_walls", "clear_of_walls"]
 
+_NEVER = 10.0
+"""[m] the distance of a path that does not leave the footprint (a point then stays inside)."""
+_PAST_EDGE = 1e-6
+"""[m] how far past the footprint's edge a path's exit is tested (the edge itself counts as inside)."""
 _SAMPLES = 7
 """Points per box side: 7 x 7 x 3 per box, about 1 cm apart along a 6 cm palm."""
 
@@ -54,20 +58,44 @@ def gripper_box_points(gripper: Gripper, width: float) -> np.ndarray:
 
 def lowest_tcp_over_walls(
     points: np.ndarray, bin: Bin, T_world_plane: np.ndarray, x: float, y: float, a: float, b: float, c: float,
-    margin: float,
+    margin: float, swept: bool = False,
 ) -> float:  # fmt: skip
     """The lowest TCP height [m, plane frame] at which every point of ``points`` (N, 3) [m, grasp
     frame] of the grasp (x, y, a, b, c) that lies over the walls (outside the inner footprint) is
-    ``margin`` above the wall top; -inf when none lies over the walls or the bin has none."""
+    ``margin`` above the wall top; -inf when none lies over the walls or the bin has none.
+
+    ``swept``: also every point on its way in.  The approach runs along the grasp's z axis, so a
+    tilted grasp's point that ends inside the footprint came in over the wall top where its path
+    leaves the footprint (a straight line leaves a rectangle once); it must be above the wall top
+    there, not only at the end."""
     if bin.wall_height <= 0:
         return -math.inf
-    rotated = points @ Pose(0.0, 0.0, 0.0, a, b, c).to_matrix()[:3, :3].T
-    px, py = x + rotated[:, 0], y + rotated[:, 1]
+    rotation = Pose(0.0, 0.0, 0.0, a, b, c).to_matrix()[:3, :3]
+    rotated = points @ rotation.T
+    px, py, pz = x + rotated[:, 0], y + rotated[:, 1], rotated[:, 2]
+    if swept:
+        back = _distance_out(bin, T_world_plane, px, py, rotation[:2, 2])  # along the approach, backwards
+        px, py, pz = px + back * rotation[0, 2], py + back * rotation[1, 2], pz + back * rotation[2, 2]
     outside = ~bin.contains_in_plane(T_world_plane, px, py)
     if not outside.any():
         return -math.inf
     wall_top = bin.floor_height(px[outside], py[outside]) + bin.wall_height + margin
-    return float(np.max(wall_top - rotated[outside, 2]))
+    return float(np.max(wall_top - pz[outside]))
+
+
+def _distance_out(bin: Bin, T_world_plane: np.ndarray, px: np.ndarray, py: np.ndarray, direction) -> np.ndarray:
+    """(N,) [m] how far each point (px, py) [m, plane frame] moves along the 3-D unit vector whose
+    plane components are ``direction`` (2,) before it leaves the bin's inner footprint (0 outside
+    it; a large finite distance where it never does, e.g. moving straight up)."""
+    T_bin_plane = invert_transform(bin.T_world_bin) @ np.asarray(T_world_plane, dtype=float)
+    local = T_bin_plane[:2, :2] @ np.stack([px, py]) + T_bin_plane[:2, 3:4]
+    step = T_bin_plane[:2, :2] @ np.asarray(direction, dtype=float)
+    distance = np.full(px.shape, _NEVER)
+    for axis in (0, 1):
+        if abs(step[axis]) > 1e-9:
+            to_edge = (math.copysign(bin.half_extents[axis], step[axis]) - local[axis]) / step[axis]
+            distance = np.minimum(distance, to_edge)
+    return np.clip(distance + _PAST_EDGE, 0.0, _NEVER)  # just past the edge: the footprint holds its edge
 
 
 def clear_of_walls(
@@ -78,7 +106,7 @@ def clear_of_walls(
     TCP raised until the gripper ``points`` (N, 3) clear the walls by ``collision_margin``; with
     the grasp point's ``surface`` height given [m], ``wall_collision`` when that leaves less than
     ``min_grasp_depth`` below it."""
-    lowest = lowest_tcp_over_walls(points, bin, T_world_plane, *grasp, config.collision_margin)
+    lowest = lowest_tcp_over_walls(points, bin, T_world_plane, *grasp, config.collision_margin, config.swept_wall_check)
     if lowest <= z:
         return z, None
     if surface is not None and surface - lowest < config.min_grasp_depth:
