@@ -2,14 +2,16 @@
 an honest plan in between is served in its normal time.
 
 Run:  python benchmarks/bench_admission.py [--bombs 4] [--rounds 3] [--attacker process|thread]
-      [--json out.json]
+      [--attacker-nice N] [--json out.json]
 
 Starts ``binpick serve`` on a free port; in each round it sends one honest plan alone, then
 ``--bombs`` concurrent bombs (each a ~1 MB request: a valid 20,000 x 20,000 16-bit PNG of zeros,
 or a ``.npy`` claiming 15,000 x 15,000 float32, made without holding either whole) with one honest
 plan beside them.  The bombs come from another process, as an attacker's do (``--attacker
 thread``: from threads of this one, whose work then shares the honest client's interpreter lock);
-on a one-machine test the attacker's work shares the server's cores.  It reports the bombs'
+on a one-machine test the attacker's work shares the server's cores; ``--attacker-nice N`` runs
+the attacker's process at that niceness, standing in for an attacker on another machine, whose own
+work takes nothing from the server (the kernel's share of receiving the bombs stays here).  It reports the bombs'
 statuses and slowest answer, the honest plan's median round trip alone and beside the bombs, and
 the server's peak resident memory (sampled every 10 ms).
 """
@@ -20,6 +22,7 @@ import argparse
 import base64
 import json
 import multiprocessing
+import os
 import socket
 import struct
 import tempfile
@@ -88,6 +91,7 @@ def main() -> None:
     parser.add_argument("--bombs", type=int, default=4)
     parser.add_argument("--rounds", type=int, default=3)
     parser.add_argument("--attacker", default="process", choices=["process", "thread"])
+    parser.add_argument("--attacker-nice", type=int, default=0, help="the attacker process's niceness (0-19)")
     parser.add_argument("--json")
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as folder, socket.socket() as probe:
@@ -119,8 +123,9 @@ def fire(url: str, bodies: list[bytes]) -> list[tuple[int, float]]:
     return answers
 
 
-def attacker(url: str, bodies: list[bytes], jobs, answers) -> None:
-    """Another process: on each job, fire the bombs; None ends it."""
+def attacker(url: str, bodies: list[bytes], jobs, answers, niceness: int = 0) -> None:
+    """Another process (at ``niceness``): on each job, fire the bombs; None ends it."""
+    os.nice(niceness)
     while jobs.get() is not None:
         answers.put(fire(url, bodies))
 
@@ -135,7 +140,7 @@ def run_rounds(url: str, pid: int, honest: dict, args) -> dict:
     sampler = threading.Thread(target=peak_rss, args=(pid, stop, peaks))
     sampler.start()
     jobs, answers = multiprocessing.Queue(), multiprocessing.Queue()
-    other = multiprocessing.Process(target=attacker, args=(url, bodies, jobs, answers), daemon=True)
+    other = multiprocessing.Process(target=attacker, args=(url, bodies, jobs, answers, args.attacker_nice), daemon=True)
     if args.attacker == "process":
         other.start()
     for _ in range(args.rounds):  # alone and beside the bombs in turn: a load that drifts hits both alike
@@ -162,6 +167,7 @@ def run_rounds(url: str, pid: int, honest: dict, args) -> dict:
         "honest_beside_bombs_ms_median": 1e3 * float(np.median(beside)),
         "server_peak_rss_gb": peaks[0] / 1e9,
         "client_check": PlanClient(url).health()["status"],
+        "attacker": {"kind": args.attacker, "niceness": args.attacker_nice, "rounds": args.rounds},
     }
 
 

@@ -1,11 +1,12 @@
 """Grasps the planner called collision-free against what the simulated gripper touched on the way in.
 
     MUJOCO_GL=egl python experiments/collision_audit.py --scenario 20-of-30 --episodes 5 \\
-        [--first-seed 0] [--objects ycb] [--out results/collision_audit/20-of-30.json]
+        [--first-seed 0] [--objects ycb] [--lateral FIELD=JSON ...] [--out results/collision_audit/20-of-30.json]
 
 Runs the benchmark's episodes (the default model and controller, greedy, benchmark seeds from
 ``--first-seed``, the scenario's objects or ``--objects``, a set or a mesh folder: a measurement, no
-decision is taken on it) and records for every executed grasp
+decision is taken on it; ``--lateral`` changes fields of the model's controller, e.g.
+``swept_wall_check=true``) and records for every executed grasp
 its ``collision_free`` flag from the planner and the kinds of geometry the gripper touched before
 the grasp closed (``GraspOutcome.collisions``: wall, floor, table, object).  A grasp is counted as
 colliding when it touched a wall, the floor or the table (objects are what a grasp is for).
@@ -16,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import json
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -23,8 +25,9 @@ import numpy as np
 from binpick.eval.episode import run_episode
 from binpick.eval.scenarios import SCENARIOS, scenario_cell
 from binpick.info import provenance
+from binpick.lateral import LateralConfig
 from binpick.model.backend import load_reward_model
-from binpick.planner import Planner, PlannerConfig
+from binpick.planner import Planner, PlannerConfig, card_controller
 from binpick.planner.policy import PlannerPolicy
 from binpick.pretrained import DEFAULT_FOR_KIND
 
@@ -37,6 +40,7 @@ def main() -> None:
     parser.add_argument("--episodes", type=int, default=5)
     parser.add_argument("--first-seed", type=int, default=0)
     parser.add_argument("--objects", help="an object set or mesh folder instead of the scenario's")
+    parser.add_argument("--lateral", nargs="*", default=[], help="FIELD=JSON changes to the controller")
     parser.add_argument("--out")
     args = parser.parse_args()
     scenario = SCENARIOS[args.scenario]
@@ -44,7 +48,8 @@ def main() -> None:
     records = []
     for seed in range(args.first_seed, args.first_seed + args.episodes):
         cell, planning_bin = scenario_cell(scenario, seed, objects=args.objects)
-        planner = Planner(model, cell.gripper, planning_bin, PlannerConfig(mode=scenario.mode))
+        settings = PlannerConfig(mode=scenario.mode, lateral=controller(model, args.lateral))
+        planner = Planner(model, cell.gripper, planning_bin, settings)
         policy = PlannerPolicy(planner, np.random.default_rng(seed))
 
         def record(result, outcome, policy=policy, seed=seed):
@@ -70,6 +75,14 @@ def main() -> None:
         Path(args.out).parent.mkdir(parents=True, exist_ok=True)
         report = {"summary": summary, "args": vars(args), "grasps": records, "provenance": provenance()}
         Path(args.out).write_text(json.dumps(report, indent=1) + "\n")
+
+
+def controller(model, changes: list[str]) -> LateralConfig | None:
+    """The model's own controller with ``changes`` (FIELD=JSON each), or None (the planner's choice) without any."""
+    if not changes:
+        return None
+    fields = {key: json.loads(value) for key, value in (change.split("=", 1) for change in changes)}
+    return replace(card_controller(model.card) or LateralConfig(), **fields)
 
 
 if __name__ == "__main__":
