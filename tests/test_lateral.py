@@ -692,6 +692,25 @@ def test_the_swept_wall_check_follows_a_tilted_finger_in_over_the_wall_top():
     assert lowest[(leaning_in, False)] + 0.005 < lowest[(leaning_in, True)] < 0.08
 
 
+def test_the_swept_wall_check_asks_at_least_what_the_end_pose_asks():
+    from binpick.lateral.walls import gripper_box_points, lowest_tcp_over_walls
+    from binpick.ortho import OrthoSpec
+
+    rng = np.random.default_rng(3)
+    bin = Bin((0.30, 0.20), 0.10)
+    spec = OrthoSpec.for_bin(bin)
+    gripper = Gripper(palm_half_length=0.08)
+    points = gripper_box_points(gripper, 0.055)
+    for _ in range(300):  # grasps anywhere in the bin, many near a wall, tilted every way
+        x, y = rng.uniform(-0.15, 0.15), rng.uniform(-0.10, 0.10)
+        a, b, c = rng.uniform(-math.pi, math.pi), *rng.uniform(-0.5, 0.5, 2)
+        end, swept = (
+            lowest_tcp_over_walls(points, bin, spec.T_world_plane, x, y, a, b, c, 0.003, way_in)
+            for way_in in (False, True)
+        )
+        assert swept >= end
+
+
 # ---------------------------------------------------------------- what the jaws hold
 
 

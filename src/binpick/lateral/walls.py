@@ -95,7 +95,9 @@ def _distance_out(bin: Bin, T_world_plane: np.ndarray, px: np.ndarray, py: np.nd
         if abs(step[axis]) > 1e-9:
             to_edge = (math.copysign(bin.half_extents[axis], step[axis]) - local[axis]) / step[axis]
             distance = np.minimum(distance, to_edge)
-    return np.clip(distance + _PAST_EDGE, 0.0, _NEVER)  # just past the edge: the footprint holds its edge
+    inside = (np.abs(local[0]) <= bin.half_extents[0]) & (np.abs(local[1]) <= bin.half_extents[1])
+    # Just past the edge (the footprint holds its edge); a point already outside is tested where it is.
+    return np.where(inside, np.minimum(distance + _PAST_EDGE, _NEVER), 0.0)
 
 
 def clear_of_walls(
