@@ -118,10 +118,11 @@ class LateralConfig:
     leaves less than ``min_grasp_depth``.  Off: only the image-based collision intervals, tested
     where the approach is predicted to stop.  On by default from 0.4 (the paired comparison that
     decided it: docs/experiments.md)."""
-    swept_wall_check: bool = False
+    swept_wall_check: bool = True
     """With ``wall_check``: test the palm and fingers on their way in too, along the tilted approach
     (a fingertip that ends a few millimetres inside a wall passes over its top on the way down when
-    the grasp leans towards it)."""
+    the grasp leans towards it).  On by default from 0.4 (its paired comparison: docs/experiments.md,
+    "The walls checked along the way in")."""
     fingertip_floor_check: bool = True
     """Keep every corner of the tilted fingertips ``floor_clearance`` above the floor and inside the
     bin (see ``fingertip_floor_keep_tilt``); False: only the TCP is kept above the floor, and a
