@@ -16,7 +16,10 @@ ships them (depth in metres as (H, W, 1) arrays, intrinsics as autolab ``.intr``
 Each is fitted by ``binpick setup`` (in-process, the real CLI); the picture, ``setup.json`` and the
 outcome go to ``OUT/NAME/``.  ``experiments/real_suite_judged.json`` holds what a person saw in each
 fit's picture (right or wrong, and why), judged once by eye, refused fits included (so that a
-refusal of a right fit shows); frames it does not list are ``unjudged``.  ``OUT/suite.json`` and
+refusal of a right fit shows), with the inner size of the fit that was judged (commit b91e8a9's fits,
+looked at again on 2026-12-25); frames it does not
+list, and fits whose inner size moved more than 1 cm from the judged one's (a changed fit: look
+at its picture again), are ``unjudged``.  ``OUT/suite.json`` and
 the printed table give per frame: refused (and the line, and whether the fit was right), right or
 wrong.
 """
@@ -34,6 +37,8 @@ HEAD = "499a609fe9dfb074bdfb6c4e6e33667ea50f4c21"
 ENSENSO = "9447e4e664a13e53611fdbf26b9bb8de3dfbb3ad"
 KINECT = "9b480155e674949950d595f83ae272796b9892be"
 JUDGED = Path(__file__).with_name("real_suite_judged.json")
+SAME_FIT = 0.01
+"""[m] a written fit whose inner sides lie within this of the judged fit's is the fit that was judged."""
 
 
 def frames() -> dict[str, dict]:
@@ -94,6 +99,18 @@ def fitted(options: list[str], out: Path) -> dict:
     return {"outcome": "refused", "line": stderr.getvalue().strip().splitlines()[-1]}
 
 
+def judged_verdict(row: dict, seen: dict) -> str:
+    """The stored verdict of a written fit, or ``unjudged`` where none is stored or the fit is not
+    the one judged (its inner sides moved more than :data:`SAME_FIT`)."""
+    if "verdict" not in seen:
+        return "unjudged"
+    if "inner_size" in seen:
+        moved = max(abs(a - b) for a, b in zip(sorted(row["inner_size"]), sorted(seen["inner_size"])))
+        if moved > SAME_FIT:
+            return "unjudged"
+    return seen["verdict"]
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--gqcnn", required=True, type=Path, help="a clone or mirror of BerkeleyAutomation/gqcnn")
@@ -104,7 +121,7 @@ def main() -> None:
     for name, frame in frames().items():
         row = fitted(export(args.gqcnn, name, frame, args.out / "frames" / name), args.out / name)
         seen = judged.get(name, {})
-        verdict = "refused" if row["outcome"] == "refused" else seen.get("verdict", "unjudged")
+        verdict = "refused" if row["outcome"] == "refused" else judged_verdict(row, seen)
         verdict += " (warned)" if row.get("warnings") else ""
         rows[name] = {**row, "verdict": verdict, "fit_was": seen.get("verdict"), "judged": seen.get("why")}
         print(f"{name:20s} {verdict:9s} {row.get('line') or row['inner_size']}", flush=True)
