@@ -92,6 +92,34 @@ def test_the_simulated_cell_with_sensor_noise_is_found_within_a_centimetre_and_a
     assert abs(fit.bin.wall_height - cell.bin.wall_height) < 0.01
 
 
+def test_a_floor_cut_into_pieces_by_objects_gives_its_plane_from_all_of_them():
+    """Development cell 9100179 of ``experiments/setup_truth.py``: a 0.70 x 0.45 m bin of 30
+    objects under a noisy sensor.  A fifth of the points lie on the floor, in many pieces between
+    the objects; a plane from the one piece nearest the camera's axis was 1.8 deg off (one of its
+    sides is still 1.1 cm long: the truth set counts the fit wrong either way)."""
+    pytest.importorskip("mujoco")
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    from binpick.cell.ranges import CellRanges
+    from binpick.sim.randomize import draw_cell
+    from binpick.sim.world import SimCell
+
+    wide = CellRanges(
+        bin_side=(0.15, 0.70), table_fraction=0.25, wall_height=(0.02, 0.25), wall_thickness=(0.005, 0.03),
+        camera_tilt=(0.0, 0.5), home_fraction=0.0,
+    )  # fmt: skip
+    rng = np.random.default_rng([9100179, 17])
+    config = draw_cell(wide, rng)
+    cell = SimCell(config, "train", int(rng.integers(0, 31)), seed=9100179)
+    try:
+        frame = cell.observe()
+        truth = invert_transform(config.placed_bin().T_world_bin) @ frame.camera.T_world_cam
+        fit = fit_workspace(frame)
+    finally:
+        cell.close()
+    T_truth_fit = truth @ invert_transform(fit.T_world_cam)
+    assert fit.walls and math.degrees(math.acos(min(1.0, T_truth_fit[2, 2]))) < 1.0
+
+
 def test_setup_writes_what_plan_reads(tmp_path):
     frame, _, _ = synthetic_view((0.4, 0.3), 0.1, 0.5, 0.2, 12)
     cv2.imwrite(str(tmp_path / "depth.png"), np.nan_to_num(frame.depth * 1000, nan=0).round().astype(np.uint16))

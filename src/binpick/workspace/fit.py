@@ -37,6 +37,7 @@ from .faces import to_wall_faces, without_edge_intruders
 from .plane import INLIER as _INLIER
 from .plane import plane_axes as _plane_axes
 from .plane import refit as _refit
+from .plane import refit_inside
 from .quality import FitQuality, doubts, measure_quality
 from .rim import rim_plane
 
@@ -49,6 +50,7 @@ _CELL = 0.005  # [m] height map resolution
 _MAX_TILT = np.deg2rad(60.0)  # the floor's normal lies within this of the view axis
 _MAX_RIM = 0.40  # [m] the highest wall looked for
 _WALLED = 0.3  # a floor region is enclosed by walls when this share of the cells round it is raised
+_INNER_MARGIN = 0.02  # [m] the inner floor's refit keeps this far inside the walls' feet
 _RIM_FROM, _RIM_UNTIL = 0.002, 0.02  # the walls' tops give the normal where this share of the points is floor
 
 
@@ -129,12 +131,39 @@ def _fit_region(frame: RGBDFrame, rng, region, table: bool, inner_size):
     if len(points) < 1000:
         raise FrameError(f"only {len(points)} pixels have depth: too few to find the floor")
     normal, offset = _floor_plane(points, rng)
-    grid, look, floor, (rectangle, walls, rim) = _fitted_on(points, normal, offset, table)
+    on_plane = _fitted_on(points, normal, offset, table)
+    grid, _, floor, (rectangle, walls, rim) = on_plane
     if walls and _RIM_FROM <= _floor_inliers(points, grid, floor, normal, offset).mean() < _RIM_UNTIL:
         tilted = rim_plane(points, normal, offset, rectangle, rim)
         if tilted is not None:  # a floor hidden under objects: the walls' tops give its normal
             normal, offset = tilted
-            grid, look, floor, (rectangle, walls, rim) = _fitted_on(points, normal, offset, table)
+            on_plane = _fitted_on(points, normal, offset, table)
+    fitted = _fit_on_plane(frame, points, pixel_index, (normal, offset), on_plane, table, inner_size)
+    if fitted[0].walls and not doubts(fitted[0].quality, True, size_known=inner_size is not None):
+        # Objects cut the floor into pieces and the plane came from one: refit it to all of them.
+        refitted = refit_inside(points, normal, offset, on_plane[3][0], _INNER_MARGIN, _FLOOR_BAND)
+        if refitted is not None:
+            on_refitted = _fitted_on(points, *refitted, table)
+            again = _fit_on_plane(frame, points, pixel_index, refitted, on_refitted, table, inner_size)
+            if again[0].walls and _same_bin(fitted[0], again[0]):
+                return again
+    return fitted
+
+
+def _same_bin(first: WorkspaceFit, refined: WorkspaceFit) -> bool:
+    """Whether ``refined`` is ``first``'s bin with its plane refined: the inner floor's centre moved
+    and each inner side changed by at most one grid cell (a refit that finds another bin is not)."""
+    T_first_refined = first.T_world_cam @ invert_transform(refined.T_world_cam)  # bin frames: world
+    moved = float(np.linalg.norm(T_first_refined[:2, 3]))
+    sides = np.abs(np.sort(first.bin.inner_size) - np.sort(refined.bin.inner_size))
+    return moved <= _CELL and bool(np.all(sides <= _CELL))
+
+
+def _fit_on_plane(frame: RGBDFrame, points: np.ndarray, pixel_index, plane, on_plane, table: bool, inner_size):
+    """(the fit, a table fit's basin pixels or None) on the floor ``plane`` (normal, offset), with
+    ``on_plane`` what :func:`_fitted_on` found there; ``table`` and ``inner_size`` as
+    :func:`fit_workspace`'s."""
+    (normal, offset), (grid, look, floor, (rectangle, walls, rim)) = plane, on_plane
     if walls:  # the floor's edge in a wall's shadow falls short of the wall: the tops say where it stands
         rectangle = to_wall_faces(grid.height, grid.origin, _CELL, rectangle, rim)
     elif inner_size is None:  # a table: what enters the view from its edge is no part of the workspace

@@ -1,4 +1,5 @@
-"""Planes in the camera's frame: the least-squares refit to the points near one, and its in-plane axes.
+"""Planes in the camera's frame: the least-squares refit to the points near one (or over a rectangle
+of it), and its in-plane axes.
 
 A plane is (n, d) with n . p + d = 0, n (3,) a unit normal pointing at the camera, points (N, 3)
 float64 [m] in the camera's optical frame.
@@ -8,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["INLIER", "refit", "plane_axes"]
+__all__ = ["INLIER", "refit", "refit_inside", "plane_axes"]
 
 INLIER = 0.005
 """[m] points this close to a plane are on it (RANSAC and the final refit)."""
@@ -21,6 +22,24 @@ def refit(points: np.ndarray, normal: np.ndarray, offset: float, inlier: float =
     refined = np.linalg.svd(inliers - centre, full_matrices=False)[2][-1]
     refined = refined if refined @ normal > 0 else -refined
     return refined, -float(refined @ centre)
+
+
+def refit_inside(
+    points: np.ndarray, normal: np.ndarray, offset: float, rectangle, margin: float, band: float, min_points: int = 500
+) -> tuple[np.ndarray, float] | None:
+    """The plane refitted to the points within ``band`` [m] of (normal, offset) that lie over
+    ``rectangle`` ((centre u, v), (side, side), angle [deg] in :func:`plane_axes`' u, v) shrunk by
+    ``margin`` [m], then to those within :data:`INLIER` of that; None with fewer than ``min_points``."""
+    (cu, cv), (side_a, side_b), angle = rectangle
+    theta = np.deg2rad(angle)
+    u, v = (points @ plane_axes(normal)[:, :2] - np.array([cu, cv])).T
+    along, across = u * np.cos(theta) + v * np.sin(theta), -u * np.sin(theta) + v * np.cos(theta)
+    inside = (np.abs(along) < 0.5 * side_a - margin) & (np.abs(across) < 0.5 * side_b - margin)
+    near = inside & (np.abs(points @ normal + offset) < band)
+    if near.sum() < min_points:
+        return None
+    normal, offset = refit(points[near], normal, offset, inlier=band)
+    return refit(points[near], normal, offset)
 
 
 def plane_axes(normal: np.ndarray) -> np.ndarray:
