@@ -532,15 +532,24 @@ def test_start_from_neither_a_run_nor_a_model_is_refused_in_one_line(tmp_path):
     assert start_point("sim-anycell-v1") == (model_path("sim-anycell-v1"), [])
 
 
-def test_start_from_a_model_of_other_openings_is_refused_before_anything_is_collected(tmp_path):
+def test_start_from_a_model_of_other_openings_starts_each_opening_from_the_nearest(tmp_path):
     pytest.importorskip("torch")
-    from binpick.errors import ConfigError
     from binpick.learn.config import LearnConfig
+    from binpick.learn.run import Run
+    from binpick.learn.start import start_from
 
-    # the any-cell model rates six openings, a run in the default cell four
-    with pytest.raises(ConfigError, match="network, inputs and openings"):
-        _learn(tmp_path / "run", LearnConfig(attempts=2, start_from="sim-anycell-v1"), log=lambda line: None)
-    assert not list((tmp_path / "run").glob("checkpoints/*"))
+    # the any-cell model rates six openings (2-10 cm), a run in the default cell four (2.5-7 cm)
+    config_ = LearnConfig(attempts=2, start_from="sim-anycell-v1")
+    lines = []
+    (tmp_path / "run").mkdir()
+    run = Run(tmp_path / "run", config_, lines.append, progress_every=25)
+    try:
+        start_from(run, config_.start_from)
+    finally:
+        run.store.close()
+    assert any("each from the nearest" in line for line in lines)
+    card = json.loads((tmp_path / "run" / "checkpoints" / "000000" / "model.json").read_text())
+    assert card["primitive_widths"] == [0.025, 0.04, 0.055, 0.07] and card["network"]["primitives"] == 4
 
 
 def test_variant_labels_are_primitive_major_channels_and_unknown_variants_are_refused():

@@ -303,6 +303,25 @@ def test_a_grown_network_rates_every_lateral_variant_as_its_primitive_was():
                     torch.testing.assert_close(new[:, 48 - 12 + m * 4 + v], old[:, 9 + m])  # width
 
 
+def test_a_network_of_other_openings_rates_each_new_one_as_its_nearest_old_one():
+    torch = pytest.importorskip("torch")
+    from binpick.model.network import GraspNetwork, architecture, with_openings
+
+    for aux in (False, True):
+        network = GraspNetwork(architecture("fast", primitives=3, aux_lateral=aux, aux_width=aux)).eval()
+        grown = with_openings(network, (0.02, 0.05, 0.08), (0.025, 0.04, 0.07, 0.10)).eval()
+        x = torch.rand(2, 4, 40, 40)
+        with torch.no_grad():
+            old, new = network(x), grown(x)
+        nearest = (0, 1, 2, 2)  # 2.5 -> 2, 4 -> 5, 7 -> 8, 10 -> 8 cm
+        assert new.shape[1] == (4 if not aux else 16)
+        for j, m in enumerate(nearest):
+            torch.testing.assert_close(new[:, j], old[:, m])  # rewards
+            if aux:
+                torch.testing.assert_close(new[:, 4 + 2 * j : 6 + 2 * j], old[:, 3 + 2 * m : 5 + 2 * m])  # b, c
+                torch.testing.assert_close(new[:, 12 + j], old[:, 9 + m])  # width
+
+
 def test_cards_with_lateral_variants_check_their_channels_and_keep_old_bindings():
     from binpick.errors import ConfigError
     from binpick.lateral import LEARNED_VARIANTS, LateralVariant

@@ -96,7 +96,10 @@ class LearnConfig:
     """What a new run begins from: a finished run folder (its attempts are copied: they executed the
     model-based controller, the first variant; and its newest checkpoint), or a model-based model (a
     shipped model's name or a checkpoint folder: no attempts).  The model's output channels are
-    repeated per lateral variant (:func:`binpick.model.network.with_lateral_variants`)."""
+    repeated per lateral variant (:func:`binpick.model.network.with_lateral_variants`); a model of
+    other openings (a one-cell model beginning a run over randomized cells) starts each of the
+    run's openings from its nearest (:func:`binpick.model.network.with_openings`; a run folder of
+    other openings is refused: its attempts' primitives mean those)."""
     ray: str | None = None
     """Collect with Ray actors (:mod:`binpick.learn.ray_collect`): ``local`` (a Ray instance on this
     machine) or a cluster's address; None: local processes (``workers``)."""

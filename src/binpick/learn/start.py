@@ -1,7 +1,9 @@
 """A run that begins from another: a finished run's attempts and newest checkpoint, or a model.
 
 See :attr:`binpick.learn.config.LearnConfig.start_from`.  The model's output channels are repeated
-per lateral variant of the new run (:func:`binpick.model.network.with_lateral_variants`).
+per lateral variant of the new run (:func:`binpick.model.network.with_lateral_variants`); a model
+of other openings (one gripper's, beginning a run over randomized cells) starts each of the run's
+openings from its nearest (:func:`binpick.model.network.with_openings`).
 """
 
 from __future__ import annotations
@@ -23,21 +25,21 @@ def start_from(run: Run, source: str) -> None:
     attempts up to its newest checkpoint, and write that checkpoint, or a model's, grown to the
     run's lateral variants, as the run's first."""
     from ..model.backend import write_onnx
-    from ..model.network import with_lateral_variants
+    from ..model.network import with_lateral_variants, with_openings
     from ..pretrained import SHIPPED
 
     checkpoint, attempts = start_point(source)
     network, card = load_checkpoint(checkpoint)
     expected = model_based_card(run.config, run.out)
-    if (
-        card.lateral_variants
-        or card.network.layers != expected.network.layers
-        or card.inputs != expected.inputs
-        or card.primitive_widths != expected.primitive_widths
-    ):
+    if card.lateral_variants or card.network.layers != expected.network.layers or card.inputs != expected.inputs:
         raise ConfigError(
-            f"start_from {checkpoint}: its model is not a model-based one of this run's network, inputs and openings"
+            f"start_from {checkpoint}: its model is not a model-based one of this run's network and inputs"
         )
+    if card.primitive_widths != expected.primitive_widths:
+        if attempts:  # they were executed with the other openings: their primitive indices mean those
+            raise ConfigError(f"start_from {checkpoint}: a run of other openings; begin from its model instead")
+        network = with_openings(network, card.primitive_widths, expected.primitive_widths)
+        run.log(f"openings {card.primitive_widths} -> {expected.primitive_widths}: each from the nearest")
     for attempt in attempts:
         run.store.add(replace(attempt, id=None))
     run.log(f"started from {checkpoint}: {len(attempts)} attempts copied")

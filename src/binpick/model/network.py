@@ -30,6 +30,7 @@ __all__ = [
     "ARCHITECTURES",
     "architecture",
     "with_lateral_variants",
+    "with_openings",
 ]
 
 
@@ -153,22 +154,37 @@ def with_lateral_variants(network: GraspNetwork, variants: int) -> GraspNetwork:
     weights, so every variant is first rated as the model-based controller's grasp was and training
     tells them apart.  The hidden layers are shared unchanged.
     """
+    return _with_primitives(network, [m for m in range(network.config.primitives) for _ in range(variants)])
+
+
+def with_openings(network: GraspNetwork, widths: tuple[float, ...], new_widths: tuple[float, ...]) -> GraspNetwork:
+    """A copy of the model-based ``network`` that rates the openings ``new_widths`` [m] instead of
+    ``widths`` [m]: each new opening's output channels start as the nearest old opening's (a model
+    of one gripper's openings begins a run over other grippers'); the hidden layers are shared."""
+    if network.config.primitives != len(widths):
+        raise ValueError(f"the network rates {network.config.primitives} openings, not {len(widths)}")
+    nearest = [min(range(len(widths)), key=lambda m: (abs(widths[m] - width), m)) for width in new_widths]
+    return _with_primitives(network, nearest)
+
+
+def _with_primitives(network: GraspNetwork, sources: list[int]) -> GraspNetwork:
+    """A copy of ``network`` with ``len(sources)`` primitives, new primitive j's output channels
+    (reward and auxiliaries) copied from old primitive ``sources[j]``."""
     from dataclasses import replace
 
     old = network.config
-    config = replace(old, primitives=old.primitives * variants)
-    grown = GraspNetwork(config)
+    grown = GraspNetwork(replace(old, primitives=len(sources)))
     state = network.state_dict()
     last = f"body.{len(network.body) - 1}"
-    source = _repeated_channels(old, variants)
+    source = _copied_channels(old, sources)
     state[f"{last}.weight"] = state[f"{last}.weight"][source].clone()
     state[f"{last}.bias"] = state[f"{last}.bias"][source].clone()
     grown.load_state_dict(state)
     return grown
 
 
-def _repeated_channels(config: NetworkConfig, variants: int) -> torch.Tensor:
-    """(output channels x variants,) int64: the old output channel each new one copies, in the layout
+def _copied_channels(config: NetworkConfig, sources: list[int]) -> torch.Tensor:
+    """(new output channels,) int64: the old output channel each new one copies, in the layout
     [rewards | lateral (b, c) per channel | width per channel] of :class:`GraspNetwork`."""
     primitives = config.primitives
     groups = [(0, 1)]  # (first channel, channels per reward channel)
@@ -178,7 +194,6 @@ def _repeated_channels(config: NetworkConfig, variants: int) -> torch.Tensor:
         groups.append((primitives * (3 if config.aux_lateral else 1), 1))
     index = []
     for start, per_channel in groups:
-        for m in range(primitives):
-            for _ in range(variants):
-                index += [start + per_channel * m + k for k in range(per_channel)]
+        for m in sources:
+            index += [start + per_channel * m + k for k in range(per_channel)]
     return torch.tensor(index, dtype=torch.int64)
