@@ -83,6 +83,7 @@ def test_simulator_never_imports_torch():
     assert result.returncode == 0, result.stderr
 
 
+@pytest.mark.slow  # a subprocess that loads the shipped model: the slow tier
 def test_planning_with_the_shipped_model_needs_no_torch():
     import importlib.util
 

@@ -126,6 +126,7 @@ def test_a_box_too_wide_for_the_jaws_gives_no_grasp_unless_fallbacks_are_asked_f
     assert result.grasps and all(g.relaxed is None for g in result.grasps) and "too_shallow" not in result.rejections
 
 
+@pytest.mark.slow  # a dozen plans with the shipped model: the slow tier
 def test_a_shallow_second_pass_grasps_bars_that_a_10_mm_depth_refuses_and_leaves_other_plans_alone(cluttered):
     # A slab 2 cm high over the whole floor with bars 9 mm above it: a finger lands on the slab
     # (or a bar), so no grasp has 10 mm of depth, but across a bar it has 9.

@@ -92,6 +92,7 @@ def test_the_simulated_cell_with_sensor_noise_is_found_within_a_centimetre_and_a
     assert abs(fit.bin.wall_height - cell.bin.wall_height) < 0.01
 
 
+@pytest.mark.slow  # 30 objects dropped in the simulator: the slow tier
 def test_a_floor_cut_into_pieces_by_objects_gives_its_plane_from_all_of_them():
     """Development cell 9100179 of ``experiments/setup_truth.py``: a 0.70 x 0.45 m bin of 30
     objects under a noisy sensor.  A fifth of the points lie on the floor, in many pieces between
