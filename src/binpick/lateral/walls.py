@@ -8,7 +8,8 @@ the wall; and a tilt at the edge of its interval left the palm's corner 7-12 mm 
 between the cells the image test samples.  This check needs neither: it samples the palm and both
 fingers of the tilted grasp as solid boxes and asks that every point over the walls (outside the
 bin's inner footprint) be above the wall top, with the TCP at the commanded height, the lowest the
-approach can reach.
+approach can reach; and (``LateralConfig.swept_wall_check``) every point that ends inside to have
+come in above the wall top where its straight, tilted path in crosses the footprint's edge.
 
 Frames: the grasp frame of :mod:`binpick.geometry` (jaws along x, palm towards +z, TCP between
 the fingertips), placed at (x, y, z, a, b, c) in the orthographic image's plane frame, which the
