@@ -17,11 +17,11 @@ from __future__ import annotations
 
 import argparse
 import json
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
+from binpick import config as config_io
 from binpick.eval.episode import run_episode
 from binpick.eval.scenarios import SCENARIOS, scenario_cell
 from binpick.info import provenance
@@ -81,8 +81,8 @@ def controller(model, changes: list[str]) -> LateralConfig | None:
     """The model's own controller with ``changes`` (FIELD=JSON each), or None (the planner's choice) without any."""
     if not changes:
         return None
-    fields = {key: json.loads(value) for key, value in (change.split("=", 1) for change in changes)}
-    return replace(card_controller(model.card) or LateralConfig(), **fields)
+    items = dict(change.partition("=")[::2] for change in changes)
+    return config_io.replaced_from_text(card_controller(model.card) or LateralConfig(), items, "--lateral")
 
 
 if __name__ == "__main__":

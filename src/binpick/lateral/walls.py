@@ -96,7 +96,7 @@ def _distance_out(bin: Bin, T_world_plane: np.ndarray, px: np.ndarray, py: np.nd
         if abs(step[axis]) > 1e-9:
             to_edge = (math.copysign(bin.half_extents[axis], step[axis]) - local[axis]) / step[axis]
             distance = np.minimum(distance, to_edge)
-    inside = (np.abs(local[0]) <= bin.half_extents[0]) & (np.abs(local[1]) <= bin.half_extents[1])
+    inside = bin.contains_in_plane(T_world_plane, px, py)
     # Just past the edge (the footprint holds its edge); a point already outside is tested where it is.
     return np.where(inside, np.minimum(distance + _PAST_EDGE, _NEVER), 0.0)
 
