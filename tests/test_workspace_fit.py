@@ -219,14 +219,45 @@ def test_setup_then_plan_on_real_arc_frames(tmp_path, camera, capsys):
 
 
 def test_the_rim_is_the_walls_height_not_what_stands_beyond_one_side():
-    from binpick.workspace.fit import _HeightGrid, _rim_height
+    from binpick.workspace.fit import _rim_height
+    from binpick.workspace.heightgrid import HeightGrid
 
     heights = np.full((60, 80), 0.10)  # 5 mm cells: 10 cm walls round a 40 x 60 cell floor
     heights[10:50, 10:70] = 0.0
     heights[4:10, 10:70] = 0.19  # beyond the top wall, in the band: a taller shelf
     floor = heights == 0.0
-    grid = _HeightGrid.__new__(_HeightGrid)
+    grid = HeightGrid.__new__(HeightGrid)
     grid.height = heights
     assert abs(_rim_height(grid, floor) - 0.10) < 1e-9
     grid.height = np.where(floor, 0.0, 0.001)  # a table: nothing raised around the floor
     assert _rim_height(grid, floor) == 0.0
+
+
+def test_the_height_grid_keeps_each_cells_highest_and_median_point():
+    from binpick.workspace.heightgrid import HeightGrid
+
+    uv = np.array([[0.001, 0.001], [0.002, 0.003], [0.004, 0.001], [0.0125, 0.001]])  # 3 points in one cell
+    grid = HeightGrid(uv, np.array([0.03, 0.01, 0.02, 0.05]), 0.005)
+    assert grid.shape == (3, 1) and grid.height[0, 0] == 0.03 and grid.median_height()[0, 0] == 0.02
+    assert np.isnan(grid.height[1, 0]) and np.isnan(grid.median_height()[1, 0]) and grid.median_height()[2, 0] == 0.05
+    inside = grid.inside(((0.0025, 0.0025), (0.006, 0.006), 30.0))
+    assert inside.tolist() == [[True], [False], [False]]
+
+
+def test_the_written_wall_height_does_not_ride_on_the_sensors_noise():
+    """10 cm walls round a 0.30 x 0.20 m floor, 16 points per 5 mm cell with 5 mm of noise: the rim
+    from each cell's highest point reads about 1.5 cm high, the written height from the medians not."""
+    from binpick.workspace.fit import _rim_height, _wall_height
+    from binpick.workspace.heightgrid import HeightGrid
+
+    rng = np.random.default_rng(4)
+    cells = np.argwhere(np.ones((80, 60), bool)) * 0.005  # (u, v) of each cell's corner [m]
+    uv = np.repeat(cells, 16, axis=0) + rng.uniform(0.0, 0.005, (len(cells) * 16, 2))
+    inner = (np.abs(uv[:, 0] - 0.2) < 0.15) & (np.abs(uv[:, 1] - 0.15) < 0.10)
+    wall = (np.abs(uv[:, 0] - 0.2) < 0.165) & (np.abs(uv[:, 1] - 0.15) < 0.115) & ~inner  # 1.5 cm thick
+    heights = np.where(wall, 0.10, 0.0) + rng.normal(0.0, 0.005, len(uv))
+    grid = HeightGrid(uv, heights, 0.005)
+    rectangle = ((0.2, 0.15), (0.30, 0.20), 0.0)
+    rim = _rim_height(grid, grid.inside(rectangle))
+    assert rim > 0.11  # the highest of 16 noisy points
+    assert abs(_wall_height(grid, rectangle, rim) - 0.10) < 0.004

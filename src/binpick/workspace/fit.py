@@ -34,6 +34,7 @@ from ..geometry import invert_transform, make_transform
 from .basin import grown, largest_basin
 from .bin import Bin
 from .faces import to_wall_faces, without_edge_intruders
+from .heightgrid import HeightGrid
 from .plane import INLIER as _INLIER
 from .plane import plane_axes as _plane_axes
 from .plane import refit as _refit
@@ -184,7 +185,7 @@ def _fit_on_plane(frame: RGBDFrame, points: np.ndarray, pixel_index, plane, on_p
             basin_pixels = np.zeros(frame.depth.size, bool)  # the pixels whose points fall in it, walls and all
             basin_pixels[pixel_index[grown(basin, _CELL).ravel()[grid.cell_of_point]]] = True
             basin_pixels = basin_pixels.reshape(frame.depth.shape)
-    T_world_cam, bin = _placed(rectangle, normal, offset, rim if walls else 0.0)
+    T_world_cam, bin = _placed(rectangle, normal, offset, _wall_height(grid, rectangle, rim) if walls else 0.0)
     return WorkspaceFit(T_world_cam, bin, rms, share, walls, quality), basin_pixels
 
 
@@ -251,27 +252,11 @@ def _look(normal: np.ndarray, offset: float) -> np.ndarray:
 
 def _grid_for(points: np.ndarray, normal: np.ndarray, offset: float):
     """(the height grid of the points above the plane, each point's flat cell index)."""
-    grid = _HeightGrid(points @ _plane_axes(normal)[:, :2], points @ normal + offset)
+    grid = HeightGrid(points @ _plane_axes(normal)[:, :2], points @ normal + offset, _CELL)
     return grid, grid.cell_of_point
 
 
-class _HeightGrid:
-    """The points' heights above the floor binned on a grid in plane coordinates (u, v): the
-    highest point per cell (NaN: no point)."""
-
-    def __init__(self, uv: np.ndarray, heights: np.ndarray):
-        self.origin = uv.min(axis=0)
-        index = np.floor((uv - self.origin) / _CELL).astype(np.int64)
-        self.shape = tuple(index.max(axis=0) + 1)
-        flat = index[:, 0] * self.shape[1] + index[:, 1]
-        self.cell_of_point = flat
-        """(N,) flat cell index of each point."""
-        top = np.full(self.shape[0] * self.shape[1], -np.inf)
-        np.maximum.at(top, flat, heights)
-        self.height = np.where(np.isfinite(top), top, np.nan).reshape(self.shape)
-
-
-def _bin_floor(grid: _HeightGrid, look: np.ndarray) -> np.ndarray:
+def _bin_floor(grid: HeightGrid, look: np.ndarray) -> np.ndarray:
     """(rows, cols) bool: the floor region of the bin.  Of the regions of cells within
     ``_FLOOR_BAND`` of the plane that walls enclose (they do not reach the edge of the view) and are
     at least half the largest one's size, the nearest to ``look`` (u, v) [m], where the camera's
@@ -311,7 +296,7 @@ def _raised_border(labels: np.ndarray, label: int, box, raised: np.ndarray) -> f
     return float(raised[r0:r1, c0:c1][border].mean()) if border.any() else 0.0
 
 
-def _bin_rectangle(grid: _HeightGrid, seed: np.ndarray, table: bool = False):
+def _bin_rectangle(grid: HeightGrid, seed: np.ndarray, table: bool = False):
     """((centre u, v), (side, side), angle [deg]) of the inner floor in plane coordinates, whether
     walls were found and the rim height [m]; ``seed`` is a piece of the bin's floor; ``table``: the
     user says there are no walls."""
@@ -334,7 +319,7 @@ def _bin_rectangle(grid: _HeightGrid, seed: np.ndarray, table: bool = False):
     return _extent_along(low if low.any() else interior & flat, grid, angle), True, rim
 
 
-def _interior(grid: _HeightGrid, seed: np.ndarray) -> tuple[np.ndarray | None, float]:
+def _interior(grid: HeightGrid, seed: np.ndarray) -> tuple[np.ndarray | None, float]:
     """(the bin's interior, the rim height [m]), or (None, 0) without walls.
 
     The region lower than a threshold that holds ``seed`` reaches the edge of the view as long as
@@ -358,21 +343,30 @@ def _touches_edge(mask: np.ndarray) -> bool:
     return bool(mask[0].any() or mask[-1].any() or mask[:, 0].any() or mask[:, -1].any())
 
 
-def _rim_height(grid: _HeightGrid, floor: np.ndarray) -> float:
+def _wall_height(grid: HeightGrid, rectangle, rim: float) -> float:
+    """The bin's wall height [m] to write: :func:`_rim_height` round the inner ``rectangle`` over
+    each cell's median point (the rim that decided the fit is from the highest ones, which read high
+    by the noise); ``rim`` itself where that finds walls beside fewer than two sides."""
+    return min(_rim_height(grid, grid.inside(rectangle), grid.median_height()) or rim, rim)
+
+
+def _rim_height(grid: HeightGrid, floor: np.ndarray, height: np.ndarray | None = None) -> float:
     """For walls not seen all round: the rim height [m], 0 when few cells around the floor are raised
     or they are raised beside fewer than two of its sides.
 
     Per side of the floor's rectangle, the 90th percentile of the raised cells (over ``_NO_WALLS``)
     in a 3 cm band just outside the floor region; then the median over the sides where a wall was
     seen.  The median because a bin's walls are one height while one side's band can reach what
-    stands beyond the bin (taller than its wall) where the walls leave the view.
+    stands beyond the bin (taller than its wall) where the walls leave the view.  ``height``: the
+    cells' heights to take (rows, cols) [m], the grid's highest points by default.
     """
     reach = int(round(0.03 / _CELL))
     floor = _filled(floor)  # objects standing on the floor are holes in it, not its edge
     grown = cv2.dilate(floor.astype(np.uint8), np.ones((2 * reach + 1, 2 * reach + 1), np.uint8)) > 0
     hull = cv2.dilate(floor.astype(np.uint8), np.ones((3, 3), np.uint8)) > 0
-    band = grown & ~hull & np.isfinite(grid.height)
-    heights = grid.height[band]
+    height = grid.height if height is None else height
+    band = grown & ~hull & np.isfinite(height)
+    heights = height[band]
     if (heights > _NO_WALLS).sum() < 0.05 * max(heights.size, 1):
         return 0.0
     side = _side_of(np.argwhere(band), floor)
@@ -409,7 +403,7 @@ def _component_touching(mask: np.ndarray, seed: np.ndarray) -> np.ndarray:
     return np.isin(labels, touched[touched > 0])
 
 
-def _extent_along(mask: np.ndarray, grid: _HeightGrid, angle: float):
+def _extent_along(mask: np.ndarray, grid: HeightGrid, angle: float):
     """The rectangle, with sides at ``angle`` [deg] to the u axis, that holds the cells of ``mask``:
     ((centre u, v), (side along angle, side across), angle), as :func:`_min_area_rectangle`."""
     theta = np.deg2rad(angle)
@@ -427,7 +421,7 @@ def _extent_along(mask: np.ndarray, grid: _HeightGrid, angle: float):
     return (float(centre[0]), float(centre[1])), (float(high[0] - low[0]), float(high[1] - low[1])), float(angle)
 
 
-def _min_area_rectangle(mask: np.ndarray, grid: _HeightGrid):
+def _min_area_rectangle(mask: np.ndarray, grid: HeightGrid):
     cells = np.argwhere(mask).astype(np.float64)
     corners = np.concatenate([cells + offset for offset in ((0, 0), (0, 1), (1, 0), (1, 1))])  # cell corners
     centre, (side_a, side_b), angle = cv2.minAreaRect((grid.origin + corners * _CELL).astype(np.float32))
