@@ -20,6 +20,7 @@ def test_a_cell_inside_the_ranges_gives_no_warning():
     assert outside_training(RANGES, Gripper(), Bin()) == []
     assert outside_training(None, Gripper(finger_length=0.5), Bin()) == []  # a card without ranges
     assert outside_training(RANGES, Gripper(), Bin(wall_height=0.0)) == []  # tables were drawn
+    assert outside_training(RANGES, Gripper(), Bin(wall_height=0.0, wall_thickness=0.0)) == []  # no walls, no thickness
 
 
 def test_each_part_outside_is_named_with_its_value_and_range():

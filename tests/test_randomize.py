@@ -149,3 +149,33 @@ def test_object_sets_joined_by_plus_draw_from_each_and_a_held_out_member_is_refu
     assert 0.3 < sum(o.family == "flat" for o in drawn) / 200 < 0.7  # half from each (flat is also a train family)
     with pytest.raises(ConfigError, match="held out"):
         SimCellSource(object_set="train+ycb")
+
+
+def test_a_share_of_tilted_tables_is_planned_on_the_plane_facing_the_camera(tmp_path):
+    """``facing_camera_fraction``: a table under a tilted camera is planned as the camera-tilt row
+    plans it (a slope in the image), the cells drawn are the same with and without it, and the
+    collector plans on that plane."""
+    from binpick.cell.ranges import CellRanges
+    from binpick.learn.collector import Collector
+    from binpick.learn.config import LearnConfig
+    from binpick.sim.cell_source import SimCellSource
+
+    tables = dict(table_fraction=1.0, home_fraction=0.0, camera_tilt=(0.3, 0.4), bin_side=(0.2, 0.3))
+    ranges = CellRanges(**tables, facing_camera_fraction=1.0)
+    facing = SimCellSource(ranges=ranges, run_seed=3)
+    own = SimCellSource(ranges=CellRanges(**tables), run_seed=3)
+    cell, same = facing(0, 11), own(0, 11)
+    try:
+        assert cell.config == same.config and same.planning_bin is None
+        camera_axis = cell.camera.camera.T_world_cam[:3, 2]
+        assert np.dot(cell.planning_bin.T_world_bin[:3, 2], camera_axis) == pytest.approx(-1.0)
+        assert np.dot(cell.bin.T_world_bin[:3, 2], camera_axis) > -0.96  # the table itself is tilted 0.3-0.4 rad
+    finally:
+        same.close()
+    collector = Collector(LearnConfig(attempts=10, cells=ranges), tmp_path, facing)
+    collector._new_scene(0, 0)  # episode 0's cell again, as the loop asks for it (the last one is closed)
+    try:
+        assert collector.cell.planning_bin is not None
+        assert collector._current_planner().bin is collector.cell.planning_bin
+    finally:
+        collector.cell.close()

@@ -70,7 +70,8 @@ def outside_training(ranges: dict | None, gripper: Gripper, bin: Bin, tolerance:
         found += [_outside("bin side", side, ranges["bin_side"], tolerance) for side in bin.inner_size]
         if bin.wall_height > 0 or not ranges.get("table_fraction"):
             found.append(_outside("wall height", bin.wall_height, ranges["wall_height"], tolerance))
-        found.append(_outside("wall thickness", bin.wall_thickness, ranges["wall_thickness"], tolerance))
+        if bin.wall_height > 0:  # a table's walls have no thickness to compare
+            found.append(_outside("wall thickness", bin.wall_thickness, ranges["wall_thickness"], tolerance))
     return [phrase for phrase in found if phrase]
 
 

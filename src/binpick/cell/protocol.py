@@ -22,7 +22,8 @@ knows; a real cell may count with a scale or not at all).  Episodes then end whe
 
 To learn on it (``binpick learn --cell module:function``, or a cell source, :mod:`binpick.cell.source`), a cell
 also offers ``gripper`` (:class:`~binpick.gripper.Gripper`) and ``bin``
-(:class:`~binpick.workspace.Bin` with ``T_world_bin``) as attributes: what the planner plans with.
+(:class:`~binpick.workspace.Bin` with ``T_world_bin``) as attributes: what the planner plans with;
+an optional ``planning_bin`` (a ``Bin``, or None) plans on another plane than the bin's own.
 What the loop relies on:
 
 - ``reset(seed, count)`` (or ``reset(seed)``) is called once per scene with the loop's scene seed

@@ -97,9 +97,13 @@ class CellRanges:
     """Every object's size is scaled by this (a set of 6 cm objects reaches 12 cm at 2)."""
     home_fraction: float = 0.2
     """Share of episodes in the default cell, unchanged."""
+    facing_camera_fraction: float = 0.0
+    """Share of the tables seen by a tilted camera that are planned on the plane square to the
+    camera's axis (:meth:`binpick.workspace.Bin.facing_camera`: the table a slope in the image, as
+    the camera-tilt benchmark row plans it), not on the table's own plane."""
 
     def __post_init__(self) -> None:
-        for name in ("table_fraction", "home_fraction"):
+        for name in ("table_fraction", "home_fraction", "facing_camera_fraction"):
             if not 0.0 <= getattr(self, name) <= 1.0:
                 raise ConfigError(f"{name} must lie in [0, 1], got {getattr(self, name)}")
         unknown = [s for s in self.sensors if s not in SENSORS]

@@ -68,7 +68,10 @@ class Collector:
 
     def _current_planner(self) -> Planner:
         if self.planner is None:
-            self.planner = Planner(self.model, self.cell.gripper, self.cell.bin, self.settings)
+            # A cell may plan on another plane than its bin's own (``planning_bin``: a tilted table
+            # seen as the camera sees it, binpick.cell.ranges.CellRanges.facing_camera_fraction).
+            planning_bin = getattr(self.cell, "planning_bin", None) or self.cell.bin
+            self.planner = Planner(self.model, self.cell.gripper, planning_bin, self.settings)
         return self.planner
 
     def _new_scene(self, episode: int, count: int) -> int:

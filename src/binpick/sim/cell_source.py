@@ -55,8 +55,18 @@ class SimCellSource:
         else:
             config = draw_cell(self.ranges, np.random.default_rng([self.run_seed, episode, 31]))
         cell = SimCell(config, self.object_set, count=0, seed=seed)
+        if self.ranges is not None and self._faces_camera(config, episode):
+            cell.planning_bin = cell.bin.facing_camera(cell.camera.camera.T_world_cam)
         object.__setattr__(self, "_cell", cell)  # the cell in use is state, not a setting
         return cell
+
+    def _faces_camera(self, config: SimConfig, episode: int) -> bool:
+        """Whether ``episode``'s cell, a table under a tilted camera, is planned on the plane square
+        to the camera's axis (drawn apart from the cell, so that the cells drawn stay as they were)."""
+        share = self.ranges.facing_camera_fraction
+        if share <= 0.0 or config.bin.wall_height > 0 or config.camera_tilt <= 0.0:
+            return False
+        return bool(np.random.default_rng([self.run_seed, episode, 37]).random() < share)
 
     def __getstate__(self) -> dict:
         return {k: v for k, v in self.__dict__.items() if k != "_cell"}

@@ -24,6 +24,7 @@ from __future__ import annotations
 import copy
 import dataclasses
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import mujoco
 import numpy as np
@@ -36,6 +37,9 @@ from .dropping import drop_poses, fitting
 from .objects import ObjectSet, ObjectSpec, object_set
 from .primitive import GraspPrimitive
 from .scene import OBJECT_PREFIX, SimConfig, build_mjcf
+
+if TYPE_CHECKING:
+    from ..workspace import Bin
 
 __all__ = ["SimCell", "SceneState", "Snapshot"]
 
@@ -99,6 +103,8 @@ class SimCell(GraspPrimitive):
             raise ConfigError("count must not be negative")
         self.count = count
         self.bin = self.config.placed_bin()
+        self.planning_bin: Bin | None = None
+        """What a learning run plans on instead of ``bin`` (None: ``bin``), as the cell source sets it."""
         self.model: mujoco.MjModel | None = None
         self.data: mujoco.MjData | None = None
         self.camera: SimCamera | None = None
