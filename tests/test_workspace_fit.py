@@ -13,6 +13,7 @@ import pytest
 
 from binpick import config
 from binpick.camera import Camera, D435_640x480, look_at
+from binpick.cell.ranges import CellRanges
 from binpick.cli import main
 from binpick.geometry import invert_transform, make_transform, rot_z
 from binpick.synthetic import SyntheticScene
@@ -23,6 +24,13 @@ from cli_runs import setup_then_plan
 REALDATA = Path(__file__).resolve().parents[1] / ".." / "shared" / "realdata" / "arc"
 FLIP = make_transform(rot_z(math.pi), (0.0, 0.0, 0.0))
 """A rectangular bin's frame is defined up to a half turn about its z axis."""
+
+
+TRUTH_RANGES = CellRanges(
+    bin_side=(0.15, 0.70), table_fraction=0.25, wall_height=(0.02, 0.25), wall_thickness=(0.005, 0.03),
+    camera_tilt=(0.0, 0.5), home_fraction=0.0,
+)  # fmt: skip
+"""``experiments/setup_truth.py``'s cells (its development seeds are tests here)."""
 
 
 def pose_error(found: np.ndarray, truth: np.ndarray) -> tuple[float, float]:
@@ -100,16 +108,11 @@ def test_a_floor_cut_into_pieces_by_objects_gives_its_plane_from_all_of_them():
     sides is still 1.1 cm long: the truth set counts the fit wrong either way)."""
     pytest.importorskip("mujoco")
     os.environ.setdefault("MUJOCO_GL", "egl")
-    from binpick.cell.ranges import CellRanges
     from binpick.sim.randomize import draw_cell
     from binpick.sim.world import SimCell
 
-    wide = CellRanges(
-        bin_side=(0.15, 0.70), table_fraction=0.25, wall_height=(0.02, 0.25), wall_thickness=(0.005, 0.03),
-        camera_tilt=(0.0, 0.5), home_fraction=0.0,
-    )  # fmt: skip
     rng = np.random.default_rng([9100179, 17])
-    config = draw_cell(wide, rng)
+    config = draw_cell(TRUTH_RANGES, rng)
     cell = SimCell(config, "train", int(rng.integers(0, 31)), seed=9100179)
     try:
         frame = cell.observe()
@@ -261,3 +264,42 @@ def test_the_written_wall_height_does_not_ride_on_the_sensors_noise():
     rim = _rim_height(grid, grid.inside(rectangle))
     assert rim > 0.11  # the highest of 16 noisy points
     assert abs(_wall_height(grid, rectangle, rim) - 0.10) < 0.004
+
+
+def test_a_bin_full_to_its_walls_on_a_table_is_found_where_the_camera_looks():
+    """No cell inside is low (objects 5-15 cm high fill it), so no basin; the walls (20 cm) still
+    stand all round where the camera looks.  A pile of objects there encloses nothing."""
+    from binpick.workspace.fit import _walled_at_look
+    from binpick.workspace.heightgrid import HeightGrid
+
+    heights = np.zeros((100, 100))  # 5 mm cells of the table
+    heights[30:70, 30:70] = 0.20  # the walls, 1 cm thick, round a 0.19 x 0.19 m inside ...
+    heights[32:68, 32:68] = np.random.default_rng(0).uniform(0.05, 0.15, (36, 36))  # ... full of objects
+    grid = HeightGrid.__new__(HeightGrid)
+    grid.height, grid.origin, grid.shape = heights, np.zeros(2), heights.shape
+    basin, area = _walled_at_look(grid, np.array([0.25, 0.25]))
+    assert basin is not None and basin[50, 50] and not basin[10, 10] and area == pytest.approx(0.036 * 0.9, rel=0.15)
+    grid.height = np.where(np.abs(np.indices((100, 100)) - 50).max(axis=0) < 20, 0.10, 0.0)  # a pile
+    assert _walled_at_look(grid, np.array([0.25, 0.25])) == (None, 0.0)
+
+
+@pytest.mark.slow  # a simulated cell of 30 objects: the slow tier
+def test_a_tall_bin_on_the_ground_whose_floor_hides_is_no_table():
+    """Development cell 9100095 of ``experiments/setup_truth.py``: a 0.16 x 0.28 m bin with 12 cm
+    walls on the ground, full of objects: fitted as a table (the ground), it holds an area walled
+    all round where the camera looks, which refuses it."""
+    pytest.importorskip("mujoco")
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    from binpick.sim.randomize import draw_cell
+    from binpick.sim.world import SimCell
+    from binpick.workspace.quality import doubts
+
+    rng = np.random.default_rng([9100095, 17])
+    config = draw_cell(TRUTH_RANGES, rng)
+    cell = SimCell(config, "train", int(rng.integers(0, 31)), seed=9100095)
+    try:
+        fit = fit_workspace(cell.observe())
+    finally:
+        cell.close()
+    assert not fit.walls and fit.quality.basin_m2 > 0.02
+    assert any("walled all round" in line for line in doubts(fit.quality, fit.walls))

@@ -31,7 +31,7 @@ import numpy as np
 from ..errors import FrameError
 from ..frame import RGBDFrame
 from ..geometry import invert_transform, make_transform
-from .basin import grown, largest_basin
+from .basin import MIN_AREA, grown, largest_basin
 from .bin import Bin
 from .faces import to_wall_faces, without_edge_intruders
 from .heightgrid import HeightGrid
@@ -180,6 +180,8 @@ def _fit_on_plane(frame: RGBDFrame, points: np.ndarray, pixel_index, plane, on_p
     basin_pixels = None
     if not walls and not table:
         basin, area = largest_basin(grid.height, _CELL)
+        if basin is None:
+            basin, area = _walled_at_look(grid, look)
         if basin is not None:
             quality = replace(quality, basin_m2=area)
             basin_pixels = np.zeros(frame.depth.size, bool)  # the pixels whose points fall in it, walls and all
@@ -337,6 +339,19 @@ def _interior(grid: HeightGrid, seed: np.ndarray) -> tuple[np.ndarray | None, fl
         if not _touches_edge(region):
             return region & known, float(threshold + 0.5 * _CELL)
     return None, 0.0
+
+
+def _walled_at_look(grid: HeightGrid, look: np.ndarray) -> tuple[np.ndarray | None, float]:
+    """On a table fit: (the region walls enclose round where the camera looks, ``look`` (u, v) [m],
+    its known area [m²]), or (None, 0.0) where none of at least ``MIN_AREA`` is.  A bin standing
+    on the fitted plane whose floor hides under its objects has no low basin, but its walls still
+    stand all round where the camera looks."""
+    row, col = np.floor((np.asarray(look) - grid.origin) / _CELL).astype(int)
+    seed = np.zeros(grid.shape, bool)
+    seed[max(row - 4, 0) : max(row + 5, 0), max(col - 4, 0) : max(col + 5, 0)] = True  # a 4.5 cm square
+    interior, _ = _interior(grid, seed)
+    area = 0.0 if interior is None else float(interior.sum()) * _CELL**2
+    return (interior, area) if area >= MIN_AREA else (None, 0.0)
 
 
 def _touches_edge(mask: np.ndarray) -> bool:
