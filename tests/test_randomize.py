@@ -151,6 +151,7 @@ def test_object_sets_joined_by_plus_draw_from_each_and_a_held_out_member_is_refu
         SimCellSource(object_set="train+ycb")
 
 
+@pytest.mark.slow  # three simulated cells built: the slow tier
 def test_a_share_of_tilted_tables_is_planned_on_the_plane_facing_the_camera(tmp_path):
     """``facing_camera_fraction``: a table under a tilted camera is planned as the camera-tilt row
     plans it (a slope in the image), the cells drawn are the same with and without it, and the
