@@ -13,7 +13,9 @@
    the 90th percentile of the raised cells just outside the seed, and the seed's rectangle is the
    bin; a rim under 2 cm means no walls: a table.  The interior's minimum-area rectangle gives the
    yaw, and the extent of its floor cells along it the inner size and centre (the flat floor:
-   tapered walls are not floor; objects that hide its edges keep the bin on the safe side).
+   tapered walls are not floor; objects that hide its edges keep the bin on the safe side).  The
+   written wall height is the rim's statistic over each cell's median point, not its highest (which
+   reads high by the noise).
 4. **Frames.** The world frame is the bin's: origin at the centre of the inner floor, x along its
    longer side, z up.  The camera pose is T_world_cam in that frame.
 
@@ -111,7 +113,8 @@ def fit_workspace(
     ``region`` (H, W) bool: only these pixels are looked at (a region of interest, a mask); ``table``:
     no walls are looked for; ``inner_size`` (W, H) [m]: the bin's known inner size (the fit finds its
     centre, yaw and wall height).  A table fit that holds a basin (:mod:`binpick.workspace.basin`,
-    a bin standing on the fitted plane) is fitted again on the basin and its walls; that fit is
+    a bin standing on the fitted plane; or, with none, walls all round where the camera looks) is
+    fitted again on the basin and its walls; that fit is
     taken when it finds walls and no doubt, else the table fit is returned with the basin's area
     in its quality (a doubt)."""
     rng = rng or np.random.default_rng(0)
