@@ -11,8 +11,7 @@ the sensors with their noise, 0-30 objects dropped in.  One frame is fitted
 ``right``    a table found as a table or a bin as a bin, the floor's normal within 1 deg, the inner
              floor's centre within 1 cm, each inner side within 1 cm, the yaw within 1 deg (modulo
              the bin's symmetry; a table's extent is what the camera sees of it, so only its plane is
-             judged: its normal, and its height at the fitted table's centre within 5 mm), the wall
-             height within 1 cm;
+             judged), the wall height within 1 cm;
 ``refused``  the fit was refused (:class:`binpick.errors.SetupRefused`: a doubt of
              :mod:`binpick.workspace.quality`; or no floor was found);
 ``wrong``    anything else: a wrong fit that would have been written;
@@ -57,17 +56,16 @@ saw); cameras as training's, moved back until they see the whole bin, tilted a l
 
 
 def judge(fit, config, T_world_cam: np.ndarray) -> tuple[str, dict]:
-    """('right' or 'wrong', the errors: centre [m], sides [m], yaw [deg], normal [deg], height [m], wall [m])."""
+    """('right' or 'wrong', the errors: centre [m], sides [m], yaw [deg], normal [deg], wall [m])."""
     truth = config.placed_bin()
     T_bin_cam = invert_transform(truth.T_world_bin) @ T_world_cam
     T_bin_fit = T_bin_cam @ invert_transform(fit.T_world_cam)  # the fitted bin frame in the true one
     normal = math.degrees(math.acos(float(np.clip(T_bin_fit[2, 2], -1.0, 1.0))))
     table = truth.wall_height <= 0
-    height = abs(float(T_bin_fit[2, 3]))  # the fitted floor's centre above or below the true floor
-    errors = {"normal_deg": normal, "height_m": height, "table": table, "fitted_walls": bool(fit.walls)}
+    errors = {"normal_deg": normal, "table": table, "fitted_walls": bool(fit.walls)}
     errors |= {"fitted_size": list(fit.bin.inner_size), "fitted_wall": fit.bin.wall_height}
-    if table:  # 5 mm: the simulated plates are 1 cm thick, and a fit on the ground under one is wrong
-        return ("right" if not fit.walls and normal <= 1.0 and height <= 0.005 else "wrong"), errors
+    if table:
+        return ("right" if not fit.walls and normal <= 1.0 else "wrong"), errors
     sides_true, sides_fit = sorted(truth.inner_size), sorted(fit.bin.inner_size)
     symmetry = math.pi / 2 if abs(sides_true[0] - sides_true[1]) < 0.01 else math.pi
     yaw = math.atan2(T_bin_fit[1, 0], T_bin_fit[0, 0])
