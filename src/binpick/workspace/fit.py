@@ -114,9 +114,8 @@ def fit_workspace(
     no walls are looked for; ``inner_size`` (W, H) [m]: the bin's known inner size (the fit finds its
     centre, yaw and wall height).  A table fit that holds a basin (:mod:`binpick.workspace.basin`,
     a bin standing on the fitted plane; or, with none, walls all round where the camera looks) is
-    fitted again on the basin and its walls; that fit is
-    taken when it finds walls and no doubt, else the table fit is returned with the basin's area
-    in its quality (a doubt)."""
+    fitted again on the basin and its walls; that fit is taken when it finds walls and no doubt,
+    else the table fit is returned with the basin's area in its quality (a doubt)."""
     rng = rng or np.random.default_rng(0)
     fit, basin_pixels = _fit_region(frame, rng, region, table, inner_size)
     if basin_pixels is None:
