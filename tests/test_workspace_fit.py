@@ -33,6 +33,22 @@ TRUTH_RANGES = CellRanges(
 """``experiments/setup_truth.py``'s cells (its development seeds are tests here)."""
 
 
+def truth_cell_frame(seed: int):
+    """(the SimConfig, one frame) of ``experiments/setup_truth.py``'s cell ``seed``, drawn as it draws it."""
+    pytest.importorskip("mujoco")
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    from binpick.sim.randomize import draw_cell
+    from binpick.sim.world import SimCell
+
+    rng = np.random.default_rng([seed, 17])
+    config = draw_cell(TRUTH_RANGES, rng)
+    cell = SimCell(config, "train", int(rng.integers(0, 31)), seed=seed)
+    try:
+        return config, cell.observe()
+    finally:
+        cell.close()
+
+
 def pose_error(found: np.ndarray, truth: np.ndarray) -> tuple[float, float]:
     """(position error [m], rotation error [deg]) of a camera pose in the bin frame, up to the half turn."""
     errors = []
@@ -106,20 +122,9 @@ def test_a_floor_cut_into_pieces_by_objects_gives_its_plane_from_all_of_them():
     objects under a noisy sensor.  A fifth of the points lie on the floor, in many pieces between
     the objects; a plane from the one piece nearest the camera's axis was 1.8 deg off (one of its
     sides is still 1.1 cm long: the truth set counts the fit wrong either way)."""
-    pytest.importorskip("mujoco")
-    os.environ.setdefault("MUJOCO_GL", "egl")
-    from binpick.sim.randomize import draw_cell
-    from binpick.sim.world import SimCell
-
-    rng = np.random.default_rng([9100179, 17])
-    config = draw_cell(TRUTH_RANGES, rng)
-    cell = SimCell(config, "train", int(rng.integers(0, 31)), seed=9100179)
-    try:
-        frame = cell.observe()
-        truth = invert_transform(config.placed_bin().T_world_bin) @ frame.camera.T_world_cam
-        fit = fit_workspace(frame)
-    finally:
-        cell.close()
+    config, frame = truth_cell_frame(9100179)
+    truth = invert_transform(config.placed_bin().T_world_bin) @ frame.camera.T_world_cam
+    fit = fit_workspace(frame)
     T_truth_fit = truth @ invert_transform(fit.T_world_cam)
     assert fit.walls and math.degrees(math.acos(min(1.0, T_truth_fit[2, 2]))) < 1.0
 
@@ -288,18 +293,8 @@ def test_a_tall_bin_on_the_ground_whose_floor_hides_is_no_table():
     """Development cell 9100095 of ``experiments/setup_truth.py``: a 0.16 x 0.28 m bin with 12 cm
     walls on the ground, full of objects: fitted as a table (the ground), it holds an area walled
     all round where the camera looks, which refuses it."""
-    pytest.importorskip("mujoco")
-    os.environ.setdefault("MUJOCO_GL", "egl")
-    from binpick.sim.randomize import draw_cell
-    from binpick.sim.world import SimCell
     from binpick.workspace.quality import doubts
 
-    rng = np.random.default_rng([9100095, 17])
-    config = draw_cell(TRUTH_RANGES, rng)
-    cell = SimCell(config, "train", int(rng.integers(0, 31)), seed=9100095)
-    try:
-        fit = fit_workspace(cell.observe())
-    finally:
-        cell.close()
+    fit = fit_workspace(truth_cell_frame(9100095)[1])
     assert not fit.walls and fit.quality.basin_m2 > 0.02
     assert any("walled all round" in line for line in doubts(fit.quality, fit.walls))
