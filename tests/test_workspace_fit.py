@@ -274,18 +274,18 @@ def test_the_written_wall_height_does_not_ride_on_the_sensors_noise():
 def test_a_bin_full_to_its_walls_on_a_table_is_found_where_the_camera_looks():
     """No cell inside is low (objects 5-15 cm high fill it), so no basin; the walls (20 cm) still
     stand all round where the camera looks.  A pile of objects there encloses nothing."""
-    from binpick.workspace.fit import _walled_at_look
+    from binpick.workspace.enclosure import walled_at_look
     from binpick.workspace.heightgrid import HeightGrid
 
     heights = np.zeros((100, 100))  # 5 mm cells of the table
     heights[30:70, 30:70] = 0.20  # the walls, 1 cm thick, round a 0.19 x 0.19 m inside ...
     heights[32:68, 32:68] = np.random.default_rng(0).uniform(0.05, 0.15, (36, 36))  # ... full of objects
     grid = HeightGrid.__new__(HeightGrid)
-    grid.height, grid.origin, grid.shape = heights, np.zeros(2), heights.shape
-    basin, area = _walled_at_look(grid, np.array([0.25, 0.25]))
+    grid.height, grid.origin, grid.shape, grid.cell = heights, np.zeros(2), heights.shape, 0.005
+    basin, area = walled_at_look(grid, np.array([0.25, 0.25]), 0.02)
     assert basin is not None and basin[50, 50] and not basin[10, 10] and area == pytest.approx(0.036 * 0.9, rel=0.15)
     grid.height = np.where(np.abs(np.indices((100, 100)) - 50).max(axis=0) < 20, 0.10, 0.0)  # a pile
-    assert _walled_at_look(grid, np.array([0.25, 0.25])) == (None, 0.0)
+    assert walled_at_look(grid, np.array([0.25, 0.25]), 0.02) == (None, 0.0)
 
 
 @pytest.mark.slow  # a simulated cell of 30 objects: the slow tier

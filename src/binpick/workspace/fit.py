@@ -33,8 +33,10 @@ import numpy as np
 from ..errors import FrameError
 from ..frame import RGBDFrame
 from ..geometry import invert_transform, make_transform
-from .basin import MIN_AREA, grown, largest_basin
+from . import enclosure
+from .basin import grown, largest_basin
 from .bin import Bin
+from .enclosure import filled, walled_at_look
 from .faces import to_wall_faces, without_edge_intruders
 from .heightgrid import HeightGrid
 from .plane import INLIER as _INLIER
@@ -51,7 +53,6 @@ _NO_WALLS = 0.02  # [m] a rim lower than this is no wall
 _FLAT = 0.008  # [m] the inner size is the extent of cells this close to the plane (not a wall's foot)
 _CELL = 0.005  # [m] height map resolution
 _MAX_TILT = np.deg2rad(60.0)  # the floor's normal lies within this of the view axis
-_MAX_RIM = 0.40  # [m] the highest wall looked for
 _WALLED = 0.3  # a floor region is enclosed by walls when this share of the cells round it is raised
 _INNER_MARGIN = 0.02  # [m] the inner floor's refit keeps this far inside the walls' feet
 _RIM_FROM, _RIM_UNTIL = 0.002, 0.02  # the walls' tops give the normal where this share of the points is floor
@@ -183,7 +184,7 @@ def _fit_on_plane(frame: RGBDFrame, points: np.ndarray, pixel_index, plane, on_p
     if not walls and not table:
         basin, area = largest_basin(grid.height, _CELL)
         if basin is None:
-            basin, area = _walled_at_look(grid, look)
+            basin, area = walled_at_look(grid, look, _NO_WALLS)
         if basin is not None:
             quality = replace(quality, basin_m2=area)
             basin_pixels = np.zeros(frame.depth.size, bool)  # the pixels whose points fall in it, walls and all
@@ -308,7 +309,7 @@ def _bin_rectangle(grid: HeightGrid, seed: np.ndarray, table: bool = False):
     if table:
         _, _, angle = _min_area_rectangle(seed, grid)
         return _extent_along(seed & flat, grid, angle), False, 0.0
-    interior, rim = _interior(grid, seed)
+    interior, rim = enclosure.interior(grid, seed, _NO_WALLS)
     if interior is None:  # no walls all round: a table, or a bin whose walls leave the view
         rim = _rim_height(grid, seed)
         _, _, angle = _min_area_rectangle(seed, grid)
@@ -321,43 +322,6 @@ def _bin_rectangle(grid: HeightGrid, seed: np.ndarray, table: bool = False):
     # the flat floor's edge, not the wall's foot; a flared wall counts up to half its height).
     low = interior & (np.nan_to_num(grid.height, nan=np.inf) < 0.5 * rim)
     return _extent_along(low if low.any() else interior & flat, grid, angle), True, rim
-
-
-def _interior(grid: HeightGrid, seed: np.ndarray) -> tuple[np.ndarray | None, float]:
-    """(the bin's interior, the rim height [m]), or (None, 0) without walls.
-
-    The region lower than a threshold that holds ``seed`` reaches the edge of the view as long as
-    the threshold is above the walls' rim (it spills over them); the highest threshold at which it
-    stays enclosed is the rim, and the region then is the interior, objects included.  Unknown
-    cells let the region through (the ground just outside a wall is in its shadow), so only walls
-    seen all round enclose it; one-cell gaps in their tops are closed first.
-    """
-    known = np.isfinite(grid.height)
-    heights = np.where(known, grid.height, -np.inf)
-    closing = np.ones((3, 3), np.uint8)
-    for threshold in np.arange(_MAX_RIM, _NO_WALLS, -_CELL):
-        blocking = cv2.morphologyEx((heights >= threshold).astype(np.uint8), cv2.MORPH_CLOSE, closing) > 0
-        region = _component_touching(~blocking, seed)
-        if not _touches_edge(region):
-            return region & known, float(threshold + 0.5 * _CELL)
-    return None, 0.0
-
-
-def _walled_at_look(grid: HeightGrid, look: np.ndarray) -> tuple[np.ndarray | None, float]:
-    """On a table fit: (the region walls enclose round where the camera looks, ``look`` (u, v) [m],
-    its known area [m²]), or (None, 0.0) where none of at least ``MIN_AREA`` is.  A bin standing
-    on the fitted plane whose floor hides under its objects has no low basin, but its walls still
-    stand all round where the camera looks."""
-    row, col = np.floor((np.asarray(look) - grid.origin) / _CELL).astype(int)
-    seed = np.zeros(grid.shape, bool)
-    seed[max(row - 4, 0) : max(row + 5, 0), max(col - 4, 0) : max(col + 5, 0)] = True  # a 4.5 cm square
-    interior, _ = _interior(grid, seed)
-    area = 0.0 if interior is None else float(interior.sum()) * _CELL**2
-    return (interior, area) if area >= MIN_AREA else (None, 0.0)
-
-
-def _touches_edge(mask: np.ndarray) -> bool:
-    return bool(mask[0].any() or mask[-1].any() or mask[:, 0].any() or mask[:, -1].any())
 
 
 def _wall_height(grid: HeightGrid, rectangle, rim: float) -> float:
@@ -378,7 +342,7 @@ def _rim_height(grid: HeightGrid, floor: np.ndarray, height: np.ndarray | None =
     cells' heights to take (rows, cols) [m], the grid's highest points by default.
     """
     reach = int(round(0.03 / _CELL))
-    floor = _filled(floor)  # objects standing on the floor are holes in it, not its edge
+    floor = filled(floor)  # objects standing on the floor are holes in it, not its edge
     grown = cv2.dilate(floor.astype(np.uint8), np.ones((2 * reach + 1, 2 * reach + 1), np.uint8)) > 0
     hull = cv2.dilate(floor.astype(np.uint8), np.ones((3, 3), np.uint8)) > 0
     height = grid.height if height is None else height
@@ -404,20 +368,6 @@ def _side_of(cells: np.ndarray, floor: np.ndarray) -> np.ndarray:
     along = (offset @ (np.cos(theta), np.sin(theta))) / max(0.5 * width, 1.0)
     across = (offset @ (-np.sin(theta), np.cos(theta))) / max(0.5 * height, 1.0)
     return np.where(np.abs(along) >= np.abs(across), np.where(along > 0, 0, 1), np.where(across > 0, 2, 3))
-
-
-def _filled(mask: np.ndarray) -> np.ndarray:
-    """``mask`` with its holes filled: every cell not connected to the grid's edge outside it."""
-    count, labels = cv2.connectedComponents((~mask).astype(np.uint8), connectivity=4)
-    edge = np.unique(np.concatenate([labels[0], labels[-1], labels[:, 0], labels[:, -1]]))
-    return mask | ~np.isin(labels, edge[edge > 0])
-
-
-def _component_touching(mask: np.ndarray, seed: np.ndarray) -> np.ndarray:
-    """The union of ``mask``'s connected components that overlap ``seed``."""
-    count, labels = cv2.connectedComponents(mask.astype(np.uint8), connectivity=4)
-    touched = np.unique(labels[seed & mask])
-    return np.isin(labels, touched[touched > 0])
 
 
 def _extent_along(mask: np.ndarray, grid: HeightGrid, angle: float):
