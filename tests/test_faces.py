@@ -1,6 +1,7 @@
 """Walls' faces from their tops (binpick.workspace.faces) on hand-made height grids."""
 
 import numpy as np
+import pytest
 
 from binpick.workspace.faces import to_wall_faces
 
@@ -23,11 +24,15 @@ def _grid(shadow: float = 0.0, flare: float = 0.0) -> np.ndarray:
 def test_a_side_in_a_walls_shadow_moves_to_the_wall():
     short = ((-0.025, 0.0), (0.35, 0.30), 0.0)  # the floor seen ends 5 cm short of the +u wall
     (cu, cv), (side_u, side_v), _ = to_wall_faces(_grid(shadow=0.05), ORIGIN, CELL, short, 0.08)
-    assert abs(side_u - 0.40) <= CELL and abs(cu) <= CELL and abs(side_v - 0.30) <= CELL
+    # Each face at the centre of the first wall cell: the cell that holds a face reads as wall, and
+    # the face lies anywhere in it (here on its inner edge, so half a cell out on each side).
+    assert side_u == pytest.approx(0.40 + CELL) and abs(cu) < 1e-9 and side_v == pytest.approx(0.30 + CELL)
 
 
 def test_a_flared_wall_keeps_the_floors_edge_and_a_right_fit_stays():
     short = ((-0.025, 0.0), (0.35, 0.30), 0.0)
-    assert np.allclose(to_wall_faces(_grid(flare=0.05), ORIGIN, CELL, short, 0.08)[1], (0.35, 0.30))
-    right = ((0.0, 0.0), (0.40, 0.30), 0.0)
-    assert np.allclose(to_wall_faces(_grid(), ORIGIN, CELL, right, 0.08)[1], (0.40, 0.30))
+    (cu, _), (side_u, side_v), _ = to_wall_faces(_grid(flare=0.05), ORIGIN, CELL, short, 0.08)
+    assert cu + 0.5 * side_u == pytest.approx(0.15)  # the flared +u side stays at the floor's edge
+    assert cu - 0.5 * side_u == pytest.approx(-0.20 - 0.5 * CELL) and side_v == pytest.approx(0.30 + CELL)
+    right = ((0.0, 0.0), (0.40 + CELL, 0.30 + CELL), 0.0)  # as the fit's extent gives it
+    assert np.allclose(to_wall_faces(_grid(), ORIGIN, CELL, right, 0.08)[1], (0.40 + CELL, 0.30 + CELL))

@@ -148,3 +148,21 @@ def test_what_enters_the_view_from_its_edge_is_cut_off_a_tables_workspace():
         return float((corners @ T_world_fitted.T)[:, 0].max())
 
     assert reach(fit) < edge_x - 0.07 < reach(free)  # cut back past the block; the free table reaches the edge
+
+
+def test_walls_are_refused_on_a_bound_that_one_position_cannot_flip():
+    """A side's coverage is a share of the positions seen along it: 0.7 of 50 positions is a wall,
+    0.7 of 5 is not known to be one (one position less and it is 0.6)."""
+    from binpick.stats import wilson_lower
+    from binpick.workspace.quality import FitQuality, doubts
+
+    def quality(coverage: float, positions: int) -> FitQuality:
+        return FitQuality(
+            5.0, 0.1, 0.002, 0.0, (1.0, 1.0, 1.0, coverage), (0.0,) * 4, 0.0, 0.0, 0.0, (40, 40, 30, positions)
+        )
+
+    assert doubts(quality(0.7, 50), walls=True) == []
+    refused = doubts(quality(0.7, 5), walls=True)
+    assert len(refused) == 1 and "3 of the 4 sides" in refused[0] and "of 40, 40, 30, 5 positions" in refused[0]
+    assert wilson_lower(1.0, 15) > 0.8 and wilson_lower(0.6, 5) < 0.3 and wilson_lower(0.5, 0) == 0.0
+    assert abs(wilson_lower(0.5, 10_000) - 0.5) < 0.01  # many positions: the share itself

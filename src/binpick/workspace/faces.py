@@ -61,7 +61,7 @@ def _face(coordinate, position, half: float, half_other: float, top, known, cell
     seen = np.isfinite(innermost)
     if seen.sum() < 0.3 * (2 * half_other / _SLOT):
         return half
-    face = float(np.median(innermost[seen])) - 0.5 * cell
+    face = float(np.median(innermost[seen]))  # the cells' centres: a wall's face lies anywhere in its cell
     if face <= half:
         return half  # the tops stand inside the floor's edge: objects at rim height, not the wall
     between = beside & (coordinate > half) & (coordinate < face)

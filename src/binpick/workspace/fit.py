@@ -12,8 +12,9 @@
    then is the interior.  Where none is enclosed (walls that leave the view, or none), the rim is
    the 90th percentile of the raised cells just outside the seed, and the seed's rectangle is the
    bin; a rim under 2 cm means no walls: a table.  The interior's minimum-area rectangle gives the
-   yaw, and the extent of its floor cells along it the inner size and centre (the flat floor:
-   tapered walls are not floor; objects that hide its edges keep the bin on the safe side).  The
+   yaw, and the extent of its floor cells along it, half a cell further out on each side (the cell
+   holding a wall's face reads as wall), the inner size and centre (the flat floor: tapered walls are
+   not floor; objects that hide its edges keep the bin on the safe side).  The
    written wall height is the rim's statistic over each cell's median point, not its highest (which
    reads high by the noise).
 4. **Frames.** The world frame is the bin's: origin at the centre of the inner floor, x along its
@@ -52,6 +53,9 @@ _FLOOR_BAND = 0.015  # [m] cells this close to the plane are floor
 _NO_WALLS = 0.02  # [m] a rim lower than this is no wall
 _FLAT = 0.008  # [m] the inner size is the extent of cells this close to the plane (not a wall's foot)
 _CELL = 0.005  # [m] height map resolution
+# [m] a walled floor's extent reaches this past its last cells: a cell keeps its highest point, so the
+# one that holds a wall's face reads as wall, and the face lies anywhere in it (its centre on average).
+_FACE_CELL = 0.5 * _CELL
 _MAX_TILT = np.deg2rad(60.0)  # the floor's normal lies within this of the view axis
 _WALLED = 0.3  # a floor region is enclosed by walls when this share of the cells round it is raised
 _INNER_MARGIN = 0.02  # [m] the inner floor's refit keeps this far inside the walls' feet
@@ -314,14 +318,14 @@ def _bin_rectangle(grid: HeightGrid, seed: np.ndarray, table: bool = False):
         rim = _rim_height(grid, seed)
         _, _, angle = _min_area_rectangle(seed, grid)
         walls = rim >= _NO_WALLS
-        return _extent_along(seed & flat, grid, angle), walls, rim if walls else 0.0
+        return _extent_along(seed & flat, grid, angle, _FACE_CELL if walls else 0.0), walls, rim if walls else 0.0
     _, _, angle = _min_area_rectangle(interior, grid)  # the walls give the orientation ...
     # The walls' tops seen just outside: the enclosing threshold is lower where the tops have gaps.
     rim = max(rim, _rim_height(grid, interior))
     # ... and the size: what lies inside them below half their height (objects along a wall hide
     # the flat floor's edge, not the wall's foot; a flared wall counts up to half its height).
     low = interior & (np.nan_to_num(grid.height, nan=np.inf) < 0.5 * rim)
-    return _extent_along(low if low.any() else interior & flat, grid, angle), True, rim
+    return _extent_along(low if low.any() else interior & flat, grid, angle, _FACE_CELL), True, rim
 
 
 def _wall_height(grid: HeightGrid, rectangle, rim: float) -> float:
@@ -370,9 +374,10 @@ def _side_of(cells: np.ndarray, floor: np.ndarray) -> np.ndarray:
     return np.where(np.abs(along) >= np.abs(across), np.where(along > 0, 0, 1), np.where(across > 0, 2, 3))
 
 
-def _extent_along(mask: np.ndarray, grid: HeightGrid, angle: float):
-    """The rectangle, with sides at ``angle`` [deg] to the u axis, that holds the cells of ``mask``:
-    ((centre u, v), (side along angle, side across), angle), as :func:`_min_area_rectangle`."""
+def _extent_along(mask: np.ndarray, grid: HeightGrid, angle: float, beyond: float = 0.0):
+    """The rectangle, with sides at ``angle`` [deg] to the u axis, that holds the cells of ``mask``
+    and ``beyond`` [m] more on each side: ((centre u, v), (side along angle, side across), angle),
+    as :func:`_min_area_rectangle`."""
     theta = np.deg2rad(angle)
     axes = np.array([[np.cos(theta), np.sin(theta)], [-np.sin(theta), np.cos(theta)]])
     if not mask.any():
@@ -383,7 +388,8 @@ def _extent_along(mask: np.ndarray, grid: HeightGrid, angle: float):
     local = centres @ axes.T
     # The 0.25th-99.75th percentiles, not the extremes: stray floor-height cells on sloped walls or in
     # sensor noise must not widen the bin.
-    low, high = np.percentile(local, 0.25, axis=0) - 0.5 * _CELL, np.percentile(local, 99.75, axis=0) + 0.5 * _CELL
+    margin = 0.5 * _CELL + beyond
+    low, high = np.percentile(local, 0.25, axis=0) - margin, np.percentile(local, 99.75, axis=0) + margin
     centre = axes.T @ (0.5 * (low + high))
     return (float(centre[0]), float(centre[1])), (float(high[0] - low[0]), float(high[1] - low[1])), float(angle)
 

@@ -15,7 +15,9 @@ unknown):
                            the floor has the real floor behind it);
 ``rim_coverage``           per side of the inner rectangle (+u, -u, +v, -v in the rectangle's
                            axes), the share of positions along it where something in a 6 cm band
-                           outside stands at least half the rim high (a side that is no wall: low);
+                           outside stands at least half the rim high (a side that is no wall: low),
+                           with ``rim_positions``, how many positions each share is of: walls are
+                           refused on the share's 95 % lower bound (a few positions prove little);
 ``floor_beyond``           per side, the share of known cells 6-12 cm beyond it at the floor's own
                            height (within 5 mm): more floor beyond a fitted wall (objects taken for
                            it), or a tray on a table; a figure to look at, not a refusal (a bin on a
@@ -38,6 +40,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import SetupRefused
+from ..stats import wilson_lower
 from .faces import beyond_view
 
 __all__ = ["FitQuality", "SetupLimits", "measure_quality", "doubts", "cautions", "check_fit"]
@@ -81,6 +84,14 @@ class FitQuality:
     out_of_view: float
     look_offset: float
     basin_m2: float = 0.0
+    rim_positions: tuple[int, int, int, int] | None = None
+    """The positions each side's ``rim_coverage`` is a share of (None: not counted; the share alone decides)."""
+
+    def walled_bound(self) -> tuple[float, ...]:
+        """Per side, the lower confidence bound of its coverage (the coverage where not counted)."""
+        if self.rim_positions is None:
+            return tuple(self.rim_coverage)
+        return tuple(wilson_lower(share, n) for share, n in zip(self.rim_coverage, self.rim_positions))
 
     def to_dict(self) -> dict:
         return {
@@ -93,6 +104,7 @@ class FitQuality:
             "out_of_view": round(self.out_of_view, 4),
             "look_offset": round(self.look_offset, 4),
             "basin_m2": round(self.basin_m2, 4),
+            "rim_positions": None if self.rim_positions is None else list(self.rim_positions),
         }
 
 
@@ -122,23 +134,25 @@ def measure_quality(
     inside = (np.abs(along) <= 0.5 * side_a) & (np.abs(across) <= 0.5 * side_b)
     inner_known = inside & known
     below = float((heights[inner_known] < -_BELOW).mean()) if inner_known.any() else 1.0
-    coverage = _rim_coverage(heights, known, along, across, (side_a, side_b), rim)
+    coverage, positions = _rim_coverage(heights, known, along, across, (side_a, side_b), rim)
     beyond = _floor_beyond(heights, known, along, across, (side_a, side_b)) if rim > 0 else (0.0,) * 4
     unseen = float((inside & beyond_view(known)).sum() / max(int(inside.sum()), 1))
     tilt = math.degrees(math.acos(min(1.0, abs(float(normal[2])))))
     offset = np.array([look[0] - cu, look[1] - cv])
     local = np.abs([offset @ (math.cos(theta), math.sin(theta)), offset @ (-math.sin(theta), math.cos(theta))])
     look_offset = float(np.linalg.norm(np.maximum(local - 0.5 * np.array([side_a, side_b]), 0.0)))
-    return FitQuality(tilt, floor_fraction, plane_residual, below, coverage, beyond, unseen, look_offset)
+    figures = (tilt, floor_fraction, plane_residual, below, coverage, beyond, unseen, look_offset)
+    return FitQuality(*figures, rim_positions=positions)
 
 
-def _rim_coverage(heights, known, along, across, sides, rim: float) -> tuple[float, float, float, float]:
+def _rim_coverage(heights, known, along, across, sides, rim: float) -> tuple[tuple[float, ...], tuple[int, ...]]:
     """Per side (+along, -along, +across, -across), the share of the positions along it (1 cm
     apart) where something in the band just outside stands at least half the rim high (all 0 for
     a table).  The highest cell per position, so that a flared wall, which reaches its rim a few
-    centimetres out, counts as a vertical one does; positions with no known cell are left out."""
+    centimetres out, counts as a vertical one does; positions with no known cell are left out.
+    Returns the shares and the numbers of positions they are shares of."""
     if rim <= 0:
-        return (0.0, 0.0, 0.0, 0.0)
+        return (0.0, 0.0, 0.0, 0.0), (0, 0, 0, 0)
     half_a, half_b = 0.5 * sides[0], 0.5 * sides[1]
     sides_bands = (
         ((along > half_a) & (along <= half_a + _BAND) & (np.abs(across) <= half_b), across),
@@ -146,7 +160,8 @@ def _rim_coverage(heights, known, along, across, sides, rim: float) -> tuple[flo
         ((across > half_b) & (across <= half_b + _BAND) & (np.abs(along) <= half_a), along),
         ((across < -half_b) & (across >= -half_b - _BAND) & (np.abs(along) <= half_a), along),
     )
-    return tuple(_covered(heights, known & band, position, 0.5 * rim) for band, position in sides_bands)
+    shares, counts = zip(*(_covered(heights, known & band, position, 0.5 * rim) for band, position in sides_bands))
+    return tuple(shares), tuple(counts)
 
 
 def _floor_beyond(heights, known, along, across, sides) -> tuple[float, float, float, float]:
@@ -163,16 +178,17 @@ def _floor_beyond(heights, known, along, across, sides) -> tuple[float, float, f
     return tuple(float(level[band].sum() / max(int((band & known).sum()), 1)) for band in bands)
 
 
-def _covered(heights: np.ndarray, band: np.ndarray, position: np.ndarray, wall: float) -> float:
-    """Share of the 1 cm positions of the known ``band`` cells whose highest cell reaches ``wall`` [m]."""
+def _covered(heights: np.ndarray, band: np.ndarray, position: np.ndarray, wall: float) -> tuple[float, int]:
+    """(share of the 1 cm positions of the known ``band`` cells whose highest cell reaches ``wall``
+    [m], the number of those positions)."""
     if not band.any():
-        return 0.0
+        return 0.0, 0
     slot = np.floor(position[band] / 0.01).astype(np.int64)
     slot -= slot.min()
     top = np.full(slot.max() + 1, -np.inf)
     np.maximum.at(top, slot, heights[band])
     seen = np.isfinite(top)
-    return float((top[seen] >= wall).mean())
+    return float((top[seen] >= wall).mean()), int(seen.sum())
 
 
 def doubts(
@@ -199,12 +215,14 @@ def doubts(
             f"{100 * quality.below_floor:.0f} % of the fitted inner floor lies more than 2 cm below the fitted "
             "plane: a wall or an object's top was taken for the floor; pass --mask or --roi to show the floor"
         )
-    if walls and not size_known and min(quality.rim_coverage) < limits.min_rim_coverage:
-        seen = sum(side >= limits.min_rim_coverage for side in quality.rim_coverage)
+    bound = quality.walled_bound()
+    if walls and not size_known and min(bound) < limits.min_rim_coverage:
+        seen = sum(side >= limits.min_rim_coverage for side in bound)
+        of = "" if quality.rim_positions is None else f" of {', '.join(map(str, quality.rim_positions))} positions"
         found.append(
             f"walls stand on only {seen} of the 4 sides of the fitted floor (coverage "
-            f"{', '.join(f'{side:.2f}' for side in quality.rim_coverage)}): objects may have been taken for a rim, "
-            "or the bin reaches out of view; pass --inner-size W,H (a known bin), --table (no walls) or --roi"
+            f"{', '.join(f'{side:.2f}' for side in quality.rim_coverage)}{of}): objects may have been taken for a "
+            "rim, or the bin reaches out of view; pass --inner-size W,H (a known bin), --table (no walls) or --roi"
         )
     if quality.look_offset > limits.max_look_offset:
         found.append(
