@@ -17,10 +17,10 @@ Each is fitted by ``binpick setup`` (in-process, the real CLI); the picture, ``s
 outcome go to ``OUT/NAME/``.  ``experiments/real_suite_judged.json`` holds what a person saw in each
 fit's picture (right or wrong, and why), judged once by eye, refused fits included (so that a
 refusal of a right fit shows), with the inner size of the fit judged (those of commit b91e8a9,
-which gives the fits the verdicts were made on).  Frames it does not list, and fits whose inner
-sides moved more than 1 cm from the judged ones (a changed fit: look at its picture again), are
-``unjudged``.  ``OUT/suite.json`` and the printed table give per frame: refused (and the line, and
-whether the fit was right), right or wrong.
+which gives the fits the verdicts were made on; two looked at again on 2926e4d's, as they say).
+Frames it does not list, and fits whose inner sides moved more than 1 cm from the judged ones (a
+changed fit: look at its picture again), are ``unjudged``.  ``OUT/suite.json`` and the printed
+table give per frame: refused (and the line, and whether the fit was right), right or wrong.
 """
 
 from __future__ import annotations
