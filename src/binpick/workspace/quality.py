@@ -59,7 +59,8 @@ class SetupLimits:
     max_below_floor: float = 0.02
     """Share of the inner floor's cells that may lie behind the floor."""
     min_rim_coverage: float = 0.5
-    """Share of each side's band that must stand as a wall, for a bin with walls."""
+    """Share of each side's band that must stand as a wall, for a bin with walls: at the share's
+    one-sided 95 % lower bound over the positions seen (:meth:`FitQuality.walled_bound`)."""
     max_floor_beyond: float = 0.3
     """Share of a band beyond a fitted wall at the floor's height above which setup warns."""
     max_out_of_view: float = 0.02
