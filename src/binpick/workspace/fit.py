@@ -14,9 +14,9 @@
    bin; a rim under 2 cm means no walls: a table.  The interior's minimum-area rectangle gives the
    yaw, and the extent of its floor cells along it, half a cell further out on each side (the cell
    holding a wall's face reads as wall), the inner size and centre (the flat floor: tapered walls are
-   not floor; objects that hide its edges keep the bin on the safe side).  The
-   written wall height is the rim's statistic over each cell's median point, not its highest (which
-   reads high by the noise).
+   not floor; objects that hide its edges keep the bin on the safe side).  The written wall height
+   is the rim's statistic over each cell's median point, not its highest (which reads high by the
+   noise).
 4. **Frames.** The world frame is the bin's: origin at the centre of the inner floor, x along its
    longer side, z up.  The camera pose is T_world_cam in that frame.
 
@@ -37,7 +37,6 @@ from ..geometry import invert_transform, make_transform
 from . import enclosure
 from .basin import grown, largest_basin
 from .bin import Bin
-from .enclosure import filled, walled_at_look
 from .faces import to_wall_faces, without_edge_intruders
 from .heightgrid import HeightGrid
 from .plane import INLIER as _INLIER
@@ -188,7 +187,7 @@ def _fit_on_plane(frame: RGBDFrame, points: np.ndarray, pixel_index, plane, on_p
     if not walls and not table:
         basin, area = largest_basin(grid.height, _CELL)
         if basin is None:
-            basin, area = walled_at_look(grid, look, _NO_WALLS)
+            basin, area = enclosure.walled_at_look(grid, look, _NO_WALLS)
         if basin is not None:
             quality = replace(quality, basin_m2=area)
             basin_pixels = np.zeros(frame.depth.size, bool)  # the pixels whose points fall in it, walls and all
@@ -346,7 +345,7 @@ def _rim_height(grid: HeightGrid, floor: np.ndarray, height: np.ndarray | None =
     cells' heights to take (rows, cols) [m], the grid's highest points by default.
     """
     reach = int(round(0.03 / _CELL))
-    floor = filled(floor)  # objects standing on the floor are holes in it, not its edge
+    floor = enclosure.filled(floor)  # objects standing on the floor are holes in it, not its edge
     grown = cv2.dilate(floor.astype(np.uint8), np.ones((2 * reach + 1, 2 * reach + 1), np.uint8)) > 0
     hull = cv2.dilate(floor.astype(np.uint8), np.ones((3, 3), np.uint8)) > 0
     height = grid.height if height is None else height
